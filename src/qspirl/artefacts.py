@@ -1,0 +1,155 @@
+"""Atomic artefact writes and the provenance block every artefact carries."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Mapping
+from contextlib import contextmanager
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Iterator
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .errors import ArtefactError
+
+#: Packages whose versions are recorded in every artefact's provenance.
+TRACKED_PACKAGES = (
+    "qspirl",
+    "numpy",
+    "torch",
+    "pennylane",
+    "snntorch",
+    "qiskit",
+    "qiskit-aer",
+    "qiskit-ibm-runtime",
+    "gymnasium",
+    "pandas",
+    "pyarrow",
+)
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_atomic(path: str | os.PathLike[str], write: Callable[[Path], Any]) -> Path:
+    """Call ``write(tmp_path)`` and move the result onto ``path`` in one rename."""
+    with atomic_path(path) as tmp:
+        write(tmp)
+    return Path(path)
+
+
+def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> Path:
+    """Write ``data`` as indented JSON, atomically."""
+    text = json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n"
+    return write_atomic(path, lambda tmp: tmp.write_text(text))
+
+
+def read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a JSON artefact, with an error that names the file and the fix when it is bad."""
+    path = Path(path)
+    if not path.exists():
+        raise ArtefactError(f"{path} is missing; rerun the rule that writes it")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ArtefactError(f"{path} is not valid JSON ({exc}); delete it and rerun the rule") from exc
+
+
+def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame, meta: Mapping[str, Any]) -> Path:
+    """Write ``frame`` as Parquet with ``meta`` stored as JSON under the schema key ``qspirl``."""
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    existing = table.schema.metadata or {}
+    encoded = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    table = table.replace_schema_metadata({**existing, b"qspirl": encoded})
+    return write_atomic(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a Parquet artefact, with an error naming the file when it is missing or corrupt."""
+    path = Path(path)
+    if not path.exists():
+        raise ArtefactError(f"{path} is missing; rerun the rule that writes it")
+    try:
+        return pd.read_parquet(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise ArtefactError(f"{path} is not a readable Parquet file ({exc}); delete it and rerun") from exc
+
+
+def parquet_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The provenance block that :func:`write_parquet` stored in ``path``."""
+    metadata_ = pq.read_schema(path).metadata or {}
+    return json.loads(metadata_.get(b"qspirl", b"{}"))
+
+
+def git_commit() -> str | None:
+    """The commit of the checkout this package was imported from, with '-dirty' if modified."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return f"{commit}-dirty" if dirty else commit
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of the packages that decide the numbers."""
+    versions: dict[str, str | None] = {}
+    for name in TRACKED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def provenance(config: Mapping[str, Any] | None = None, seed: int | None = None) -> dict[str, Any]:
+    """Config, seed, versions, git commit and time: what every artefact records about its making."""
+    return {
+        "config": dict(config or {}),
+        "seed": seed,
+        "versions": package_versions(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "git_commit": git_commit(),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def _json_default(value: Any) -> Any:
+    """Make numpy scalars, paths and tuples JSON-serialisable."""
+    if hasattr(value, "item"):
+        return value.item()
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (Path, os.PathLike)):
+        return os.fspath(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
