@@ -1,0 +1,82 @@
+"""Training speed per agent on one core: ms per DQN update (batch 128), ms per action, env steps/s.
+
+Run: python benchmarks/bench_train.py [--repeats N] [--episodes N]
+For QMLP and QSNN (T = 20) the same figures with ``quantum_backend: pennylane`` are measured in
+the same run and printed as a ratio (issue target: a QSNN training step ≥ 10× faster with torch).
+"""
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import pandas as pd
+import torch
+
+from qspirl.env import EnvConfig
+from qspirl.train import DQNLearner, TrainConfig, train
+
+SPIKING = {"f_max": 100, "num_steps": 20, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
+CASES = {
+    "mlp": {"activation": "relu"},
+    "snn": SPIKING,
+    "qmlp": {"activation": "relu"},
+    "qsnn": SPIKING,
+    "qmlp/pennylane": {"activation": "relu", "quantum_backend": "pennylane"},
+    "qsnn/pennylane": {**SPIKING, "quantum_backend": "pennylane"},
+}
+
+
+def median_ms(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` in milliseconds."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - start) * 1000)
+    return statistics.median(times)
+
+
+def step_costs(agent: str, hparams: dict, repeats: int) -> tuple[float, float]:
+    """(ms per update, ms per greedy action) on a filled replay buffer."""
+    learner = DQNLearner(agent, hparams, TrainConfig(learning_starts=0), seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(1000):
+        learner.buffer.add(int(rng.integers(2560)), int(rng.integers(5)), 1.0, int(rng.integers(2560)), False)
+    states = rng.integers(2560, size=repeats + 3).tolist()
+    learner._update()
+    update = median_ms(learner._update, repeats)
+    action = median_ms(lambda: learner.q_values(states.pop()), repeats)
+    return update, action
+
+
+def training_rate(agent: str, hparams: dict, episodes: int, out: str) -> float:
+    """Environment steps per second of a short 20×20 training run that learns from step 200."""
+    config = TrainConfig(episodes=episodes, learning_starts=200, checkpoint_every=10_000)
+    train(agent, hparams, EnvConfig.for_size(20), config, seed=1, out_dir=out)
+    log = pd.read_parquet(f"{out}/train_log.parquet")
+    return log["steps"].sum() / log["wall_time"].iloc[-1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--episodes", type=int, default=40)
+    parser.add_argument("--out", default="/tmp/qspirl-bench")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    figures = {}
+    print(f"{'agent':16s} {'update ms':>10s} {'action ms':>10s} {'step ms':>9s} {'train steps/s':>14s}")
+    for name, hparams in CASES.items():
+        agent = name.split("/")[0]
+        update, action = step_costs(agent, hparams, args.repeats if "pennylane" not in name else 5)
+        rate = float("nan") if "pennylane" in name else training_rate(agent, hparams, args.episodes, f"{args.out}/{name}")
+        figures[name] = update + action
+        print(f"{name:16s} {update:10.2f} {action:10.2f} {update + action:9.2f} {rate:14.0f}")
+    for agent in ("qmlp", "qsnn"):
+        ratio = figures[f"{agent}/pennylane"] / figures[agent]
+        print(f"{agent}: training step (action + update) torch vs pennylane: {ratio:.1f}× faster (target ≥ 10×)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,44 @@
+"""Poisson spike encoder (paper §III-B, SPEC §2): one-hot states -> spike trains over T steps.
+
+Channel j spikes independently at each of the T steps with probability
+p_j = 1 − exp(−f_max · x_j · Δt), so an inactive channel (x_j = 0) never spikes. Sampling always
+uses an explicit ``torch.Generator``: the Q-table conversion (SPEC §5) draws one recorded
+realisation per state, which is only reproducible if no hidden global RNG is involved.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def spike_probability(x: torch.Tensor, f_max: float, dt: float) -> torch.Tensor:
+    """p = 1 − exp(−f_max · x · Δt), elementwise, in x's dtype."""
+    return -torch.expm1(-f_max * dt * x)
+
+
+def check_generator(generator: object, who: str) -> torch.Generator:
+    """Return ``generator`` or raise ValueError explaining that an explicit one is required."""
+    if not isinstance(generator, torch.Generator):
+        raise ValueError(
+            f"{who} needs an explicit torch.Generator so that its spike trains are reproducible; "
+            f"pass generator=torch.Generator().manual_seed(seed), got {generator!r}"
+        )
+    return generator
+
+
+def poisson_encode(
+    x: torch.Tensor, f_max: float, dt: float, num_steps: int, generator: torch.Generator
+) -> torch.Tensor:
+    """Spike trains (T, B, D) of 0.0/1.0 in x's dtype for rates x (B, D) in [0, 1]."""
+    check_generator(generator, "poisson_encode")
+    if x.ndim != 2 or not x.is_floating_point():
+        raise ValueError(f"x must be a floating (batch, channels) tensor, got {x.dtype} of shape {tuple(x.shape)}")
+    if not (f_max >= 0 and dt > 0):
+        raise ValueError(f"need f_max >= 0 and dt > 0, got f_max={f_max}, dt={dt}")
+    if isinstance(num_steps, bool) or not isinstance(num_steps, int) or num_steps < 1:
+        raise ValueError(f"num_steps must be a positive int, got {num_steps!r}")
+    if bool((x < 0).any()):
+        raise ValueError("x must be non-negative: it is a rate fraction in [0, 1] (a one-hot state)")
+    p = spike_probability(x, f_max, dt)
+    uniform = torch.rand((num_steps, *x.shape), generator=generator, dtype=x.dtype, device=x.device)
+    return (uniform < p).to(x.dtype)

@@ -1,0 +1,94 @@
+"""Q-table conversion (SPEC §5): query a trained model on every one of the 2560 states, once.
+
+The dense networks see the one-hot vector; the spiking ones one Poisson realisation drawn from a
+recorded ``encoding_seed``, so the stochasticity of spike generation ends at this table.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+
+from . import state as state_codec
+from .artefacts import atomic_path
+from .env import NUM_ACTIONS
+from .errors import ArtefactError
+from .models import QNetwork, build_network
+
+TABLE_SHAPE = (state_codec.NUM_STATES, NUM_ACTIONS)
+
+
+def load_model(model_path: str | Path) -> dict[str, Any]:
+    """Read a ``model.pt`` written by :func:`qspirl.train.train`, with errors that name the fix."""
+    path = Path(model_path)
+    if not path.exists():
+        raise ArtefactError(f"{path} is missing; run the train rule (or `qspirl train`) first")
+    try:
+        payload = torch.load(path, weights_only=False)
+    except Exception as exc:  # torch raises many kinds for a truncated or foreign file
+        raise ArtefactError(f"{path} is not a readable model ({exc}); delete it and retrain") from exc
+    if not isinstance(payload, dict) or "agent" not in payload or not ({"table", "state_dict"} & set(payload)):
+        raise ArtefactError(f"{path} is not a qspirl model.pt (no agent and weights); delete it and retrain")
+    return payload
+
+
+def network_from_payload(payload: Mapping[str, Any]) -> QNetwork:
+    """Rebuild the trained network stored in a model payload."""
+    network = build_network(payload["agent"], payload["hparams"])
+    network.load_state_dict(payload["state_dict"])
+    return network.eval()
+
+
+def table_from_network(network: QNetwork, encoding_seed: int) -> np.ndarray:
+    """Q(s, ·) for every state index, in canonical order; one Poisson draw for spiking networks."""
+    generator = torch.Generator().manual_seed(encoding_seed)
+    states = torch.from_numpy(np.array(state_codec.one_hot_table()))
+    with torch.no_grad():
+        return network(states, generator=generator).double().numpy()
+
+
+def build_qtable(model_path: str | Path, encoding_seed: int) -> np.ndarray:
+    """The (2560, 5) table of a trained model (the tabular agent's own table, or its network's)."""
+    payload = load_model(model_path)
+    if payload["agent"] == "qtable":
+        return payload["table"].double().numpy()
+    return table_from_network(network_from_payload(payload), encoding_seed)
+
+
+def greedy_policy(table: np.ndarray) -> np.ndarray:
+    """Row-wise argmax, first index on ties (numpy's argmax rule)."""
+    return np.argmax(table, axis=1)
+
+
+def save_qtable(path: str | Path, table: np.ndarray, meta: Mapping[str, Any]) -> Path:
+    """Write the table and its metadata (encoding seed, provenance) as one ``.npz``, atomically."""
+    _check_table(np.asarray(table), Path(path))
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, q=np.asarray(table, dtype=np.float64), meta=np.array(json.dumps(dict(meta), default=str)))
+    return Path(path)
+
+
+def load_qtable(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
+    """Read a table written by :func:`save_qtable`; a missing or malformed file is an ArtefactError."""
+    path = Path(path)
+    if not path.exists():
+        raise ArtefactError(f"{path} is missing; run the qtable rule (or `qspirl qtable`) first")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            table, meta = data["q"], json.loads(str(data["meta"]))
+    except Exception as exc:  # zip, key and JSON errors all mean the same thing here
+        raise ArtefactError(f"{path} is not a readable Q-table ({exc}); delete it and rerun the qtable rule") from exc
+    _check_table(table, path)
+    return table, meta
+
+
+def _check_table(table: np.ndarray, path: Path) -> None:
+    """A Q-table is (2560, 5) and finite."""
+    if table.shape != TABLE_SHAPE:
+        raise ArtefactError(f"{path}: Q-table has shape {table.shape}, expected {TABLE_SHAPE}")
+    if not np.all(np.isfinite(table)):
+        raise ArtefactError(f"{path}: Q-table holds NaN or infinite values; retrain the model")

@@ -1,0 +1,397 @@
+"""The variational quantum circuit (SPEC §2), written three ways that are tested to agree.
+
+Circuit on q qubits with L layers and trainable ``scaling`` and ``weights`` of shape (L, q, 3):
+Hadamard on every qubit; for l = 0 … L−2 a ring of CRot gates, qubit i controlling (i+1) mod q
+with angles ``scaling[l, i, k] * x_i + weights[l, i, k]`` (k = 0, 1, 2 in PennyLane's
+CRot(phi, theta, omega) order), then Hadamard on every qubit; then the CRot ring of layer L−1;
+outputs ⟨Z_i⟩ for i = 0 … q−1.
+
+- :func:`pennylane_qnode` is the reference definition (PennyLane ``default.qubit``).
+- :func:`expval_z` is a batched PyTorch state-vector simulator used in training. We wrote our own
+  because PennyLane is much slower: ``benchmarks/bench_vqc.py`` (one CPU thread, median CPU time)
+  measured forward+backward of a batch of 128 at 12 ms against 87 ms for PennyLane's broadcasting
+  (7×), and a single-state forward at 0.5 ms against 20 ms (40×); training takes one such
+  gradient step per environment step, and the Q-table conversion 2560 forwards.
+- :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (SPEC §7).
+
+PennyLane and Qiskit are imported inside the functions that use them: training needs neither.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+from torch import nn
+
+from qspirl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from qiskit import QuantumCircuit
+    from qiskit.circuit import ParameterExpression, ParameterVector
+    from qiskit.quantum_info import SparsePauliOp
+
+N_QUBITS: int = 8
+N_LAYERS: int = 3
+#: Angles per CRot gate: (phi, theta, omega).
+N_ANGLES: int = 3
+BACKENDS: tuple[str, ...] = ("torch", "pennylane")
+#: The simulator's real dtype; its state is complex128 (see the layout note below).
+_REAL = torch.float64
+
+
+def ring(n_qubits: int) -> list[tuple[int, int]]:
+    """The (control, target) wire pairs of one CRot ring, in the order they are applied."""
+    return [(i, (i + 1) % n_qubits) for i in range(n_qubits)]
+
+
+def _check_shapes(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> None:
+    """Raise ValueError naming the tensor whose shape does not fit the circuit."""
+    if scaling.ndim != 3 or scaling.shape[2] != N_ANGLES or scaling.shape[0] < 1 or scaling.shape[1] < 2:
+        raise ValueError(
+            f"scaling must have shape (n_layers >= 1, n_qubits >= 2, 3), got {tuple(scaling.shape)}"
+        )
+    if weights.shape != scaling.shape:
+        raise ValueError(
+            f"weights shape {tuple(weights.shape)} differs from scaling shape {tuple(scaling.shape)}"
+        )
+    if x.ndim != 2 or x.shape[1] != scaling.shape[1]:
+        raise ValueError(f"x must have shape (batch, {scaling.shape[1]}), got {tuple(x.shape)}")
+
+
+# ----------------------------------------------------------------------------------------------
+# 1. PennyLane reference
+# ----------------------------------------------------------------------------------------------
+
+
+def pennylane_qnode(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, diff_method: str = "backprop"):
+    """The reference QNode ``qnode(x, scaling, weights)`` -> tuple of q ⟨Z_i⟩, broadcast over x's batch."""
+    import pennylane as qml
+
+    device = qml.device("default.qubit", wires=n_qubits)
+
+    def hadamards() -> None:
+        for wire in range(n_qubits):
+            qml.Hadamard(wires=wire)
+
+    def crot_ring(x, scaling, weights, layer: int) -> None:
+        for control, target in ring(n_qubits):
+            angles = [
+                scaling[layer, control, k] * x[..., control] + weights[layer, control, k] for k in range(3)
+            ]
+            qml.CRot(*angles, wires=[control, target])
+
+    @qml.qnode(device, interface="torch", diff_method=diff_method)
+    def circuit(x, scaling, weights):
+        hadamards()
+        for layer in range(n_layers - 1):
+            crot_ring(x, scaling, weights, layer)
+            hadamards()
+        crot_ring(x, scaling, weights, n_layers - 1)
+        return [qml.expval(qml.PauliZ(wire)) for wire in range(n_qubits)]
+
+    return circuit
+
+
+@functools.lru_cache(maxsize=None)
+def _cached_qnode(n_qubits: int, n_layers: int):
+    """One QNode per circuit size, so that VQC modules stay picklable and share it."""
+    return pennylane_qnode(n_qubits, n_layers)
+
+
+def pennylane_expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """⟨Z_i⟩ of shape (B, q) from the PennyLane reference, in x's dtype."""
+    _check_shapes(x, scaling, weights)
+    qnode = _cached_qnode(scaling.shape[1], scaling.shape[0])
+    out = torch.stack(list(qnode(x, scaling, weights)), dim=-1)
+    return out.reshape(x.shape).to(x.dtype)
+
+
+# ----------------------------------------------------------------------------------------------
+# 2. Batched PyTorch state-vector simulator
+# ----------------------------------------------------------------------------------------------
+
+
+# Layout: the state is a contiguous (B, 2^q) complex128 tensor, wire 0 the most significant bit,
+# changed in place; a CRot on (c, t) updates the two views "control 1, target 0/1" with per-sample
+# 2×2 entries broadcast over the batch, and the Hadamards are one butterfly per wire, unnormalised
+# (√2·H), their 2^{-q/2} per layer folded into the initial amplitude. Gradients use the adjoint
+# method in a custom autograd Function: backward walks the gates in reverse, un-applying each gate
+# (they are unitary) to recover the state it saw, so only the final state is stored. Recording
+# every gate with autograd instead was ~2× slower (21 ms against 11 ms CPU time at batch 128,
+# fwd+bwd), from keeping and re-reading ~40 copies of the state; a first version built on
+# einsum over batched 2×2 matrices (tiny bmm calls) took 35-70 ms. complex128 rather than complex64:
+# the agreement with PennyLane is ~1e-14 instead of ~3e-6, and complex64 was not measurably
+# faster with the adjoint method (the kernels are small enough to be overhead-bound).
+
+
+@functools.lru_cache(maxsize=None)
+def _z_signs(n_qubits: int, device: torch.device) -> torch.Tensor:
+    """(2^q, q) table of the eigenvalue ±1 of Z_i on each basis state, wire 0 the most significant bit."""
+    basis = torch.arange(2**n_qubits)
+    bits = torch.stack([(basis >> (n_qubits - 1 - i)) & 1 for i in range(n_qubits)], dim=1)
+    return (1 - 2 * bits).to(dtype=_REAL, device=device)
+
+
+def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> torch.Tensor:
+    """PennyLane's Rot(phi, theta, omega) = RZ(omega) RY(theta) RZ(phi), shape (2, 2, *phi.shape), complex."""
+    c, s = torch.cos(theta / 2), torch.sin(theta / 2)
+    plus, minus = (phi + omega) / 2, (phi - omega) / 2
+    u00 = torch.complex(c * torch.cos(plus), -c * torch.sin(plus))
+    u01 = torch.complex(-s * torch.cos(minus), -s * torch.sin(minus))
+    u10 = torch.complex(s * torch.cos(minus), -s * torch.sin(minus))
+    u11 = torch.complex(c * torch.cos(plus), c * torch.sin(plus))
+    return torch.stack([torch.stack([u00, u01]), torch.stack([u10, u11])])
+
+
+def _target_halves(state: torch.Tensor, n_qubits: int, control: int, target: int) -> tuple[torch.Tensor, ...]:
+    """Views of the control-1 half of a (B, 2^q) state with the target wire at 0 and at 1, each (B, A, M, R)."""
+    low, high = min(control, target), max(control, target)
+    grid = state.view(state.shape[0], 2**low, 2, 2 ** (high - low - 1), 2, 2 ** (n_qubits - high - 1))
+    control_axis, target_axis = (2, 4) if control < target else (4, 2)
+    active = grid.select(control_axis, 1)
+    return active.unbind(target_axis - (target_axis > control_axis))
+
+
+def _ring_views(state: torch.Tensor, n_qubits: int) -> list[tuple[torch.Tensor, ...]]:
+    """:func:`_target_halves` for each CRot of a ring, built once per buffer."""
+    return [_target_halves(state, n_qubits, control, target) for control, target in ring(n_qubits)]
+
+
+def _gate_entries(matrices: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
+    """Per gate g, the entries (u00, u01, u10, u11) of matrices (2, 2, G, B), each viewed (B, 1, 1, 1)."""
+    n_gates, batch = matrices.shape[2:]
+    return [entry.unbind(0) for entry in matrices.reshape(4, n_gates, batch, 1, 1, 1).unbind(1)]
+
+
+def _apply_2x2_(a0: torch.Tensor, a1: torch.Tensor, u00, u01, u10, u11) -> None:
+    """In place (a0, a1) <- (u00 a0 + u01 a1, u10 a0 + u11 a1), entries of shape (B, 1, 1, 1)."""
+    new0 = torch.addcmul(a0 * u00, a1, u01)
+    a1.mul_(u11).addcmul_(a0, u10)
+    a0.copy_(new0)
+
+
+def _hadamard_views(state: torch.Tensor, n_qubits: int) -> list[tuple[torch.Tensor, ...]]:
+    """For each wire, the views of a (B, 2^q) state with that wire at 0 and at 1."""
+    batch = state.shape[0]
+    return [state.view(batch, 2**wire, 2, 2 ** (n_qubits - wire - 1)).unbind(2) for wire in range(n_qubits)]
+
+
+def _hadamards_(views: list[tuple[torch.Tensor, ...]]) -> None:
+    """In place √2·H on every wire: (a, b) <- (a + b, a − b)."""
+    for zero, one in views:
+        zero.add_(one)
+        one.mul_(-2).add_(zero)
+
+
+def _run_circuit(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
+    """Final state (B, 2^q) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire."""
+    batch = matrices.shape[-1]
+    amplitude = 2.0 ** (-n_qubits * n_layers / 2)  # H^{⊗q}|0…0⟩ and the later layers' normalisation
+    state = torch.full((batch, 2**n_qubits), amplitude, dtype=matrices.dtype, device=matrices.device)
+    entries, gates, hadamards = (
+        _gate_entries(matrices),
+        _ring_views(state, n_qubits),
+        _hadamard_views(state, n_qubits),
+    )
+    for layer in range(n_layers):
+        if layer > 0:
+            _hadamards_(hadamards)
+        for wire, (a0, a1) in enumerate(gates):
+            _apply_2x2_(a0, a1, *entries[layer * n_qubits + wire])
+    return state
+
+
+def _gate_products(
+    mu0: torch.Tensor, mu1: torch.Tensor, psi0: torch.Tensor, psi1: torch.Tensor
+) -> list[torch.Tensor]:
+    """Σ μ_i ψ_j over a gate's control-1 half, for ij = 00, 01, 10, 11, each (B,)."""
+    return [(mu * psi).sum(dim=(1, 2, 3)) for mu in (mu0, mu1) for psi in (psi0, psi1)]
+
+
+class _AdjointCircuit(torch.autograd.Function):
+    """Basis-state probabilities (B, 2^q) from the CRot matrices (2, 2, L·q, B), adjoint-method gradients.
+
+    Backward carries ψ (un-applied gate by gate) and μ = conj(λ), where λ = ∂L/∂ψ* is the usual
+    adjoint state: λ <- U^H λ becomes μ <- Uᵀ μ and the gate gradient λ ψ^H becomes conj(μ ψᵀ),
+    all plain products (torch's mixed-conjugate kernels are several times slower).
+    """
+
+    @staticmethod
+    def forward(ctx, matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
+        """Simulate; keep only the matrices and the final state."""
+        state = _run_circuit(matrices, n_qubits, n_layers)
+        ctx.save_for_backward(matrices, state)
+        ctx.sizes = (n_qubits, n_layers)
+        return state.real.square() + state.imag.square()
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_probs: torch.Tensor):
+        """Per gate, last first: ψ <- U^H ψ, record Σ μ_i ψ_j, μ <- Uᵀ μ; Hadamard layers likewise."""
+        matrices, final = ctx.saved_tensors
+        n_qubits, n_layers = ctx.sizes
+        psi = final.clone()
+        mu = (2 * final.conj() * grad_probs).contiguous()  # conj(∂L/∂ψ*), as L depends on |ψ|²
+        adjoints = _gate_entries(matrices.conj().transpose(0, 1).resolve_conj())
+        transposes = _gate_entries(matrices.transpose(0, 1))
+        psi_gates, mu_gates = _ring_views(psi, n_qubits), _ring_views(mu, n_qubits)
+        psi_hadamards, mu_hadamards = _hadamard_views(psi, n_qubits), _hadamard_views(mu, n_qubits)
+        products: list[list[torch.Tensor]] = [[] for _ in range(n_layers * n_qubits)]
+        for layer in reversed(range(n_layers)):
+            for wire in reversed(range(n_qubits)):
+                gate = layer * n_qubits + wire
+                _apply_2x2_(*psi_gates[wire], *adjoints[gate])
+                products[gate] = _gate_products(*mu_gates[wire], *psi_gates[wire])
+                _apply_2x2_(*mu_gates[wire], *transposes[gate])
+            if layer > 0:
+                _hadamards_(psi_hadamards)
+                psi.mul_(2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
+                _hadamards_(mu_hadamards)  # (√2·H)ᵀ = √2·H
+        stacked = torch.stack([entry for gate in products for entry in gate]).view(
+            matrices.shape[2], 2, 2, -1
+        )
+        return stacked.permute(1, 2, 0, 3).conj().resolve_conj(), None, None
+
+
+def expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """⟨Z_i⟩ of shape (B, q) for inputs x (B, q), simulated for the whole batch at once, in x's dtype."""
+    _check_shapes(x, scaling, weights)
+    n_layers, n_qubits, _ = scaling.shape
+    angles = scaling.to(_REAL) * x.to(_REAL)[:, None, :, None] + weights.to(_REAL)  # (B, L, q, 3)
+    angles = angles.permute(3, 1, 2, 0).reshape(3, n_layers * n_qubits, x.shape[0])  # (3, L·q, B)
+    probs = _AdjointCircuit.apply(rot_matrices(*angles), n_qubits, n_layers)
+    return (probs @ _z_signs(n_qubits, probs.device)).to(x.dtype)
+
+
+# ----------------------------------------------------------------------------------------------
+# 3. Qiskit circuit (hardware run, SPEC §7)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class QiskitVQC:
+    """The Qiskit circuit and its parameter vectors; angles are expressions ``s*x + w`` in the circuit.
+
+    Logical wire i is Qiskit qubit i, so ⟨Z_i⟩ is measured by ``z_observables(q)[i]``. The circuit
+    keeps x, scaling and weights as separate parameters (q + 2·L·q·3 of them), so the bound values
+    are the model's own numbers and the angle arithmetic is visible in the circuit.
+    """
+
+    circuit: QuantumCircuit
+    inputs: ParameterVector  # "x", length q
+    scaling: ParameterVector  # "scaling", length L·q·3, C order of (L, q, 3)
+    weights: ParameterVector  # "weights", same layout
+
+    def parameter_dict(self, x: np.ndarray, scaling: np.ndarray, weights: np.ndarray) -> dict:
+        """{Parameter: float} for one input x (q,) and arrays scaling, weights (L, q, 3)."""
+        values = {}
+        for vector, array in ((self.inputs, x), (self.scaling, scaling), (self.weights, weights)):
+            flat = np.asarray(array, dtype=float).reshape(-1)
+            if flat.size != len(vector):
+                raise ValueError(f"{vector.name} needs {len(vector)} values, got {flat.size}")
+            values.update(zip(vector, flat.tolist()))
+        return values
+
+    def parameter_values(self, x: np.ndarray, scaling: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Values in ``circuit.parameters`` order, (n_params,) for x (q,) or (B, n_params) for x (B, q)."""
+        x = np.asarray(x, dtype=float)
+        rows = [self.parameter_dict(row, scaling, weights) for row in np.atleast_2d(x)]
+        table = np.array([[row[p] for p in self.circuit.parameters] for row in rows])
+        return table if x.ndim == 2 else table[0]
+
+    def bind(self, x: np.ndarray, scaling: np.ndarray, weights: np.ndarray) -> QuantumCircuit:
+        """The circuit with every parameter assigned, for one input x (q,)."""
+        return self.circuit.assign_parameters(self.parameter_dict(x, scaling, weights))
+
+
+def append_crot(
+    circuit: QuantumCircuit,
+    phi: float | ParameterExpression,
+    theta: float | ParameterExpression,
+    omega: float | ParameterExpression,
+    control: int,
+    target: int,
+) -> None:
+    """PennyLane's CRot: controlled RZ(omega) RY(theta) RZ(phi), exact with no extra phase.
+
+    Qiskit's RZ and RY equal PennyLane's (both in SU(2)), so the controlled product is the
+    product of CRZ(phi), CRY(theta), CRZ(omega), applied in that order.
+    """
+    circuit.crz(phi, control, target)
+    circuit.cry(theta, control, target)
+    circuit.crz(omega, control, target)
+
+
+def qiskit_circuit(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS) -> QiskitVQC:
+    """The VQC as a parametrised ``QuantumCircuit`` (no measurements; add them for a sampler)."""
+    from qiskit import QuantumCircuit
+    from qiskit.circuit import ParameterVector
+
+    shape = (n_layers, n_qubits, N_ANGLES)
+    inputs = ParameterVector("x", n_qubits)
+    scaling = ParameterVector("scaling", n_layers * n_qubits * N_ANGLES)
+    weights = ParameterVector("weights", n_layers * n_qubits * N_ANGLES)
+    circuit = QuantumCircuit(n_qubits, name="qspirl_vqc")
+
+    def crot_ring(layer: int) -> None:
+        for control, target in ring(n_qubits):
+            angles = []
+            for k in range(N_ANGLES):
+                flat = int(np.ravel_multi_index((layer, control, k), shape))
+                angles.append(scaling[flat] * inputs[control] + weights[flat])
+            append_crot(circuit, *angles, control, target)
+
+    circuit.h(range(n_qubits))
+    for layer in range(n_layers - 1):
+        crot_ring(layer)
+        circuit.h(range(n_qubits))
+    crot_ring(n_layers - 1)
+    return QiskitVQC(circuit, inputs, scaling, weights)
+
+
+def z_observables(n_qubits: int = N_QUBITS) -> list[SparsePauliOp]:
+    """``SparsePauliOp`` Z on logical wire i = Qiskit qubit i (Qiskit labels are little-endian)."""
+    from qiskit.quantum_info import SparsePauliOp
+
+    return [SparsePauliOp.from_sparse_list([("Z", [i], 1.0)], num_qubits=n_qubits) for i in range(n_qubits)]
+
+
+# ----------------------------------------------------------------------------------------------
+# The layer
+# ----------------------------------------------------------------------------------------------
+
+
+class VQC(nn.Module):
+    """The VQC as a torch layer (q inputs -> q outputs ⟨Z_i⟩ in [-1, 1]) with 2·L·q·3 parameters.
+
+    Initialisation (chosen): ``scaling`` = 1 and ``weights`` uniform in [0, 2π), the default of
+    PennyLane's TorchLayer, drawn from torch's global generator (seed it with torch.manual_seed).
+    """
+
+    def __init__(self, n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, backend: str = "torch") -> None:
+        super().__init__()
+        if backend not in BACKENDS:
+            raise ConfigError(f"unknown VQC backend {backend!r}: choose one of {', '.join(BACKENDS)}")
+        if n_qubits < 2 or n_layers < 1:
+            raise ConfigError(f"VQC needs n_qubits >= 2 and n_layers >= 1, got {n_qubits} and {n_layers}")
+        self.n_qubits, self.n_layers, self.backend = n_qubits, n_layers, backend
+        shape = (n_layers, n_qubits, N_ANGLES)
+        self.scaling = nn.Parameter(torch.ones(shape))
+        self.weights = nn.Parameter(torch.rand(shape) * (2 * math.pi))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """⟨Z_i⟩ of shape (B, q) for x of shape (B, q), by the torch simulator or PennyLane."""
+        if self.backend == "torch":
+            return expval_z(x, self.scaling, self.weights)
+        if self.backend == "pennylane":
+            return pennylane_expval_z(x, self.scaling, self.weights)
+        raise ConfigError(f"unknown VQC backend {self.backend!r}: choose one of {', '.join(BACKENDS)}")
+
+    def extra_repr(self) -> str:
+        """Shown by print(module)."""
+        return f"n_qubits={self.n_qubits}, n_layers={self.n_layers}, backend={self.backend!r}"

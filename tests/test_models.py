@@ -1,0 +1,380 @@
+"""Tests of the Q-networks (SPEC §2): parameter counts, config validation, spiking dynamics,
+the firing-at-initialisation guarantee over the paper's whole grid, determinism and gradients."""
+
+import copy
+import itertools
+import math
+import pickle
+
+import pytest
+import snntorch as snn
+import torch
+
+from qspirl import models
+from qspirl.errors import ConfigError
+from qspirl.state import one_hot_table
+
+#: The paper's grid for the spiking agents (SPEC §3): 3 · 5 · 4 · 3 · 3 = 540 configs.
+GRID = list(
+    itertools.product(
+        [20.0, 100.0, 200.0], [5, 10, 15, 20, 30], [0.01, 0.05, 0.1, 0.2], [0.01, 0.02, 0.04], [0.005, 0.01, 0.02]
+    )
+)
+KEYS = ("f_max", "num_steps", "dt", "tau_mem", "tau_syn")
+
+
+def states(n: int, seed: int = 0) -> torch.Tensor:
+    """n distinct random rows of the one-hot table."""
+    rows = torch.randperm(2560, generator=torch.Generator().manual_seed(seed))[:n]
+    return torch.tensor(one_hot_table()[rows.numpy()])
+
+
+def gen(seed: int) -> torch.Generator:
+    """A fresh CPU generator."""
+    return torch.Generator().manual_seed(seed)
+
+
+@pytest.fixture
+def one_thread():
+    """Run on one thread: the per-step work is small and threads only contend."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameter counts
+# ---------------------------------------------------------------------------------------------
+
+MLP_COUNT = (29 * 30 + 30) + (30 * 30 + 30) + (30 * 5 + 5)  # 900 + 930 + 155
+QUANTUM_COUNT = (29 * 35 + 35) + (35 * 8 + 8) + 2 * 3 * 8 * 3 + (8 * 35 + 35) + (35 * 5 + 5)  # 1050+288+144+315+180
+
+
+def test_hand_counts_are_the_papers():
+    assert MLP_COUNT == 1985
+    assert QUANTUM_COUNT == 1977
+
+
+@pytest.mark.parametrize("activation", ["relu", "tanh", "sigmoid"])
+def test_mlp_count(activation):
+    assert models.count_parameters(models.build_network("mlp", {"activation": activation})) == 1985
+
+
+@pytest.mark.parametrize("backend", ["torch", "pennylane"])
+@pytest.mark.parametrize("activation", ["relu", "tanh", "sigmoid"])
+def test_qmlp_count(activation, backend):
+    net = models.build_network("qmlp", {"activation": activation, "quantum_backend": backend})
+    assert models.count_parameters(net) == 1977
+    assert models.count_parameters(net.vqc) == 144
+
+
+@pytest.mark.parametrize("config", [GRID[0], GRID[-1], (100.0, 10, 0.2, 0.02, 0.01)])
+def test_snn_count(config):
+    assert models.count_parameters(models.build_network("snn", dict(zip(KEYS, config)))) == 1985
+
+
+@pytest.mark.parametrize("backend", ["torch", "pennylane"])
+@pytest.mark.parametrize("config", [GRID[0], GRID[-1]])
+def test_qsnn_count(config, backend):
+    net = models.build_network("qsnn", {**dict(zip(KEYS, config)), "quantum_backend": backend})
+    assert models.count_parameters(net) == 1977
+    assert models.count_parameters(net.vqc) == 144
+
+
+def test_parameter_counts_table_and_rng_untouched():
+    state = torch.random.get_rng_state()
+    assert models.parameter_counts() == {"qtable": 12800, "mlp": 1985, "snn": 1985, "qmlp": 1977, "qsnn": 1977}
+    assert torch.equal(torch.random.get_rng_state(), state)
+
+
+def test_count_parameters_skips_frozen():
+    net = models.build_network("mlp", {})
+    net.layers[0].weight.requires_grad_(False)
+    assert models.count_parameters(net) == 1985 - 29 * 30
+
+
+# ---------------------------------------------------------------------------------------------
+# Hyperparameters and the factory
+# ---------------------------------------------------------------------------------------------
+
+
+def test_defaults():
+    assert models.build_params("mlp") == models.DenseParams(activation="relu", hidden=30)
+    snn_params = models.build_params("snn", {})
+    assert (snn_params.f_max, snn_params.num_steps, snn_params.dt) == (100.0, 10, 0.2)
+    assert (snn_params.tau_mem, snn_params.tau_syn, snn_params.hidden) == (0.02, 0.01, 30)
+    qsnn = models.build_params("qsnn")
+    assert (qsnn.hidden, qsnn.quantum_backend, qsnn.n_qubits, qsnn.n_layers) == (35, "torch", 8, 3)
+    assert models.build_params("qmlp").hidden == 35
+    assert models.build_params("qtable") == models.TableParams()
+    assert models.AGENTS == ("qtable", "mlp", "snn", "qmlp", "qsnn")
+    assert models.NETWORK_AGENTS == ("mlp", "snn", "qmlp", "qsnn")
+
+
+def test_params_round_trip_and_coercion():
+    params = models.build_params("qsnn", {"f_max": 20, "dt": 0.05, "num_steps": 5, "hidden": 12})
+    assert params.f_max == 20.0 and isinstance(params.f_max, float)
+    assert models.build_params("qsnn", params.to_dict()) == params
+    keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "quantum_backend", "n_qubits", "n_layers"}
+    assert set(params.to_dict()) == keys
+    with pytest.raises(AttributeError):
+        params.f_max = 1.0  # frozen
+
+
+def test_decay_factors_by_hand():
+    params = models.build_params("snn", {"dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01})
+    assert params.beta == pytest.approx(math.exp(-10.0))
+    assert params.alpha == pytest.approx(math.exp(-20.0))
+    params = models.build_params("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02})
+    assert (params.alpha, params.beta) == pytest.approx((math.exp(-0.5), math.exp(-0.25)))
+    assert models.build_params("snn", {"f_max": 20.0, "dt": 0.05}).spike_probability == pytest.approx(
+        1 - math.exp(-1.0)
+    )
+    net = models.build_network("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02})
+    for neuron in net.stack.neurons:
+        assert isinstance(neuron, snn.Synaptic)
+        assert neuron.alpha.item() == pytest.approx(math.exp(-0.5))
+        assert neuron.beta.item() == pytest.approx(math.exp(-0.25))
+        assert neuron.threshold.item() == 1.0
+
+
+def test_unknown_agent():
+    with pytest.raises(ConfigError, match="agent 'qsnm' is unknown; choose one of qtable, mlp, snn, qmlp, qsnn"):
+        models.build_network("qsnm", {})
+    with pytest.raises(ConfigError, match="is unknown"):
+        models.build_params("SNN", {})
+
+
+def test_qtable_has_no_network():
+    with pytest.raises(ConfigError, match="not a network; build_network takes one of mlp, snn, qmlp, qsnn"):
+        models.build_network("qtable", {})
+    with pytest.raises(ConfigError, match=r"'lr' is unknown for qtable; allowed: \(none\)"):
+        models.build_params("qtable", {"lr": 0.1})
+
+
+@pytest.mark.parametrize(
+    "agent, key",
+    [("snn", "fmax"), ("mlp", "f_max"), ("snn", "activation"), ("snn", "quantum_backend"), ("qmlp", "tau_mem")],
+)
+def test_unknown_hyperparameter(agent, key):
+    with pytest.raises(ConfigError, match=f"hyperparameter '{key}' is unknown for {agent}; allowed: "):
+        models.build_network(agent, {key: 1})
+
+
+def test_unknown_hyperparameter_lists_the_allowed_keys():
+    with pytest.raises(ConfigError) as info:
+        models.build_params("snn", {"fmax": 100})
+    assert str(info.value).endswith("allowed: f_max, num_steps, dt, tau_mem, tau_syn, hidden")
+
+
+@pytest.mark.parametrize(
+    "agent, key, value, message",
+    [
+        ("mlp", "activation", "gelu", "choose one of relu, tanh, sigmoid"),
+        ("qmlp", "activation", "ReLU", "choose one of relu, tanh, sigmoid"),
+        ("qmlp", "quantum_backend", "qiskit", "choose one of torch, pennylane"),
+        ("qsnn", "quantum_backend", None, "choose one of torch, pennylane"),
+        ("snn", "f_max", -20.0, "finite number > 0"),
+        ("snn", "f_max", "100", "finite number > 0"),
+        ("snn", "dt", 0.0, "finite number > 0"),
+        ("qsnn", "tau_mem", math.inf, "finite number > 0"),
+        ("qsnn", "tau_syn", True, "finite number > 0"),
+        ("snn", "num_steps", 0, "integer >= 1"),
+        ("snn", "num_steps", 10.0, "integer >= 1"),
+        ("mlp", "hidden", 0, "integer >= 1"),
+        ("qsnn", "n_qubits", 1, "integer >= 2"),
+    ],
+)
+def test_invalid_values(agent, key, value, message):
+    with pytest.raises(ConfigError, match=f"hyperparameter {key}=.* is invalid for {agent}: .*{message}"):
+        models.build_network(agent, {key: value})
+
+
+# ---------------------------------------------------------------------------------------------
+# The interface
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+def test_interface(agent):
+    net = models.build_network(agent, {})
+    assert isinstance(net, models.QNetwork)
+    assert net.agent == agent
+    assert isinstance(net.hparams, models.PARAMS[agent])
+    assert net.is_spiking == (agent in ("snn", "qsnn"))
+    q = net(states(9), gen(0))
+    assert q.shape == (9, 5) and q.dtype == torch.float32 and torch.isfinite(q).all()
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_spiking_needs_a_generator(agent):
+    net = models.build_network(agent, {})
+    with pytest.raises(ValueError, match="explicit torch.Generator"):
+        net(states(2))
+    with pytest.raises(ValueError, match="explicit torch.Generator"):
+        net.spike_rates(states(2), None)
+
+
+@pytest.mark.parametrize("agent", ["mlp", "qmlp"])
+def test_dense_ignore_the_generator(agent):
+    net = models.build_network(agent, {})
+    x = states(5)
+    assert torch.equal(net(x), net(x, gen(3)))
+
+
+@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+def test_bad_states_are_refused(agent):
+    net = models.build_network(agent, {})
+    for bad in (torch.ones(3, 28), torch.ones(29), torch.ones(3, 29, dtype=torch.int64)):
+        with pytest.raises(ValueError, match=r"shape \(batch, 29\)"):
+            net(bad, gen(0))
+
+
+@pytest.mark.parametrize("agent, widths", [("snn", (30, 30)), ("qsnn", (35, 8))])
+def test_spike_rates(agent, widths):
+    net = models.build_network(agent, {"num_steps": 7, "dt": 0.05})
+    x = states(11)
+    rates = net.spike_rates(x, gen(4))
+    assert [r.shape for r in rates] == [(11, w) for w in widths]
+    for r in rates:
+        assert torch.all((r >= 0) & (r <= 1))
+        assert torch.allclose(r * 7, (r * 7).round(), atol=1e-5)  # counts over 7 steps
+    assert torch.equal(net(x, gen(4)), net.readout(rates[-1]))
+
+
+def test_run_synaptic_equals_snntorch_synaptic_forward():
+    torch.manual_seed(0)
+    for alpha, beta, steps in [(0.0, 0.0, 3), (0.3, 0.6, 12), (math.exp(-0.5), math.exp(-0.25), 30)]:
+        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
+        current = (torch.randn(steps, 7, 5) * 0.8 + 0.6).requires_grad_()
+        weights = torch.randn(steps, 7, 5)
+        syn, mem, reference = torch.zeros(7, 5), torch.zeros(7, 5), []
+        for step in current:
+            spike, syn, mem = neuron(step, syn, mem)
+            reference.append(spike)
+        reference = torch.stack(reference)
+        (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
+        ours = models.run_synaptic(neuron, current)
+        (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
+        assert torch.equal(ours, reference)
+        assert 0 < ours.mean() < 1
+        assert torch.allclose(grad_ours, grad_reference, atol=1e-6)
+        assert grad_ours.abs().max() > 0
+
+
+def test_synaptic_gain_by_hand():
+    assert models.synaptic_gain(0.0, 0.0, 5) == 1.0
+    assert models.synaptic_gain(0.5, 0.0, 2) == pytest.approx((1 + 1.5) / 2)  # syn 1, 1.5; mem = syn
+    assert models.synaptic_gain(0.0, 0.5, 3) == pytest.approx((1 + 1.5 + 1.75) / 3)  # mem 1, 1.5, 1.75
+    assert models.synaptic_gain(0.5, 0.5, 2000) == pytest.approx(1 / (0.5 * 0.5), rel=1e-2)  # steady state
+
+
+def test_init_centres_every_neuron_at_the_threshold():
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(29, 35)
+    rates = models.one_hot_input_rates(0.5)
+    assert rates[:8].tolist() == pytest.approx([0.5 / 8] * 8) and rates[8:13].tolist() == pytest.approx([0.1] * 5)
+    models.init_spiking_linear(linear, rates, gain=4.0)
+    w, b = linear.weight.detach(), linear.bias.detach()
+    assert torch.allclose(w.mean(dim=1), torch.zeros(35), atol=1e-6)
+    assert torch.allclose(w @ rates + b, torch.full((35,), 0.25))  # mean current θ / G
+    spread = (w.square() * rates * (1 - rates)).sum(dim=1).sqrt()
+    assert torch.allclose(spread, torch.full((35,), 0.25))
+
+
+def test_default_init_would_be_silent():
+    """The motivation (SPEC §2): with PyTorch's default init the second spiking layer never fires."""
+    torch.manual_seed(0)
+    net = models.build_network("qsnn", {})
+    for linear in net.stack.linears:
+        linear.reset_parameters()
+    with torch.no_grad():
+        assert net.spike_rates(states(64), gen(0))[-1].max() == 0
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_every_spiking_layer_fires_for_every_grid_config(agent, one_thread):
+    """All 540 configs: every layer and neuron fires at a moderate, state-dependent rate at init."""
+    torch.manual_seed(123)
+    x = states(64, seed=1)
+    twice = torch.cat([x, x])  # two Poisson realisations of the same 64 states in one pass
+    for config in GRID:
+        net = models.build_network(agent, dict(zip(KEYS, config)))
+        with torch.no_grad():
+            rates = net.spike_rates(twice, gen(5))
+            q = net.readout(rates[-1][:64])
+        for layer, r in enumerate(rates):
+            where = f"{agent} {dict(zip(KEYS, config))} layer {layer}"
+            assert 0.05 < r.mean() < 0.95, where
+            per_neuron = r.mean(dim=0)
+            assert torch.all((per_neuron > 0) & (per_neuron < 1)), where  # no dead or saturated neuron
+            a, b = r[:64] - r[:64].mean(0), r[64:] - r[64:].mean(0)
+            correlation = (a * b).mean(0) / (a.std(0, correction=0) * b.std(0, correction=0) + 1e-12)
+            assert correlation.mean() > 0.1, where  # the rates follow the state, not only the noise
+        assert q.std(dim=0).max() > 1e-3, f"{agent} {config}: Q-values do not depend on the state"
+
+
+# ---------------------------------------------------------------------------------------------
+# Determinism, gradients, copying
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+def test_same_seed_same_init(agent):
+    torch.manual_seed(42)
+    a = models.build_network(agent, {})
+    torch.manual_seed(42)
+    b = models.build_network(agent, {})
+    torch.manual_seed(43)
+    c = models.build_network(agent, {})
+    pa, pb, pc = (dict(n.named_parameters()) for n in (a, b, c))
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    assert not all(torch.equal(pa[k], pc[k]) for k in pa)
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_same_generator_seed_same_output(agent):
+    net = models.build_network(agent, {"f_max": 20.0, "dt": 0.05})  # p = 0.63: noisy input
+    x = states(16)
+    state = torch.random.get_rng_state()
+    assert torch.equal(net(x, gen(9)), net(x, gen(9)))
+    assert not torch.equal(net(x, gen(9)), net(x, gen(10)))
+    assert torch.equal(torch.random.get_rng_state(), state)  # forward draws only from the generator
+
+
+@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+def test_gradients_reach_every_parameter(agent):
+    torch.manual_seed(0)
+    net = models.build_network(agent, {"num_steps": 5} if agent in ("snn", "qsnn") else {})
+    q = net(states(64), gen(0))
+    (q * torch.randn(64, 5)).sum().backward()
+    for name, parameter in net.named_parameters():
+        assert parameter.grad is not None and parameter.grad.abs().sum() > 0, name
+
+
+@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+def test_copy_pickle_and_state_dict(agent):
+    torch.manual_seed(1)
+    net = models.build_network(agent, {})
+    x = states(8)
+    net(x, gen(0)).sum().backward()  # a forward with a graph first, as in training
+    target = copy.deepcopy(net)
+    restored = pickle.loads(pickle.dumps(net))
+    fresh = models.build_network(agent, net.hparams.to_dict())
+    fresh.load_state_dict(net.state_dict())
+    with torch.no_grad():
+        expected = net(x, gen(0))
+        for other in (target, restored, fresh):
+            assert torch.equal(other(x, gen(0)), expected)
+
+
+@pytest.mark.parametrize("agent", ["qmlp", "qsnn"])
+def test_pennylane_backend_gives_the_same_q_values(agent):
+    torch.manual_seed(2)
+    fast = models.build_network(agent, {})
+    reference = models.build_network(agent, {"quantum_backend": "pennylane"})
+    reference.load_state_dict(fast.state_dict())
+    x = states(3)
+    with torch.no_grad():
+        assert torch.allclose(reference(x, gen(0)), fast(x, gen(0)), atol=1e-5)
