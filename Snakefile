@@ -1,0 +1,57 @@
+# Q-SpiRL: regenerate every result of the paper (see README and ../shared/GUIDE.md for the DAG).
+#   snakemake --cores 2                                  the default config (paper's hyperparameters)
+#   snakemake --cores 2 --configfile config/smoke.yaml   every rule on tiny budgets
+#   snakemake --profile profiles/slurm --configfile config/search.yaml   the full grid search
+# The config is validated before any job runs: the JSON schema, then the cross-field checks.
+
+from snakemake.utils import min_version, validate
+
+from qspirl.config import validate_config
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "config/schema/config.schema.yaml")
+validate_config(config)
+
+
+include: "workflow/rules/common.smk"
+
+
+report: "workflow/report/workflow.rst"
+
+
+rule all:
+    default_target: True
+    input:
+        final_outputs,
+        hardware_outputs,
+
+
+# Light jobs run where Snakemake runs, also on a cluster.
+localrules:
+    all,
+    select,
+    qtable,
+    aggregate,
+    render_main_table,
+    render_hyperparams,
+    render_trajectories,
+    render_training_curves,
+
+
+include: "workflow/rules/train.smk"
+include: "workflow/rules/qtable.smk"
+include: "workflow/rules/validate.smk"
+include: "workflow/rules/select.smk"
+include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/render.smk"
+
+
+if HARDWARE_RULES.exists():
+
+    include: "workflow/rules/hardware.smk"

@@ -1,0 +1,71 @@
+# The default configuration: the paper's experiment with its selected hyperparameters as the only
+# candidates (paper Table hyperparams), so that no grid search is needed. Every key is described in
+# config/schema/config.schema.yaml; config/search.yaml is the full grid, config/smoke.yaml a tiny run.
+
+# Grid sizes g of the g×g environments (obstacle counts 20: 6+1, 30: 9+1, 40: 12+3 come with the size).
+envs: [20, 30, 40]
+agents: [qtable, mlp, snn, qmlp, qsnn]
+
+# Environment constants for every size (qspirl.env.EnvConfig fields); empty: the SPEC's values.
+env: {}
+# Constants for one size only, e.g. a size without default obstacle counts:
+#   env_by_size: {25: {n_static: 8, n_dynamic: 2}}
+env_by_size: {}
+
+# Training hyperparameters (qspirl.train.TrainConfig fields); unset ones keep the SPEC's values.
+train:
+  episodes: 800
+
+seeds:
+  # Run seeds r: training episode k of run r uses environment seed 100000·r + k.
+  train: [1]
+  validation: {first: 1000, count: 100}
+  test: {first: 2000, count: 100}
+
+selection:
+  # Keep candidates with validation SR ≥ threshold, then the smallest path length (SPEC §4).
+  threshold: 0.95
+
+qtable:
+  # Seed of the single Poisson realisation a spiking network's Q-table is built from (chosen).
+  encoding_seed: 0
+
+# Candidates per agent. A list value is a set of values to search (see config/search.yaml);
+# `envs` restricts an entry to some sizes. These are the paper's selected values.
+candidates:
+  qtable:
+    - {}
+  mlp:
+    - {activation: relu}
+  qmlp:
+    - {activation: relu}
+  snn:
+    - {envs: [20], f_max: 100, num_steps: 10, dt: 0.2, tau_mem: 0.02, tau_syn: 0.01}
+    - {envs: [30], f_max: 100, num_steps: 5, dt: 0.05, tau_mem: 0.01, tau_syn: 0.005}
+    - {envs: [40], f_max: 100, num_steps: 20, dt: 0.2, tau_mem: 0.04, tau_syn: 0.02}
+  qsnn:
+    - {envs: [20], f_max: 100, num_steps: 10, dt: 0.1, tau_mem: 0.04, tau_syn: 0.01}
+    - {envs: [30], f_max: 100, num_steps: 20, dt: 0.05, tau_mem: 0.02, tau_syn: 0.005}
+    - {envs: [40], f_max: 200, num_steps: 5, dt: 0.01, tau_mem: 0.01, tau_syn: 0.005}
+
+figures:
+  # The agent whose test trajectories are drawn in every environment.
+  trajectory_agent: qsnn
+  # Episodes in the rolling success rate of the training curves.
+  rolling_window: 50
+
+# Cluster budget of one training job per agent (mem_mb in MB, runtime in minutes).
+resources:
+  train:
+    qtable: {mem_mb: 1000, runtime: 15}
+    mlp: {mem_mb: 2000, runtime: 60}
+    snn: {mem_mb: 2000, runtime: 120}
+    qmlp: {mem_mb: 3000, runtime: 240}
+    qsnn: {mem_mb: 3000, runtime: 480}
+
+# The hardware episode (workflow/rules/hardware.smk): the selected 20×20 QSNN on one test seed.
+# backend: fake_fez is the local fake ibm_fez with its noise model; `none` skips the hardware rules.
+hardware:
+  backend: fake_fez
+  shots: 1024
+  seed: 2000

@@ -1,0 +1,333 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: qspirl pipeline configuration
+description: >
+  Validated by the Snakefile at start-up (snakemake.utils.validate) and by
+  qspirl.config.load_config outside Snakemake. Cross-field rules (seed sets disjoint, every size
+  buildable, hyperparameters known to the library) live in qspirl.config.validate_config.
+type: object
+propertyNames:
+  enum: [envs, agents, env, env_by_size, train, seeds, selection, qtable, candidates, figures, resources, hardware]
+required: [envs, agents, train, seeds, candidates, resources]
+
+$defs:
+  agent:
+    enum: [qtable, mlp, snn, qmlp, qsnn]
+  size:
+    type: integer
+    minimum: 4
+  count:
+    type: integer
+    minimum: 1
+  seed_set:
+    description: "seeds first, first + 1, ..., first + count - 1"
+    type: object
+    propertyNames:
+      enum: [first, count]
+    required: [first, count]
+    properties:
+      first:
+        type: integer
+        minimum: 0
+      count:
+        $ref: "#/$defs/count"
+  env_overrides:
+    description: constants of qspirl.env.EnvConfig (the size comes from envs)
+    type: object
+    propertyNames:
+      enum:
+        - n_static
+        - n_dynamic
+        - start
+        - goal
+        - max_steps
+        - sensor_radius
+        - diagonal_prob
+        - beta1
+        - beta2
+        - beta3
+        - step_penalty
+        - goal_reward
+        - collision_reward
+        - timeout_penalty
+        - dynamic_period
+    properties:
+      n_static:
+        type: integer
+        minimum: 0
+      n_dynamic:
+        type: integer
+        minimum: 0
+      start:
+        $ref: "#/$defs/cell"
+      goal:
+        $ref: "#/$defs/cell"
+      max_steps:
+        $ref: "#/$defs/count"
+      sensor_radius:
+        type: number
+        minimum: 0
+      diagonal_prob:
+        type: number
+        minimum: 0
+        maximum: 1
+      dynamic_period:
+        $ref: "#/$defs/count"
+    additionalProperties:
+      type: number
+  cell:
+    type: array
+    items:
+      type: integer
+      minimum: 0
+    minItems: 2
+    maxItems: 2
+  hparam_value:
+    description: one value, or the list of values to search
+    oneOf:
+      - type: [number, string, boolean]
+      - type: array
+        minItems: 1
+        items:
+          type: [number, string, boolean]
+  candidate:
+    description: >
+      hyperparameters of qspirl.models (f_max, num_steps, dt, tau_mem, tau_syn, activation, ...);
+      a list value searches every value; 'envs' restricts the entry to some sizes
+    type: object
+    properties:
+      envs:
+        type: array
+        minItems: 1
+        items:
+          $ref: "#/$defs/size"
+    additionalProperties:
+      $ref: "#/$defs/hparam_value"
+  candidate_list:
+    type: array
+    minItems: 1
+    items:
+      $ref: "#/$defs/candidate"
+  budget:
+    type: object
+    propertyNames:
+      enum: [mem_mb, runtime]
+    required: [mem_mb, runtime]
+    properties:
+      mem_mb:
+        description: memory of one training job, MB
+        type: integer
+        minimum: 1
+      runtime:
+        description: wall time of one training job, minutes
+        type: integer
+        minimum: 1
+
+properties:
+  envs:
+    description: grid sizes g of the g x g environments
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      $ref: "#/$defs/size"
+  agents:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      $ref: "#/$defs/agent"
+  env:
+    description: environment constants for every size
+    $ref: "#/$defs/env_overrides"
+    default: {}
+  env_by_size:
+    description: "environment constants for one size, e.g. {25: {n_static: 8, n_dynamic: 2}}"
+    type: object
+    propertyNames:
+      pattern: "^[0-9]+$"
+    additionalProperties:
+      $ref: "#/$defs/env_overrides"
+    default: {}
+  train:
+    description: fields of qspirl.train.TrainConfig (its defaults are the SPEC's)
+    type: object
+    propertyNames:
+      enum:
+        - episodes
+        - gamma
+        - buffer_size
+        - batch_size
+        - target_sync
+        - lr
+        - grad_clip
+        - learning_starts
+        - tau0
+        - tau_decay
+        - tau_min
+        - epsilon
+        - tabular_lr
+        - seed_stride
+        - bootstrap_on_timeout
+        - checkpoint_every
+    properties:
+      episodes:
+        $ref: "#/$defs/count"
+      buffer_size:
+        $ref: "#/$defs/count"
+      batch_size:
+        $ref: "#/$defs/count"
+      target_sync:
+        $ref: "#/$defs/count"
+      checkpoint_every:
+        $ref: "#/$defs/count"
+      seed_stride:
+        $ref: "#/$defs/count"
+      learning_starts:
+        type: integer
+        minimum: 0
+      gamma:
+        type: number
+        minimum: 0
+        maximum: 1
+      epsilon:
+        type: number
+        minimum: 0
+        maximum: 1
+      bootstrap_on_timeout:
+        type: boolean
+    additionalProperties:
+      type: number
+      minimum: 0
+  seeds:
+    type: object
+    propertyNames:
+      enum: [train, validation, test]
+    required: [train, validation, test]
+    properties:
+      train:
+        description: run seeds r; episode k of run r uses environment seed seed_stride * r + k
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: integer
+          minimum: 0
+      validation:
+        $ref: "#/$defs/seed_set"
+      test:
+        $ref: "#/$defs/seed_set"
+  selection:
+    type: object
+    propertyNames:
+      enum: [threshold]
+    properties:
+      threshold:
+        description: keep candidates with validation success rate >= threshold (SPEC section 4)
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.95
+    default: {}
+  qtable:
+    type: object
+    propertyNames:
+      enum: [encoding_seed]
+    properties:
+      encoding_seed:
+        description: seed of the one Poisson realisation a spiking network's Q-table is built from
+        type: integer
+        minimum: 0
+        default: 0
+    default: {}
+  candidates:
+    description: per agent, the candidate hyperparameters (a grid) to train and select from
+    type: object
+    propertyNames:
+      $ref: "#/$defs/agent"
+    additionalProperties:
+      $ref: "#/$defs/candidate_list"
+  figures:
+    type: object
+    propertyNames:
+      enum: [trajectory_agent, rolling_window]
+    properties:
+      trajectory_agent:
+        $ref: "#/$defs/agent"
+        default: qsnn
+      rolling_window:
+        description: episodes in the rolling success rate of the training curves
+        $ref: "#/$defs/count"
+        default: 50
+    default: {}
+  resources:
+    type: object
+    propertyNames:
+      enum: [train]
+    required: [train]
+    properties:
+      train:
+        description: per agent, mem_mb and runtime (minutes) of one training job
+        type: object
+        propertyNames:
+          $ref: "#/$defs/agent"
+        additionalProperties:
+          $ref: "#/$defs/budget"
+  hardware:
+    description: >
+      the hardware episode (workflow/rules/hardware.smk; fields of qspirl.hardware.HardwareConfig,
+      which checks them further); backend none skips it
+    type: object
+    propertyNames:
+      enum: [backend, shots, seed, max_steps, optimization_level, seed_transpiler, initial_layout, channel,
+             session, resilience_level]
+    properties:
+      backend:
+        description: "fake_fez (local fake ibm_fez with its noise model), aer (noiseless), an IBM backend, or none"
+        type: string
+        pattern: "^[A-Za-z0-9_]+$"
+        default: none
+      shots:
+        $ref: "#/$defs/count"
+        default: 1024
+      seed:
+        description: the test seed of the hardware episode
+        type: integer
+        minimum: 0
+        default: 2000
+      max_steps:
+        description: cap on the episode's steps (null - the environment's max_steps)
+        oneOf:
+          - $ref: "#/$defs/count"
+          - type: "null"
+        default: null
+      optimization_level:
+        description: >
+          preset pass manager level (default 1: with seed_transpiler 1 the VQC's 8 logical qubits land
+          on 8 physical qubits of FakeFez; levels 2 and 3 route through 12, and a simulated step then
+          takes ~20 s instead of ~1 s)
+        enum: [0, 1, 2, 3]
+      seed_transpiler:
+        description: seed of the transpiler's layout and routing search (default 1)
+        type: integer
+        minimum: 0
+      initial_layout:
+        description: physical qubit of each logical qubit, pinning the layout (default null - the transpiler's)
+        oneOf:
+          - type: array
+            uniqueItems: true
+            items:
+              type: integer
+              minimum: 0
+          - type: "null"
+      channel:
+        description: QiskitRuntimeService channel of an IBM backend (default ibm_quantum_platform)
+        enum: [ibm_quantum_platform, ibm_cloud]
+      session:
+        description: run an IBM backend's steps in one Session (default true; false submits plain jobs)
+        type: boolean
+      resilience_level:
+        description: Estimator resilience level on an IBM backend (default 0 - raw estimates, as simulated)
+        type: integer
+        minimum: 0
+        maximum: 2
+    default: {}

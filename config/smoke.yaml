@@ -1,0 +1,62 @@
+# Every rule and every agent on tiny budgets, for CI and for trying the workflow in minutes:
+#   snakemake --cores 2 --configfile config/smoke.yaml
+# Two candidates for MLP and SNN so that selection really chooses. Six episodes pass
+# learning_starts, so the DQN update path runs; nothing reaches SR 0.95 on so little training,
+# so the below-threshold branch of the selection (and its mark in the tables) runs too.
+
+envs: [20]
+agents: [qtable, mlp, snn, qmlp, qsnn]
+env: {}
+env_by_size: {}
+
+train:
+  episodes: 6
+  learning_starts: 20
+  batch_size: 16
+  target_sync: 25
+  checkpoint_every: 2
+
+seeds:
+  train: [1]
+  validation: {first: 1000, count: 5}
+  test: {first: 2000, count: 5}
+
+selection:
+  threshold: 0.95
+
+qtable:
+  encoding_seed: 0
+
+candidates:
+  qtable:
+    - {}
+  mlp:
+    - activation: [relu, tanh]
+  qmlp:
+    - {activation: relu}
+  snn:
+    - f_max: 100
+      num_steps: [5, 10]
+      dt: 0.2
+      tau_mem: 0.02
+      tau_syn: 0.01
+  qsnn:
+    - {f_max: 100, num_steps: 5, dt: 0.1, tau_mem: 0.04, tau_syn: 0.01}
+
+figures:
+  trajectory_agent: qsnn
+  rolling_window: 2
+
+resources:
+  train:
+    qtable: {mem_mb: 500, runtime: 5}
+    mlp: {mem_mb: 1000, runtime: 5}
+    snn: {mem_mb: 1000, runtime: 5}
+    qmlp: {mem_mb: 1000, runtime: 5}
+    qsnn: {mem_mb: 1000, runtime: 5}
+
+hardware:
+  backend: fake_fez
+  shots: 128
+  seed: 2000
+  max_steps: 10

@@ -1,0 +1,402 @@
+"""The pipeline configuration: load, validate and expand it, with or without Snakemake.
+
+A config is a plain mapping (see ``config/config.yaml``). :func:`validate_config` does the checks a
+JSON schema cannot: agents and hyperparameters against the library, every size against
+:class:`~qspirl.env.EnvConfig`, seed sets against each other and against the training seeds
+``seed_stride·r + k`` (k < episodes), and budgets that must not be negative. Candidates are grids:
+a list value in a candidate is the list of values to search, so one entry can stand for 540
+configurations; :func:`candidates` expands them into readable, stable config ids such as
+``fmax100-T10-dt0.2-tm0.02-ts0.01``, ``act-relu`` or ``tabular``.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import re
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import fields
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import yaml
+
+from .env import EnvConfig
+from .errors import ConfigError
+from .models import AGENTS, build_params
+from .train import TrainConfig
+
+#: Top-level sections every config has.
+SECTIONS: tuple[str, ...] = (
+    "envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "qtable",
+    "candidates", "figures", "resources", "hardware",
+)  # fmt: skip
+#: Short names of hyperparameters in config ids, in the order they appear there.
+ID_NAMES: dict[str, str] = {
+    "f_max": "fmax", "num_steps": "T", "dt": "dt", "tau_mem": "tm", "tau_syn": "ts",
+    "activation": "act", "hidden": "h", "quantum_backend": "qb", "n_qubits": "q", "n_layers": "L",
+}  # fmt: skip
+#: Config id of a candidate without hyperparameters (the tabular agent).
+EMPTY_ID: str = "tabular"
+#: The key of a candidate entry that restricts it to some environment sizes.
+ENVS_KEY: str = "envs"
+#: Numeric budgets under ``train`` that must be at least 1 (the rest must be ≥ 0).
+POSITIVE_TRAIN_KEYS: tuple[str, ...] = ("episodes", "buffer_size", "batch_size", "target_sync", "checkpoint_every")
+_ID_CHARS = re.compile(r"^[A-Za-z0-9.+_-]+$")
+
+
+class Run(NamedTuple):
+    """One training job: environment size, agent, config id and training seed."""
+
+    env: int
+    agent: str
+    config: str
+    seed: int
+
+
+# ----------------------------------------------------------------------------------------------
+# Loading
+# ----------------------------------------------------------------------------------------------
+
+
+def merge_configs(base: Mapping[str, Any], *overlays: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge overlays into ``base`` the way Snakemake merges ``--configfile``s: mappings deeply, others replaced."""
+    merged = copy.deepcopy(dict(base))
+    for overlay in overlays:
+        for key, value in overlay.items():
+            if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+                merged[key] = merge_configs(merged[key], value)
+            else:
+                merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def default_schema_path(config_path: str | Path) -> Path:
+    """The schema beside a config file: ``<config dir>/schema/config.schema.yaml``."""
+    return Path(config_path).parent / "schema" / "config.schema.yaml"
+
+
+def load_config(*paths: str | Path, schema: str | Path | None = None) -> dict[str, Any]:
+    """Read and merge YAML config files in order, fill schema defaults, and validate the result."""
+    if not paths:
+        raise ConfigError("load_config needs at least one config file, e.g. config/config.yaml")
+    layers = []
+    for path in paths:
+        path = Path(path)
+        if not path.exists():
+            raise ConfigError(f"config file {path} does not exist")
+        layers.append(yaml.safe_load(path.read_text()) or {})
+    config = merge_configs(*layers)
+    schema_path = Path(schema) if schema is not None else default_schema_path(paths[0])
+    if schema_path.exists():
+        apply_schema(config, schema_path)
+    validate_config(config)
+    return config
+
+
+def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
+    """Validate against the JSON schema (YAML) and fill its defaults in place, as Snakemake's ``validate``."""
+    import jsonschema
+    from jsonschema import Draft202012Validator, validators
+
+    schema = yaml.safe_load(Path(schema_path).read_text())
+    validate_properties = Draft202012Validator.VALIDATORS["properties"]
+
+    def set_defaults(
+        validator: Any, properties: Mapping[str, Any], instance: Any, subschema: Mapping[str, Any]
+    ) -> Iterator[Any]:
+        """Fill each property's default before validating it (jsonschema's FAQ recipe)."""
+        for name, prop in properties.items():
+            if "default" in prop and isinstance(instance, dict):
+                instance.setdefault(name, copy.deepcopy(prop["default"]))
+        yield from validate_properties(validator, properties, instance, subschema)
+
+    validator = validators.extend(Draft202012Validator, {"properties": set_defaults})(schema)
+    try:
+        validator.validate(config)
+    except jsonschema.ValidationError as exc:
+        where = "".join(f"[{part!r}]" for part in exc.absolute_path) or " (top level)"
+        raise ConfigError(f"config{where}: {exc.message}") from exc
+
+
+# ----------------------------------------------------------------------------------------------
+# Validation
+# ----------------------------------------------------------------------------------------------
+
+
+def validate_config(config: Mapping[str, Any]) -> None:
+    """Reject a config no pipeline can run, naming the bad key and the allowed values."""
+    _check_sections(config)
+    agents = _check_agents(config)
+    sizes = _check_envs(config)
+    _check_budgets(config)
+    train_config = train_config_of(config)
+    _check_seed_sets(config, train_config)
+    for size in sizes:
+        for agent in agents:
+            if not candidates(config, size, agent):
+                raise ConfigError(
+                    f"candidates.{agent} has no candidate for env {size}; add an entry without "
+                    f"'{ENVS_KEY}' or one whose '{ENVS_KEY}' lists {size}"
+                )
+    _check_figures(config, agents)
+    _check_selection(config)
+
+
+def _check_sections(config: Mapping[str, Any]) -> None:
+    """Every section present, none unknown."""
+    if not isinstance(config, Mapping):
+        raise ConfigError(f"a config is a mapping of sections {', '.join(SECTIONS)}; got {type(config).__name__}")
+    unknown = sorted(set(config) - set(SECTIONS))
+    if unknown:
+        raise ConfigError(f"config key(s) {unknown} are unknown; allowed: {', '.join(SECTIONS)}")
+    missing = [name for name in SECTIONS if name not in config]
+    if missing:
+        raise ConfigError(f"config lacks section(s) {missing}; see config/config.yaml for each one")
+
+
+def _check_agents(config: Mapping[str, Any]) -> list[str]:
+    """Agents and candidate keys are known agents; every configured agent has resources."""
+    agents = list(config["agents"])
+    if not agents:
+        raise ConfigError(f"agents is empty; list some of {', '.join(AGENTS)}")
+    for index, agent in enumerate(agents):
+        if agent not in AGENTS:
+            raise ConfigError(f"agents[{index}]={agent!r} is unknown; choose one of {', '.join(AGENTS)}")
+    if len(set(agents)) != len(agents):
+        raise ConfigError(f"agents {agents} lists an agent twice; list each once")
+    for section, mapping in (("candidates", config["candidates"]), ("resources.train", config["resources"]["train"])):
+        for agent in mapping:
+            if agent not in AGENTS:
+                raise ConfigError(f"{section}.{agent} names an unknown agent; choose one of {', '.join(AGENTS)}")
+        for agent in agents:
+            if agent not in mapping:
+                raise ConfigError(f"{section} has no entry for agent {agent!r}; add {section}.{agent}")
+    return agents
+
+
+def _check_envs(config: Mapping[str, Any]) -> list[int]:
+    """Every size builds an EnvConfig; per-size overrides name configured sizes."""
+    sizes = [int(size) for size in config["envs"]]
+    if not sizes or len(set(sizes)) != len(sizes):
+        raise ConfigError(f"envs={config['envs']} must list at least one grid size, each once (the paper: 20, 30, 40)")
+    by_size = {int(size): value for size, value in (config["env_by_size"] or {}).items()}
+    for size in by_size:
+        if size not in sizes:
+            raise ConfigError(
+                f"env_by_size.{size} names a size that is not in envs {sizes}; add it or remove the entry"
+            )
+    for size in sizes:
+        env_config_of(config, size)
+    return sizes
+
+
+def _check_budgets(config: Mapping[str, Any]) -> None:
+    """No negative (or zero, where one is needed) episode, buffer, seed, resource or shot count."""
+    for key, value in config["train"].items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        floor = 1 if key in POSITIVE_TRAIN_KEYS else 0
+        if value < floor:
+            raise ConfigError(f"train.{key}={value} is a negative or empty budget; it must be ≥ {floor}")
+    for agent, budget in config["resources"]["train"].items():
+        for key in ("mem_mb", "runtime"):
+            if key not in budget or budget[key] <= 0:
+                raise ConfigError(f"resources.train.{agent}.{key}={budget.get(key)} must be a positive number")
+    hardware = config["hardware"]
+    for key in ("shots", "max_steps"):
+        value = hardware.get(key)
+        if value is not None and value < 1:
+            raise ConfigError(f"hardware.{key}={value} must be ≥ 1")
+    if config["qtable"]["encoding_seed"] < 0:
+        raise ConfigError(f"qtable.encoding_seed={config['qtable']['encoding_seed']} must be ≥ 0")
+
+
+def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> None:
+    """Validation, test and every run's training seeds are pairwise disjoint."""
+    seeds = config["seeds"]
+    named: list[tuple[str, range]] = [("seeds.validation", seed_range(seeds, "validation")),
+                                      ("seeds.test", seed_range(seeds, "test"))]  # fmt: skip
+    run_seeds = list(seeds["train"])
+    if not run_seeds or len(set(run_seeds)) != len(run_seeds):
+        raise ConfigError(f"seeds.train={run_seeds} must list at least one training seed, each once")
+    for seed in run_seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"seeds.train has {seed!r}; training seeds are integers ≥ 0")
+        first = train_config.env_seed(seed, 0)
+        named.append((f"seeds.train run {seed} (environment seeds {first}..{first + train_config.episodes - 1})",
+                      range(first, first + train_config.episodes)))  # fmt: skip
+    for (name_a, a), (name_b, b) in itertools.combinations(named, 2):
+        if a.start < b.stop and b.start < a.stop:
+            both = range(max(a.start, b.start), min(a.stop, b.stop))
+            raise ConfigError(
+                f"{name_a} and {name_b} overlap in {len(both)} seed(s) ({both.start}..{both.stop - 1}); "
+                "choose disjoint seed sets (training episode k of run r uses seed "
+                f"{train_config.seed_stride}·r + k)"
+            )
+    for seed in run_seeds:  # the library also keeps the paper's validation and test seeds free
+        try:
+            train_config.check_seeds(seed)
+        except ConfigError as exc:
+            raise ConfigError(f"seeds.train: {exc}") from exc
+    hardware = config["hardware"]
+    if hardware["backend"] != "none" and hardware["seed"] not in named[1][1]:
+        raise ConfigError(f"hardware.seed={hardware['seed']} is not a test seed; choose one of {_span(named[1][1])}")
+
+
+def _check_figures(config: Mapping[str, Any], agents: Sequence[str]) -> None:
+    """The trajectory figure shows a configured agent."""
+    agent = config["figures"]["trajectory_agent"]
+    if agent not in agents:
+        raise ConfigError(
+            f"figures.trajectory_agent={agent!r} is not a configured agent; choose one of {', '.join(agents)}"
+        )
+    if config["figures"]["rolling_window"] < 1:
+        raise ConfigError(f"figures.rolling_window={config['figures']['rolling_window']} must be ≥ 1")
+
+
+def _check_selection(config: Mapping[str, Any]) -> None:
+    """The success-rate threshold is a rate."""
+    threshold = config["selection"]["threshold"]
+    if not 0.0 <= threshold <= 1.0:
+        raise ConfigError(f"selection.threshold={threshold} must lie in [0, 1] (the paper: 0.95)")
+
+
+def _span(seeds: range) -> str:
+    """'first..last' of a seed range."""
+    return f"{seeds.start}..{seeds.stop - 1}"
+
+
+# ----------------------------------------------------------------------------------------------
+# Derived values
+# ----------------------------------------------------------------------------------------------
+
+
+def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
+    """The environment of side ``size``: the SPEC's defaults, then ``env``, then ``env_by_size.<size>``."""
+    by_size = {int(key): value for key, value in (config.get("env_by_size") or {}).items()}
+    overrides = {**(config.get("env") or {}), **(by_size.get(int(size)) or {})}
+    if "size" in overrides:
+        raise ConfigError("env.size is set by envs, not by env or env_by_size; remove the 'size' key")
+    try:
+        return EnvConfig.from_dict({"size": int(size), **overrides})
+    except ConfigError as exc:
+        raise ConfigError(
+            f"envs: size {size} is not usable ({exc}); for a size without default obstacle counts add "
+            f"env_by_size: {{{size}: {{n_static: N, n_dynamic: M}}}}"
+        ) from exc
+
+
+def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
+    """The training hyperparameters: the SPEC's defaults overridden by the ``train`` section."""
+    values = dict(config.get("train") or {})
+    known = [field.name for field in fields(TrainConfig)]
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f"train key(s) {unknown} are unknown; allowed: {', '.join(known)}")
+    try:
+        return TrainConfig.from_dict(values)
+    except TypeError as exc:
+        raise ConfigError(f"train section is invalid ({exc}); allowed keys: {', '.join(known)}") from exc
+
+
+def seed_range(seeds: Mapping[str, Any], name: str) -> range:
+    """The seeds of set ``name`` ('validation' or 'test'): ``first`` … ``first + count − 1``."""
+    spec = seeds[name]
+    first, count = spec["first"], spec["count"]
+    if first < 0 or count < 1:
+        raise ConfigError(f"seeds.{name}: first={first} must be ≥ 0 and count={count} ≥ 1")
+    return range(first, first + count)
+
+
+def seed_list(config: Mapping[str, Any], name: str) -> list[int]:
+    """The seeds of set ``name`` ('validation' or 'test') of a config, in order."""
+    return list(seed_range(config["seeds"], name))
+
+
+def config_id(hparams: Mapping[str, Any]) -> str:
+    """Readable, stable id of one candidate: known names first in a fixed order, then the rest sorted."""
+    if not hparams:
+        return EMPTY_ID
+    order = list(ID_NAMES) + sorted(set(hparams) - set(ID_NAMES))
+    parts = [_id_part(ID_NAMES.get(name, name.replace("_", "")), hparams[name]) for name in order if name in hparams]
+    text = "-".join(parts)
+    if not _ID_CHARS.match(text):
+        raise ConfigError(f"candidate {dict(hparams)} gives config id {text!r}, which is not a safe path name")
+    return text
+
+
+def _id_part(short: str, value: Any) -> str:
+    """'fmax100', 'dt0.2' for numbers; 'act-relu' for words."""
+    if isinstance(value, bool):
+        return f"{short}-{str(value).lower()}"
+    if isinstance(value, int | float):
+        return f"{short}{value:g}"
+    return f"{short}-{value}"
+
+
+def expand_entry(entry: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """All hyperparameter combinations of one candidate entry (a list value is a set to search)."""
+    grid = {key: value for key, value in entry.items() if key != ENVS_KEY}
+    names = list(grid)
+    axes = [value if isinstance(value, list) else [value] for value in grid.values()]
+    for name, axis in zip(names, axes, strict=True):
+        if not axis:
+            raise ConfigError(f"candidate value list for {name!r} is empty; give at least one value")
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*axes)]
+
+
+def candidates(config: Mapping[str, Any], size: int, agent: str) -> dict[str, dict[str, Any]]:
+    """Config id → hyperparameters of every candidate of ``agent`` at env ``size``, sorted by id."""
+    found: dict[str, dict[str, Any]] = {}
+    for index, entry in enumerate(config["candidates"].get(agent) or []):
+        if ENVS_KEY in entry and int(size) not in [int(s) for s in entry[ENVS_KEY]]:
+            continue
+        for hparams in expand_entry(entry):
+            try:
+                build_params(agent, hparams)
+            except ConfigError as exc:
+                raise ConfigError(f"candidates.{agent}[{index}]: {exc}") from exc
+            cid = config_id(hparams)
+            if cid in found:
+                raise ConfigError(
+                    f"candidates.{agent} lists config {cid} twice for env {size}; list each candidate once"
+                )
+            found[cid] = hparams
+    return dict(sorted(found.items()))
+
+
+def runs(config: Mapping[str, Any]) -> list[Run]:
+    """Every training job the config asks for, in a stable order."""
+    return [
+        Run(int(size), agent, cid, int(seed))
+        for size in config["envs"]
+        for agent in config["agents"]
+        for cid in candidates(config, size, agent)
+        for seed in config["seeds"]["train"]
+    ]
+
+
+def search_space(config: Mapping[str, Any], agents: Iterable[str]) -> dict[str, list[Any]]:
+    """Hyperparameter name → values searched for any configured one of ``agents``, in any env."""
+    values: dict[str, list[Any]] = {}
+    for agent in agents:
+        if agent not in config["agents"]:
+            continue
+        for entry in config["candidates"].get(agent) or []:
+            sizes = [int(s) for s in entry.get(ENVS_KEY, config["envs"])]
+            if not set(sizes) & {int(s) for s in config["envs"]}:
+                continue
+            for hparams in expand_entry(entry):
+                for name, value in hparams.items():
+                    seen = values.setdefault(name, [])
+                    if value not in seen:
+                        seen.append(value)
+    return {name: _ordered(found) for name, found in values.items()}
+
+
+def _ordered(values: list[Any]) -> list[Any]:
+    """Numbers sorted; words in the order the config first lists them (relu, tanh, sigmoid)."""
+    if all(isinstance(value, int | float) and not isinstance(value, bool) for value in values):
+        return sorted(values)
+    return values

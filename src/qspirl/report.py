@@ -1,0 +1,232 @@
+"""The paper's tables (SPEC §8): the main results as a data frame and as LaTeX, and the hyperparameters.
+
+LaTeX output is a fragment (a ``tabular`` and, where needed, its note) for ``\\input`` inside a
+``table`` float; it needs the booktabs and multirow packages. Layouts follow the paper: the main
+table has one block of rows per environment with SR, SPL, PL and TR as mean ± SE and the best value
+of each environment in bold (higher SR and SPL, lower PL and TR; ties all bold, compared as printed);
+the hyperparameter table has the search values and the selected values per environment for the
+classical and the quantum variant of each family. An agent whose selection missed the validation
+threshold carries a dagger and the note says why.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import pandas as pd
+
+from . import metrics
+from .models import AGENTS
+
+#: Columns of ``results/tables/main_results.parquet``, in order.
+MAIN_COLUMNS: tuple[str, ...] = (
+    "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
+    "n_episodes", "n_success", "config", "seed", "below_threshold",
+)  # fmt: skip
+#: How the paper names each agent.
+AGENT_LABELS: dict[str, str] = {"qtable": "Q-Table", "mlp": "MLP", "snn": "SNN", "qmlp": "QMLP", "qsnn": "QSNN"}
+#: Metric column → (header, decimals of the mean, decimals of the SE, higher is better).
+METRICS: dict[str, tuple[str, int, int, bool]] = {
+    "sr": (r"\textbf{SR $\uparrow$}", 3, 4, True),
+    "spl": (r"\textbf{SPL $\uparrow$}", 4, 4, True),
+    "pl": (r"\textbf{PL (m) $\downarrow$}", 4, 4, False),
+    "tr": (r"\textbf{TR $\downarrow$}", 4, 4, False),
+}
+#: Hyperparameter families of the hyperparameter table: group label, classical agent, quantum agent.
+FAMILIES: tuple[tuple[str, str, str], ...] = (("SNN", "snn", "qsnn"), ("MLP", "mlp", "qmlp"))
+#: Row order and LaTeX label of known hyperparameters.
+HPARAM_LABELS: dict[str, str] = {
+    "f_max": r"$f_{\max}$ (Hz)",
+    "num_steps": r"$T$",
+    "dt": r"$\Delta t$",
+    "tau_mem": r"$\tau_{\mathrm{mem}}$",
+    "tau_syn": r"$\tau_{\mathrm{syn}}$",
+    "activation": "Activation",
+}
+ACTIVATION_LABELS: dict[str, str] = {"relu": "ReLU", "tanh": "Tanh", "sigmoid": "Sigmoid"}
+DAGGER: str = r"$^\dagger$"
+MISSING: str = "--"
+
+
+# ----------------------------------------------------------------------------------------------
+# The main results as data
+# ----------------------------------------------------------------------------------------------
+
+
+def results_row(env: int, agent: str, episodes: pd.DataFrame, selection: Mapping[str, Any]) -> dict[str, Any]:
+    """One row of the main table: test metrics of an env × agent and how its model was selected."""
+    summary = metrics.summarize(episodes)
+    return {
+        "env": int(env),
+        "agent": agent,
+        **{key: summary[key] for key in MAIN_COLUMNS[2:12]},
+        "config": str(selection["config"]),
+        "seed": int(selection["seed"]),
+        "below_threshold": bool(selection["below_threshold"]),
+    }
+
+
+def results_table(
+    episodes: Mapping[tuple[int, str], pd.DataFrame], selections: Mapping[tuple[int, str], Mapping[str, Any]]
+) -> pd.DataFrame:
+    """The main results: one row per env × agent, envs ascending, agents in the paper's order."""
+    keys = sorted(episodes, key=lambda key: (int(key[0]), AGENTS.index(key[1])))
+    rows = [results_row(env, agent, episodes[(env, agent)], selections[(env, agent)]) for env, agent in keys]
+    return pd.DataFrame(rows, columns=list(MAIN_COLUMNS))
+
+
+# ----------------------------------------------------------------------------------------------
+# Formatting
+# ----------------------------------------------------------------------------------------------
+
+
+def format_number(value: float | None, decimals: int) -> str:
+    """Fixed decimals, or '--' for a value that does not exist (no successful episode, one episode)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return MISSING
+    return f"{value:.{decimals}f}"
+
+
+def format_mean_se(mean: float | None, se: float | None, decimals: int, se_decimals: int) -> str:
+    """'0.960 $\\pm$ 0.0197', as the paper prints a mean and its standard error."""
+    if format_number(mean, decimals) == MISSING:
+        return MISSING
+    return f"{format_number(mean, decimals)} $\\pm$ {format_number(se, se_decimals)}"
+
+
+def env_label(env: int) -> str:
+    """'20$\\times$20'."""
+    return f"{int(env)}$\\times${int(env)}"
+
+
+def _best(values: Sequence[str], higher: bool) -> set[str]:
+    """The best printed values of one column (ties are all best); missing values never are."""
+    numbers = {text: float(text) for text in values if text != MISSING}
+    if not numbers:
+        return set()
+    target = (max if higher else min)(numbers.values())
+    return {text for text, number in numbers.items() if number == target}
+
+
+def _note(threshold: float | None) -> str:
+    """The dagger's explanation."""
+    level = f" (SR $\\geq$ {threshold:g})" if threshold is not None else ""
+    return (
+        f"{DAGGER}\\,No candidate reached the validation threshold{level}; the candidate with the "
+        "highest validation success rate was selected."
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# LaTeX
+# ----------------------------------------------------------------------------------------------
+
+
+def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> str:
+    """The main results table in the paper's layout (booktabs, one multirow block per environment)."""
+    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", *(spec[0] for spec in METRICS.values())])
+    lines = [r"\begin{tabular}{llcccc}", r"\toprule", header + r" \\", r"\midrule"]
+    envs = sorted(table["env"].unique())
+    for index, env in enumerate(envs):
+        block = table[table["env"] == env]
+        cells = {
+            key: [format_mean_se(row[key], row[f"{key}_se"], spec[1], spec[2]) for _, row in block.iterrows()]
+            for key, spec in METRICS.items()
+        }
+        best = {
+            key: _best([format_number(row[key], METRICS[key][1]) for _, row in block.iterrows()], METRICS[key][3])
+            for key in METRICS
+        }
+        lines.append(f"\\multirow{{{len(block)}}}{{*}}{{{env_label(env)}}}")
+        for position, (_, row) in enumerate(block.iterrows()):
+            label = AGENT_LABELS[row["agent"]] + (DAGGER if row["below_threshold"] else "")
+            values = []
+            for key in METRICS:
+                text = cells[key][position]
+                bold = format_number(row[key], METRICS[key][1]) in best[key]
+                values.append(f"\\textbf{{{text}}}" if bold else text)
+            lines.append(f"& {label} & " + " & ".join(values) + r" \\")
+        if index < len(envs) - 1:
+            lines.append(r"\midrule")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    if table["below_threshold"].any():
+        lines += [r"\par\smallskip", f"{{\\footnotesize {_note(threshold)}\\par}}"]
+    return "\n".join(lines) + "\n"
+
+
+def format_hparam(value: Any, search: bool = False) -> str:
+    """A hyperparameter value as the paper prints it: ReLU, 100, 0.20 (selected) or 0.2 (search set)."""
+    if isinstance(value, str):
+        return ACTIVATION_LABELS.get(value, value.replace("_", r"\_"))
+    if isinstance(value, bool):
+        return str(value)
+    if float(value).is_integer():
+        return str(int(value))
+    if not search and round(value, 2) == value:
+        return f"{value:.2f}"
+    return f"{value:g}"
+
+
+def _search_cell(values: Sequence[Any]) -> str:
+    """'$\\{20,100,200\\}$' or '$\\{\\mathrm{ReLU},\\mathrm{Tanh}\\}$'."""
+    parts = [f"\\mathrm{{{format_hparam(v, True)}}}" if isinstance(v, str) else format_hparam(v, True) for v in values]
+    return "$\\{" + ",".join(parts) + "\\}$"
+
+
+def _rows_of(names: Sequence[str]) -> list[str]:
+    """Known hyperparameters in the paper's order, then any others alphabetically."""
+    known = [name for name in HPARAM_LABELS if name in names]
+    return known + sorted(set(names) - set(known))
+
+
+def hyperparams_latex(
+    envs: Sequence[int],
+    search: Mapping[str, Mapping[str, Sequence[Any]]],
+    selections: Mapping[tuple[int, str], Mapping[str, Any]],
+    threshold: float | None = None,
+) -> str:
+    """The hyperparameter table in the paper's layout.
+
+    ``search`` maps a family's group label ('SNN', 'MLP') to its searched values per hyperparameter
+    (classical and quantum together); ``selections`` maps (env, agent) to its selection record
+    (``hparams``, ``below_threshold``). A family without any configured agent is left out.
+    """
+    envs = [int(env) for env in envs]
+    n = len(envs)
+    columns = "llc|" + "c" * n + "|" + "c" * n
+    env_headers = " & ".join(env_label(env) for env in envs)
+    lines = [
+        f"\\begin{{tabular}}{{{columns}}}",
+        r"\toprule",
+        f" & & \\textbf{{Search Values}} & \\multicolumn{{{n}}}{{c|}}{{\\textbf{{Classical}}}} "
+        f"& \\multicolumn{{{n}}}{{c}}{{\\textbf{{Quantum}}}} \\\\",
+        f"\\cmidrule(lr){{4-{3 + n}}} \\cmidrule(lr){{{4 + n}-{3 + 2 * n}}}",
+        f"\\textbf{{Group}} & \\textbf{{Hyperparameter}} & & {env_headers} & {env_headers} \\\\",
+    ]
+    marked = False
+    for group, classical, quantum in FAMILIES:
+        space = search.get(group) or {}
+        names = _rows_of(list(space))
+        if not names:
+            continue
+        lines.append(r"\midrule")
+        for position, name in enumerate(names):
+            lead = f"\\multirow{{{len(names)}}}{{*}}{{\\textbf{{{group}}}}}" if position == 0 else ""
+            cells = []
+            for agent in (classical, quantum):
+                for env in envs:
+                    record = selections.get((env, agent))
+                    if record is None or name not in record["hparams"]:
+                        cells.append(MISSING)
+                        continue
+                    below = bool(record["below_threshold"])
+                    marked |= below
+                    cells.append(format_hparam(record["hparams"][name]) + (DAGGER if below else ""))
+            label = HPARAM_LABELS.get(name, f"\\texttt{{{name.replace('_', chr(92) + '_')}}}")
+            lines.append(f"{lead} & {label} & {_search_cell(space[name])} & " + " & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    if marked:
+        lines += [r"\par\smallskip", f"{{\\footnotesize {_note(threshold)}\\par}}"]
+    return "\n".join(lines) + "\n"

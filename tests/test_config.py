@@ -1,0 +1,287 @@
+"""The pipeline configs: the three shipped files, config ids, grid expansion and every rejection."""
+
+from __future__ import annotations
+
+import copy
+import shutil
+import subprocess
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+import yaml
+
+from qspirl.config import (
+    apply_schema,
+    candidates,
+    config_id,
+    env_config_of,
+    expand_entry,
+    load_config,
+    merge_configs,
+    runs,
+    search_space,
+    seed_list,
+    train_config_of,
+    validate_config,
+)
+from qspirl.env import EnvConfig
+from qspirl.errors import ConfigError
+from qspirl.train import TrainConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "config"
+SCHEMA = CONFIG / "schema" / "config.schema.yaml"
+PAPER_SPIKING = {  # paper Table hyperparams: (env, agent) -> f_max, T, dt, tau_mem, tau_syn
+    (20, "snn"): "fmax100-T10-dt0.2-tm0.02-ts0.01",
+    (30, "snn"): "fmax100-T5-dt0.05-tm0.01-ts0.005",
+    (40, "snn"): "fmax100-T20-dt0.2-tm0.04-ts0.02",
+    (20, "qsnn"): "fmax100-T10-dt0.1-tm0.04-ts0.01",
+    (30, "qsnn"): "fmax100-T20-dt0.05-tm0.02-ts0.005",
+    (40, "qsnn"): "fmax200-T5-dt0.01-tm0.01-ts0.005",
+}
+
+
+@pytest.fixture(scope="module")
+def default() -> dict:
+    return load_config(CONFIG / "config.yaml")
+
+
+def broken(config: dict, **changes) -> dict:
+    """A deep copy of ``config`` with dotted keys set, e.g. broken(c, **{"train.episodes": -1})."""
+    result = copy.deepcopy(config)
+    for dotted, value in changes.items():
+        *parents, last = dotted.split(".")
+        node = result
+        for key in parents:
+            node = node[key]
+        node[last] = value
+    return result
+
+
+# ----------------------------------------------------------------------------------------------
+# The shipped configs
+# ----------------------------------------------------------------------------------------------
+
+
+def test_default_config_is_the_paper_experiment(default):
+    assert default["envs"] == [20, 30, 40]
+    assert default["agents"] == ["qtable", "mlp", "snn", "qmlp", "qsnn"]
+    assert train_config_of(default).episodes == 800
+    assert seed_list(default, "validation") == list(range(1000, 1100))
+    assert seed_list(default, "test") == list(range(2000, 2100))
+    assert default["selection"]["threshold"] == 0.95
+    assert default["hardware"] == {"backend": "fake_fez", "shots": 1024, "seed": 2000, "max_steps": None}
+    for env in (20, 30, 40):
+        assert list(candidates(default, env, "qtable")) == ["tabular"]
+        assert list(candidates(default, env, "mlp")) == ["act-relu"]
+        assert list(candidates(default, env, "qmlp")) == ["act-relu"]
+    for (env, agent), cid in PAPER_SPIKING.items():
+        assert list(candidates(default, env, agent)) == [cid]
+    assert len(runs(default)) == 15
+
+
+def test_search_config_is_the_full_grid():
+    search = load_config(CONFIG / "search.yaml")
+    assert len(runs(search)) == 3 * (540 + 540 + 3 + 3 + 1) == 3261
+    for env in (20, 30, 40):
+        assert len(candidates(search, env, "snn")) == len(candidates(search, env, "qsnn")) == 540
+        assert list(candidates(search, env, "mlp")) == ["act-relu", "act-sigmoid", "act-tanh"]
+    assert search_space(search, ["snn", "qsnn"]) == {
+        "f_max": [20, 100, 200],
+        "num_steps": [5, 10, 15, 20, 30],
+        "dt": [0.01, 0.05, 0.1, 0.2],
+        "tau_mem": [0.01, 0.02, 0.04],
+        "tau_syn": [0.005, 0.01, 0.02],
+    }
+    assert search_space(search, ["mlp", "qmlp"]) == {"activation": ["relu", "tanh", "sigmoid"]}
+
+
+def test_smoke_config_is_small_but_complete():
+    smoke = load_config(CONFIG / "smoke.yaml")
+    assert smoke["envs"] == [20] and sorted(smoke["agents"]) == sorted(["qtable", "mlp", "snn", "qmlp", "qsnn"])
+    assert list(candidates(smoke, 20, "mlp")) == ["act-relu", "act-tanh"]
+    assert len(candidates(smoke, 20, "snn")) == 2
+    train = train_config_of(smoke)
+    assert train.episodes <= 10 and train.learning_starts < 100
+    assert len(seed_list(smoke, "validation")) == len(seed_list(smoke, "test")) == 5
+    assert smoke["hardware"]["backend"] == "fake_fez" and smoke["hardware"]["max_steps"] >= 1
+
+
+@pytest.mark.parametrize("name", ["search.yaml", "smoke.yaml"])
+def test_overlay_on_the_default_equals_the_file_alone(name):
+    """Snakemake merges --configfile over config/config.yaml; each shipped file sets every key itself."""
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    overlay = yaml.safe_load((CONFIG / name).read_text())
+    assert merge_configs(base, overlay) == overlay
+
+
+def test_schema_names_the_library_fields():
+    """The schema's allowed train, env and hardware keys are exactly the library's dataclass fields."""
+    schema = yaml.safe_load(SCHEMA.read_text())
+    train_keys = schema["properties"]["train"]["propertyNames"]["enum"]
+    env_keys = schema["$defs"]["env_overrides"]["propertyNames"]["enum"]
+    assert sorted(train_keys) == sorted(f.name for f in fields(TrainConfig))
+    assert sorted(env_keys) == sorted(f.name for f in fields(EnvConfig) if f.name != "size")
+    from qspirl.hardware import HardwareConfig
+
+    hardware_keys = schema["properties"]["hardware"]["propertyNames"]["enum"]
+    assert sorted(hardware_keys) == sorted(f.name for f in fields(HardwareConfig))
+
+
+# ----------------------------------------------------------------------------------------------
+# Config ids and grids
+# ----------------------------------------------------------------------------------------------
+
+
+def test_config_ids_are_readable_and_independent_of_key_order():
+    spiking = {"f_max": 100, "num_steps": 10, "dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01}
+    assert config_id(spiking) == "fmax100-T10-dt0.2-tm0.02-ts0.01"
+    assert config_id(dict(reversed(list(spiking.items())))) == "fmax100-T10-dt0.2-tm0.02-ts0.01"
+    assert config_id({"f_max": 100.0, "num_steps": 5, "dt": 0.005, "tau_mem": 0.01, "tau_syn": 0.005}) == (
+        "fmax100-T5-dt0.005-tm0.01-ts0.005"
+    )
+    assert config_id({"activation": "relu"}) == "act-relu"
+    assert config_id({"activation": "tanh", "hidden": 40}) == "act-tanh-h40"
+    assert config_id({}) == "tabular"
+
+
+def test_a_list_value_is_a_grid():
+    grid = expand_entry({"envs": [20], "activation": ["relu", "tanh"], "hidden": [10, 20, 30]})
+    assert len(grid) == 6 and {"activation": "tanh", "hidden": 20} in grid
+    assert expand_entry({"activation": "relu"}) == [{"activation": "relu"}]
+    assert expand_entry({}) == [{}]
+
+
+def test_envs_restricts_an_entry(default):
+    config = broken(default, **{"candidates.mlp": [{"envs": [20], "activation": "tanh"}, {"activation": "relu"}]})
+    assert list(candidates(config, 20, "mlp")) == ["act-relu", "act-tanh"]
+    assert list(candidates(config, 30, "mlp")) == ["act-relu"]
+
+
+def test_env_overrides_apply_per_size(default):
+    config = broken(default, **{"env": {"max_steps": 200}, "env_by_size": {30: {"n_static": 4}}})
+    assert env_config_of(config, 20) == EnvConfig.for_size(20, max_steps=200)
+    assert env_config_of(config, 30) == EnvConfig.for_size(30, max_steps=200, n_static=4)
+
+
+def test_merge_is_deep_for_mappings_and_replaces_lists():
+    base = {"a": {"b": 1, "c": [1, 2]}, "d": 1}
+    assert merge_configs(base, {"a": {"c": [3]}}) == {"a": {"b": 1, "c": [3]}, "d": 1}
+    assert base == {"a": {"b": 1, "c": [1, 2]}, "d": 1}
+
+
+# ----------------------------------------------------------------------------------------------
+# Rejections: the key named, the fix or the allowed values given
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"agents": ["qtable", "qsnm"]}, r"agents\[1\]='qsnm' is unknown; choose one of qtable, mlp, snn, qmlp, qsnn"),
+        ({"candidates.qsnm": [{}]}, r"candidates.qsnm names an unknown agent; choose one of qtable, mlp"),
+        ({"envs": [20, 25]}, r"envs: size 25 .*env_by_size: \{25: \{n_static: N, n_dynamic: M\}\}"),
+        ({"env_by_size": {40: {"n_static": 3}}, "envs": [20]}, r"env_by_size.40 names a size that is not in envs"),
+        (
+            {"seeds.test": {"first": 1050, "count": 100}},
+            r"seeds.validation and seeds.test overlap in 50 seed\(s\) \(1050..1099\)",
+        ),
+        (
+            {"seeds.train": [0], "train.episodes": 1500},
+            r"seeds.validation and seeds.train run 0 \(environment seeds 0..1499\) overlap",
+        ),
+        ({"seeds.train": [5, 6], "train.seed_stride": 700}, r"seeds.train run 5 .*3500..4299.* and seeds.train run 6"),
+        (
+            {"seeds.train": [0], "train.episodes": 1500, "seeds.validation": {"first": 5000, "count": 100}},
+            r"seeds.train: training seed 0 uses environment seeds 0..1499, which overlap the reserved seeds 1000..1099",
+        ),
+        ({"train.episodes": -1}, r"train.episodes=-1 is a negative or empty budget; it must be ≥ 1"),
+        ({"train.learning_starts": -5}, r"train.learning_starts=-5 is a negative or empty budget; it must be ≥ 0"),
+        ({"train.warmup": 3}, r"train key\(s\) \['warmup'\] are unknown; allowed: episodes, gamma"),
+        (
+            {"resources.train.qsnn": {"mem_mb": 1000, "runtime": -1}},
+            r"resources.train.qsnn.runtime=-1 must be a positive",
+        ),
+        ({"hardware.shots": 0}, r"hardware.shots=0 must be ≥ 1"),
+        ({"hardware.seed": 1000}, r"hardware.seed=1000 is not a test seed; choose one of 2000..2099"),
+        (
+            {"candidates.mlp": [{"activation": "gelu"}]},
+            r"candidates.mlp\[0\]: .*activation='gelu'.*relu, tanh, sigmoid",
+        ),
+        ({"candidates.mlp": [{"activation": ["relu", "relu"]}]}, r"candidates.mlp lists config act-relu twice"),
+        ({"candidates.snn": [{"envs": [20], "f_max": 100}]}, r"candidates.snn has no candidate for env 30"),
+        ({"selection.threshold": 1.5}, r"selection.threshold=1.5 must lie in \[0, 1\]"),
+        (
+            {"figures.trajectory_agent": "snn", "agents": ["qtable", "qsnn"]},
+            r"figures.trajectory_agent='snn' is not a configured agent",
+        ),
+    ],
+)
+def test_validate_config_rejects(default, changes, message):
+    with pytest.raises(ConfigError, match=message):
+        validate_config(broken(default, **changes))
+
+
+def test_a_size_with_its_obstacle_counts_is_accepted(default):
+    config = broken(default, envs=[20, 25], env_by_size={25: {"n_static": 8, "n_dynamic": 2}}, agents=["qtable"])
+    config["figures"]["trajectory_agent"] = "qtable"
+    validate_config(config)
+    assert env_config_of(config, 25).n_static == 8
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"agents": ["qtable", "qsnm"]}, r"config\['agents'\]\[1\]: 'qsnm' is not one of \['qtable', 'mlp'"),
+        ({"train.episodes": -1}, r"config\['train'\]\['episodes'\]: -1 is less than the minimum of 1"),
+        (
+            {"resources.train.mlp": {"mem_mb": -1, "runtime": 5}},
+            r"config\['resources'\]\['train'\]\['mlp'\]\['mem_mb'\]",
+        ),
+        ({"seeds.validation": {"first": 1000}}, r"config\['seeds'\]\['validation'\]: 'count' is a required property"),
+        ({"envs": [20, 3]}, r"config\['envs'\]\[1\]: 3 is less than the minimum of 4"),
+    ],
+)
+def test_schema_rejects(default, changes, message):
+    with pytest.raises(ConfigError, match=message):
+        apply_schema(broken(default, **changes), SCHEMA)
+
+
+def test_schema_fills_defaults():
+    config = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    for section in ("selection", "qtable", "figures", "env", "env_by_size"):
+        del config[section]
+    del config["hardware"]["shots"]
+    apply_schema(config, SCHEMA)
+    assert config["selection"] == {"threshold": 0.95} and config["qtable"] == {"encoding_seed": 0}
+    assert config["figures"] == {"trajectory_agent": "qsnn", "rolling_window": 50}
+    assert config["hardware"]["shots"] == 1024 and config["env"] == {}
+    validate_config(config)
+
+
+# ----------------------------------------------------------------------------------------------
+# Rejected before any job runs, by the Snakefile
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("overlay", "message"),
+    [
+        ({"agents": ["qtable", "qsnm"]}, "'qsnm' is not one of ['qtable', 'mlp', 'snn', 'qmlp', 'qsnn']"),
+        ({"seeds": {"test": {"first": 1050, "count": 100}}}, "seeds.validation and seeds.test overlap"),
+    ],
+)
+def test_snakemake_refuses_a_broken_config(tmp_path, overlay, message):
+    for name in ("Snakefile", "workflow", "config", "profiles"):
+        source = ROOT / name
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, tmp_path / name)
+    (tmp_path / "broken.yaml").write_text(yaml.safe_dump(overlay))
+    result = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "--configfile", "broken.yaml"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert message in result.stdout + result.stderr
+    assert not (tmp_path / "results").exists()

@@ -1,0 +1,97 @@
+"""Figures on synthetic episodes and training logs: what is drawn, and that the files are written."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from qspirl.artefacts import read_parquet, write_parquet
+from qspirl.env import EnvConfig
+from qspirl.figures import (
+    draw_trajectory,
+    pick_episode,
+    save_figure,
+    training_curves_figure,
+    trajectories_figure,
+)
+
+
+def episode(seed: int, size: int, success: bool = True) -> dict:
+    """A diagonal walk from (1, 1) towards the goal, two static obstacles, one or two dynamic traces."""
+    steps = size - 2 if success else 3
+    return {
+        "seed": seed,
+        "outcome": "goal" if success else "static",
+        "success": success,
+        "agent_path": [[1 + k, 1 + k] for k in range(steps + 1)],
+        "dynamic_paths": [[[5, 2 + k // 2] for k in range(steps + 1)]] * (1 if size < 40 else 3),
+        "static_obstacles": [[3, 7], [10, 2]],
+    }
+
+
+@pytest.fixture
+def frame(tmp_path) -> pd.DataFrame:
+    """Episodes round-tripped through Parquet, so cells are the nested arrays the rules read."""
+    rows = [episode(2001, 20, success=False), episode(2003, 20), episode(2002, 20)]
+    write_parquet(tmp_path / "episodes.parquet", pd.DataFrame(rows), {})
+    return read_parquet(tmp_path / "episodes.parquet")
+
+
+def test_pick_episode_takes_the_first_success_by_seed(frame):
+    assert pick_episode(frame)["seed"] == 2002
+    assert pick_episode(frame[~frame["success"]])["seed"] == 2001
+
+
+def test_a_trajectory_draws_obstacles_traces_path_start_and_goal(frame):
+    env_config = EnvConfig.for_size(20)
+    figure = trajectories_figure([(env_config, pick_episode(frame))], "qsnn")
+    ax = figure.axes[0]
+    grid = ax.images[0].get_array()
+    assert grid.shape == (20, 20) and grid.sum() == 2 and grid[7, 3] == 1 and grid[2, 10] == 1  # row y, column x
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert lines["dynamic obstacle"].get_linestyle() == "--"
+    assert list(lines["agent"].get_xdata()) == list(range(1, 20))
+    assert tuple(lines["start"].get_xydata()[0]) == (1, 1) and tuple(lines["goal"].get_xydata()[0]) == (19, 19)
+    assert "seed 2002" in ax.get_title()
+
+
+def test_three_environments_side_by_side():
+    panels = [(EnvConfig.for_size(size), episode(2000, size)) for size in (20, 30, 40)]
+    figure = trajectories_figure(panels, "qsnn")
+    assert len(figure.axes) == 3
+    assert [ax.get_xlim()[1] for ax in figure.axes] == [19.5, 29.5, 39.5]
+    dashed = [line for line in figure.axes[2].get_lines() if line.get_linestyle() == "--"]
+    assert len(dashed) == 3  # 40x40 has three dynamic obstacles
+    assert "QSNN" in figure.texts[0].get_text() or "QSNN" in figure.get_suptitle()
+
+
+def test_training_curves_show_rolling_success_and_return_per_agent():
+    log = pd.DataFrame({"episode": range(6), "success": [False, True, True, False, True, True],
+                        "return": [-100.0, 80, 90, -100, 95, 99]})  # fmt: skip
+    figure = training_curves_figure({"snn": log, "qsnn": log.assign(success=False)}, window=2, env=20)
+    success_ax, return_ax = figure.axes
+    snn = next(line for line in success_ax.get_lines() if line.get_label() == "SNN")
+    assert np.allclose(snn.get_ydata(), [0.0, 0.5, 1.0, 0.5, 0.5, 1.0])
+    assert len(success_ax.get_lines()) == 2 and len(return_ax.get_lines()) == 4  # raw and rolling return
+    assert "20×20" in figure.get_suptitle()
+
+
+def test_saved_files_are_pdf_and_png_and_reproducible(tmp_path):
+    def figure():
+        return trajectories_figure([(EnvConfig.for_size(20), episode(2000, 20))], "qsnn")
+
+    pdf, png = save_figure(figure(), tmp_path / "t.pdf", tmp_path / "t.png")
+    assert pdf.read_bytes().startswith(b"%PDF") and png.read_bytes().startswith(b"\x89PNG")
+    first = pdf.read_bytes(), png.read_bytes()
+    save_figure(figure(), tmp_path / "t.pdf", tmp_path / "t.png")  # a rerun gives byte-equal files
+    assert (pdf.read_bytes(), png.read_bytes()) == first
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_obstacles_outside_the_grid_are_ignored():
+    figure = trajectories_figure(
+        [(EnvConfig.for_size(20), {**episode(2000, 20), "static_obstacles": [[25, 3]]})], "mlp"
+    )
+    assert figure.axes[0].images[0].get_array().sum() == 0
+    draw_trajectory(figure.axes[0], EnvConfig.for_size(20), episode(2000, 20))

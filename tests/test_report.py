@@ -1,0 +1,206 @@
+"""The paper's tables: main results as data and LaTeX, and the hyperparameter table."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from qspirl.metrics import mean_se, summarize
+from qspirl.report import (
+    MAIN_COLUMNS,
+    format_hparam,
+    format_mean_se,
+    hyperparams_latex,
+    main_results_latex,
+    results_table,
+)
+
+AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
+# The paper's Table main_results (SPEC §8): env -> agent -> (sr, sr_se, spl, spl_se, pl, pl_se, tr, tr_se).
+PAPER = {
+    20: {
+        "qtable": (0.930, 0.0256, 0.8068, 0.0243, 18.5853, 0.2662, 0.4857, 0.0160),
+        "mlp": (0.940, 0.0239, 0.8519, 0.0227, 17.6262, 0.1518, 0.3247, 0.0201),
+        "snn": (0.950, 0.0219, 0.8765, 0.0211, 17.2842, 0.1253, 0.2625, 0.0158),
+        "qmlp": (0.890, 0.0314, 0.8596, 0.0307, 16.4759, 0.1103, 0.2670, 0.0192),
+        "qsnn": (0.960, 0.0197, 0.8933, 0.0192, 17.1272, 0.1165, 0.2282, 0.0135),
+    },
+    40: {
+        "qtable": (0.990, 0.0100, 0.8477, 0.0097, 39.1974, 0.2143, 0.4766, 0.0100),
+        "mlp": (0.770, 0.0423, 0.7600, 0.0418, 33.8613, 0.1172, 0.0607, 0.0082),
+        "snn": (0.980, 0.0141, 0.8849, 0.0137, 37.1888, 0.2217, 0.3236, 0.0143),
+        "qmlp": (0.930, 0.0256, 0.8236, 0.0233, 37.9331, 0.2356, 0.2973, 0.0134),
+        "qsnn": (0.990, 0.0100, 0.9023, 0.0105, 36.8400, 0.2104, 0.2604, 0.0129),
+    },
+}
+
+
+def paper_table(below: tuple[tuple[int, str], ...] = ()) -> pd.DataFrame:
+    rows = []
+    for env, block in PAPER.items():
+        for agent, values in block.items():
+            metrics = dict(zip(MAIN_COLUMNS[2:10], values, strict=True))
+            rows.append({"env": env, "agent": agent, **metrics, "n_episodes": 100, "n_success": round(100 * values[0]),
+                         "config": "c", "seed": 1, "below_threshold": (env, agent) in below})  # fmt: skip
+    return pd.DataFrame(rows, columns=list(MAIN_COLUMNS))
+
+
+def assert_balanced(tex: str) -> None:
+    """Braces balance and every environment that begins ends."""
+    depth = 0
+    for char in tex.replace(r"\{", "").replace(r"\}", ""):
+        depth += {"{": 1, "}": -1}.get(char, 0)
+        assert depth >= 0
+    assert depth == 0
+    assert re.findall(r"\\begin\{(\w+)\}", tex) == re.findall(r"\\end\{(\w+)\}", tex)[::-1]
+
+
+def row_of(tex: str, label: str) -> str:
+    return next(line for line in tex.splitlines() if line.startswith(f"& {label} "))
+
+
+# ----------------------------------------------------------------------------------------------
+# Formatting
+# ----------------------------------------------------------------------------------------------
+
+
+def test_mean_and_se_as_the_paper_prints_them():
+    sr, se = mean_se([1.0] * 96 + [0.0] * 4)
+    assert format_mean_se(sr, se, 3, 4) == r"0.960 $\pm$ 0.0197"
+    assert format_mean_se(17.12724, 0.11651, 4, 4) == r"17.1272 $\pm$ 0.1165"
+    assert format_mean_se(math.nan, math.nan, 4, 4) == "--"
+    assert format_mean_se(17.0, math.nan, 4, 4) == r"17.0000 $\pm$ --"
+
+
+@pytest.mark.parametrize(
+    ("value", "search", "text"),
+    [(100, False, "100"), (100.0, False, "100"), (0.2, False, "0.20"), (0.1, False, "0.10"), (0.005, False, "0.005"),
+     (0.2, True, "0.2"), (0.01, True, "0.01"), ("relu", False, "ReLU"), ("sigmoid", True, "Sigmoid")],
+)  # fmt: skip
+def test_hyperparameter_values_as_the_paper_prints_them(value, search, text):
+    assert format_hparam(value, search) == text
+
+
+# ----------------------------------------------------------------------------------------------
+# The main results
+# ----------------------------------------------------------------------------------------------
+
+
+def test_results_table_summarises_each_env_and_agent():
+    rng = np.random.default_rng(0)
+    frames, selections = {}, {}
+    for env in (30, 20):
+        for agent in reversed(AGENTS):
+            success = rng.random(20) < 0.8
+            frames[(env, agent)] = pd.DataFrame({
+                "success": success, "path_length": rng.uniform(20, 30, 20),
+                "shortest_path_length": np.full(20, 20.0), "turn_rate": rng.uniform(0, 0.5, 20),
+            })  # fmt: skip
+            selections[(env, agent)] = {"config": f"cfg-{agent}", "seed": 1, "below_threshold": agent == "mlp"}
+    table = results_table(frames, selections)
+    assert list(table.columns) == list(MAIN_COLUMNS)
+    assert list(zip(table["env"], table["agent"])) == [(env, agent) for env in (20, 30) for agent in AGENTS]
+    row = table.iloc[7]  # 30, snn
+    expected = summarize(frames[(30, "snn")])
+    for key in MAIN_COLUMNS[2:12]:
+        assert row[key] == pytest.approx(expected[key])
+    assert row["config"] == "cfg-snn" and table.loc[table["agent"] == "mlp", "below_threshold"].all()
+
+
+def test_main_table_has_the_paper_layout_and_bold_best_values():
+    tex = main_results_latex(paper_table())
+    assert_balanced(tex)
+    assert tex.startswith("\\begin{tabular}{llcccc}\n\\toprule\n")
+    assert tex.count(r"\midrule") == 2 and tex.count(r"\bottomrule") == 1
+    assert r"\multirow{5}{*}{20$\times$20}" in tex and r"\multirow{5}{*}{40$\times$40}" in tex
+    # The paper's rows, bold where the paper is bold (20x20: QSNN SR, SPL, TR; QMLP PL).
+    assert row_of(tex, "QSNN").endswith(
+        r"& QSNN & \textbf{0.960 $\pm$ 0.0197} & \textbf{0.8933 $\pm$ 0.0192} & 17.1272 $\pm$ 0.1165 "
+        r"& \textbf{0.2282 $\pm$ 0.0135} \\"
+    )
+    assert row_of(tex, "QMLP") == (
+        r"& QMLP & 0.890 $\pm$ 0.0314 & 0.8596 $\pm$ 0.0307 & \textbf{16.4759 $\pm$ 0.1103} & 0.2670 $\pm$ 0.0192 \\"
+    )
+    forty = tex.split(r"40$\times$40")[1]
+    assert r"& Q-Table & \textbf{0.990 $\pm$ 0.0100} & 0.8477" in forty  # a tie: both bold, as in the paper
+    assert r"& QSNN & \textbf{0.990 $\pm$ 0.0100} & \textbf{0.9023 $\pm$ 0.0105} & 36.8400" in forty
+    assert r"& MLP & 0.770 $\pm$ 0.0423 & 0.7600 $\pm$ 0.0418 & \textbf{33.8613 $\pm$ 0.1172} & \textbf{0.0607" in forty
+    assert r"\dagger" not in tex
+
+
+def test_below_threshold_agents_carry_a_dagger_and_a_note():
+    tex = main_results_latex(paper_table(below=((20, "mlp"),)), threshold=0.95)
+    assert_balanced(tex)
+    assert r"& MLP$^\dagger$ & 0.940" in tex and tex.count(r"MLP$^\dagger$") == 1
+    assert r"No candidate reached the validation threshold (SR $\geq$ 0.95)" in tex
+    assert tex.index(r"\end{tabular}") < tex.index("No candidate")
+
+
+def test_missing_path_length_prints_as_a_dash_and_is_never_best():
+    table = paper_table()
+    table.loc[0, ["pl", "pl_se", "tr", "tr_se"]] = math.nan
+    tex = main_results_latex(table)
+    assert row_of(tex, "Q-Table").endswith(r"& -- & -- \\")
+
+
+# ----------------------------------------------------------------------------------------------
+# The hyperparameter table
+# ----------------------------------------------------------------------------------------------
+
+SPIKING = {"f_max": [20, 100, 200], "num_steps": [5, 10, 15, 20, 30], "dt": [0.01, 0.05, 0.1, 0.2],
+           "tau_mem": [0.01, 0.02, 0.04], "tau_syn": [0.005, 0.01, 0.02]}  # fmt: skip
+SELECTED = {  # paper Table hyperparams
+    (20, "snn"): (100, 10, 0.2, 0.02, 0.01), (30, "snn"): (100, 5, 0.05, 0.01, 0.005),
+    (40, "snn"): (100, 20, 0.2, 0.04, 0.02), (20, "qsnn"): (100, 10, 0.1, 0.04, 0.01),
+    (30, "qsnn"): (100, 20, 0.05, 0.02, 0.005), (40, "qsnn"): (200, 5, 0.01, 0.01, 0.005),
+}  # fmt: skip
+
+
+def paper_selections(below: tuple[tuple[int, str], ...] = ()) -> dict:
+    selections = {key: {"hparams": dict(zip(SPIKING, values, strict=True)), "below_threshold": key in below}
+                  for key, values in SELECTED.items()}  # fmt: skip
+    for env in (20, 30, 40):
+        for agent in ("mlp", "qmlp"):
+            selections[(env, agent)] = {"hparams": {"activation": "relu"}, "below_threshold": (env, agent) in below}
+    return selections
+
+
+def test_hyperparameter_table_reproduces_the_paper():
+    search = {"SNN": SPIKING, "MLP": {"activation": ["relu", "tanh", "sigmoid"]}}
+    tex = hyperparams_latex([20, 30, 40], search, paper_selections())
+    assert_balanced(tex)
+    assert tex.startswith("\\begin{tabular}{llc|ccc|ccc}\n\\toprule\n")
+    assert r"\multicolumn{3}{c|}{\textbf{Classical}} & \multicolumn{3}{c}{\textbf{Quantum}}" in tex
+    assert r"\cmidrule(lr){4-6} \cmidrule(lr){7-9}" in tex
+    rows = [line for line in tex.splitlines() if "$\\{" in line]
+    assert rows == [
+        r"\multirow{5}{*}{\textbf{SNN}} & $f_{\max}$ (Hz) & $\{20,100,200\}$ & 100 & 100 & 100 & 100 & 100 & 200 \\",
+        r" & $T$ & $\{5,10,15,20,30\}$ & 10 & 5 & 20 & 10 & 20 & 5 \\",
+        r" & $\Delta t$ & $\{0.01,0.05,0.1,0.2\}$ & 0.20 & 0.05 & 0.20 & 0.10 & 0.05 & 0.01 \\",
+        r" & $\tau_{\mathrm{mem}}$ & $\{0.01,0.02,0.04\}$ & 0.02 & 0.01 & 0.04 & 0.04 & 0.02 & 0.01 \\",
+        r" & $\tau_{\mathrm{syn}}$ & $\{0.005,0.01,0.02\}$ & 0.01 & 0.005 & 0.02 & 0.01 & 0.005 & 0.005 \\",
+        r"\multirow{1}{*}{\textbf{MLP}} & Activation & $\{\mathrm{ReLU},\mathrm{Tanh},\mathrm{Sigmoid}\}$ "
+        r"& ReLU & ReLU & ReLU & ReLU & ReLU & ReLU \\",
+    ]
+    assert r"\dagger" not in tex
+
+
+def test_hyperparameter_table_marks_below_threshold_and_missing_agents():
+    selections = paper_selections(below=((30, "qsnn"),))
+    del selections[(20, "mlp")]
+    tex = hyperparams_latex([20, 30, 40], {"SNN": SPIKING, "MLP": {"activation": ["relu"]}}, selections, 0.95)
+    assert_balanced(tex)
+    assert r" & $T$ & $\{5,10,15,20,30\}$ & 10 & 5 & 20 & 10 & 20$^\dagger$ & 5 \\" in tex
+    assert r"Activation & $\{\mathrm{ReLU}\}$ & -- & ReLU" in tex
+    assert "No candidate reached the validation threshold (SR $\\geq$ 0.95)" in tex
+
+
+def test_a_family_without_agents_is_left_out():
+    tex = hyperparams_latex(
+        [20], {"SNN": {}, "MLP": {"activation": ["relu"]}}, {(20, "mlp"): paper_selections()[(20, "mlp")]}
+    )
+    assert "SNN" not in tex and r"\textbf{MLP}" in tex and "llc|c|c" in tex

@@ -1,0 +1,108 @@
+"""Model selection (SPEC §4) on hand-made summaries and episode frames."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from qspirl.select import run_id, select_candidate, select_from_episodes, select_run
+
+
+def summary(sr: float, pl: float = math.nan, spl: float = 0.5) -> dict:
+    return {"sr": sr, "sr_se": 0.0, "spl": spl, "spl_se": 0.0, "pl": pl, "pl_se": 0.0,
+            "tr": 0.2, "tr_se": 0.0, "n_episodes": 100, "n_success": round(100 * sr)}  # fmt: skip
+
+
+def episodes(successes: list[bool], lengths: list[float], shortest: float = 10.0) -> pd.DataFrame:
+    """A validation frame with the columns metrics.summarize reads."""
+    return pd.DataFrame({
+        "success": successes,
+        "path_length": lengths,
+        "shortest_path_length": [shortest] * len(successes),
+        "turn_rate": [0.25] * len(successes),
+    })  # fmt: skip
+
+
+def test_shortest_path_among_those_reaching_the_threshold():
+    record = select_candidate(
+        {"a": summary(0.99, pl=18.0), "b": summary(0.95, pl=17.0), "c": summary(0.90, pl=15.0)}, 0.95
+    )
+    assert record["winner"] == "b"  # c has the shortest paths but misses the threshold
+    assert record["met_threshold"] is True and record["below_threshold"] is False
+    assert record["passing"] == ["a", "b"] and record["threshold"] == 0.95
+    assert set(record["candidates"]) == {"a", "b", "c"} and record["candidates"]["c"]["pl"] == 15.0
+
+
+def test_ties_go_to_higher_spl_then_smaller_id():
+    assert select_candidate({"a": summary(1.0, 17.0, spl=0.8), "b": summary(1.0, 17.0, spl=0.9)}, 0.95)["winner"] == "b"
+    assert select_candidate({"b": summary(1.0, 17.0), "a": summary(1.0, 17.0)}, 0.95)["winner"] == "a"
+
+
+def test_below_threshold_takes_the_highest_success_rate_then_shortest_path():
+    record = select_candidate({"a": summary(0.5, 15.0), "b": summary(0.9, 20.0), "c": summary(0.9, 19.0)}, 0.95)
+    assert record["winner"] == "c"
+    assert record["met_threshold"] is False and record["below_threshold"] is True and record["passing"] == []
+
+
+def test_a_candidate_without_success_has_no_path_length_and_sorts_last():
+    record = select_candidate({"a": summary(0.0), "b": summary(0.0, spl=0.0), "c": summary(0.0)}, 0.95)
+    assert record["winner"] == "a"  # SR, PL and SPL tie: the id decides
+    assert record["candidates"]["a"]["pl"] is None  # NaN is written as JSON null
+    assert select_candidate({"a": summary(1.0), "b": summary(1.0, 30.0)}, 1.0)["winner"] == "b"
+
+
+def test_exactly_the_threshold_passes():
+    frame = episodes([True] * 95 + [False] * 5, [20.0] * 100)
+    other = episodes([True] * 100, [25.0] * 100)
+    record = select_from_episodes({"95": frame, "100": other}, 0.95)
+    assert record["candidates"]["95"]["sr"] == 0.95
+    assert record["winner"] == "95" and record["passing"] == ["100", "95"]
+
+
+def test_select_from_episodes_uses_path_length_of_successful_episodes_only():
+    short_failures = episodes([True, True, False, False], [20.0, 20.0, 2.0, 2.0])
+    long_successes = episodes([True, True, True, True], [19.0, 19.0, 19.0, 19.0])
+    record = select_from_episodes({"x": short_failures, "y": long_successes}, 0.5)
+    assert record["candidates"]["x"]["pl"] == 20.0 and record["candidates"]["x"]["sr"] == 0.5
+    assert record["winner"] == "y"
+
+
+def test_select_run_names_the_config_seed_and_hyperparameters():
+    frames = {("act-relu", 1): episodes([True] * 4, [20.0] * 4), ("act-tanh", 1): episodes([True] * 4, [18.0] * 4)}
+    hparams = {"act-relu": {"activation": "relu"}, "act-tanh": {"activation": "tanh"}}
+    record = select_run(20, "mlp", frames, hparams, 0.95)
+    assert record["winner"] == run_id("act-tanh", 1) == "act-tanh/seed1"
+    assert (record["env"], record["agent"], record["config"], record["seed"]) == (20, "mlp", "act-tanh", 1)
+    assert record["hparams"] == {"activation": "tanh"}
+
+
+def test_no_candidate_is_an_error():
+    with pytest.raises(ValueError, match="at least one candidate"):
+        select_candidate({}, 0.95)
+
+
+candidate = st.builds(
+    summary,
+    sr=st.sampled_from([0.0, 0.5, 0.9, 0.95, 1.0]),
+    pl=st.one_of(st.just(math.nan), st.floats(10, 40)),
+    spl=st.floats(0, 1),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(st.text("abc", min_size=1, max_size=3), candidate, min_size=1, max_size=6))
+def test_the_rule_holds_for_any_candidates(summaries):
+    record = select_candidate(summaries, 0.95)
+    winner = summaries[record["winner"]]
+    passing = [s for s in summaries.values() if s["sr"] >= 0.95]
+    pl = lambda s: math.inf if math.isnan(s["pl"]) else s["pl"]  # noqa: E731
+    if passing:
+        assert winner["sr"] >= 0.95 and pl(winner) == min(pl(s) for s in passing)
+    else:
+        assert winner["sr"] == max(s["sr"] for s in summaries.values())
+    reordered = dict(reversed(list(summaries.items())))
+    assert select_candidate(reordered, 0.95)["winner"] == record["winner"]

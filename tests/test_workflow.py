@@ -1,0 +1,285 @@
+"""The Snakemake workflow: lint and format, and the smoke pipeline end to end in a temporary copy.
+
+The end-to-end tests (marked ``workflow``, a few minutes on two cores) run
+``snakemake --cores 2 --configfile config/smoke.yaml`` once, then check every artefact and its
+columns, that selection chose what the SPEC §4 rule says, that the LaTeX tables parse (and compile
+when pdflatex is installed) and carry the Parquet table's numbers, that a second run has nothing to
+do, and that changing one agent's candidates reruns only that agent's chain.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from qspirl.artefacts import read_json, read_parquet
+from qspirl.evaluate import EPISODE_COLUMNS
+from qspirl.metrics import summarize
+from qspirl.qtable import load_qtable
+from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
+from qspirl.train import LOG_COLUMNS
+
+ROOT = Path(__file__).resolve().parents[1]
+WORKFLOW_FILES = ("Snakefile", "workflow", "config", "profiles")
+SMOKE = yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())
+AGENTS = SMOKE["agents"]
+ENV = SMOKE["envs"][0]
+VALIDATION = list(range(SMOKE["seeds"]["validation"]["first"], SMOKE["seeds"]["validation"]["first"] + 5))
+TEST = list(range(SMOKE["seeds"]["test"]["first"], SMOKE["seeds"]["test"]["first"] + 5))
+#: Rules whose jobs span every agent, so they rerun whenever any agent's results change.
+SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all"}
+
+
+def copy_workflow(destination: Path) -> Path:
+    """The workflow and its configs, copied so that results land in ``destination``."""
+    for name in WORKFLOW_FILES:
+        source = ROOT / name
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, destination / name)
+    return destination
+
+
+def snakemake(cwd: Path, *args: str, timeout: int = 120) -> subprocess.CompletedProcess:
+    """Run snakemake from this interpreter's environment in ``cwd``."""
+    return subprocess.run(
+        [sys.executable, "-m", "snakemake", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def planned_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
+    """(rule, wildcards) of every job a dry run lists."""
+    jobs: list[tuple[str, dict[str, str]]] = []
+    for line in output.splitlines():
+        if match := re.match(r"^(?:local)?rule (\w+):$", line):
+            jobs.append((match.group(1), {}))
+        elif jobs and (match := re.match(r"^\s+wildcards: (.*)$", line)):
+            jobs[-1][1].update(item.split("=", 1) for item in match.group(1).split(", "))
+    return jobs
+
+
+# ----------------------------------------------------------------------------------------------
+# Static checks (seconds)
+# ----------------------------------------------------------------------------------------------
+
+
+def test_lint_is_clean(tmp_path):
+    result = snakemake(copy_workflow(tmp_path), "--lint")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Congratulations, your workflow is in a good condition!" in result.stdout + result.stderr
+
+
+def test_files_are_formatted_with_snakefmt():
+    snakefmt = Path(sys.executable).parent / "snakefmt"
+    if not snakefmt.exists():
+        pytest.skip("snakefmt is not installed in this environment")
+    result = subprocess.run([snakefmt, "--check", "Snakefile", "workflow/"], cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+
+def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
+    result = snakemake(copy_workflow(tmp_path), "-n")
+    assert result.returncode == 0, result.stderr
+    jobs = planned_jobs(result.stdout)
+    expected = {"train": 15, "run_qtable": 15, "validate": 15, "select": 15, "qtable": 15, "evaluate": 15,
+                "aggregate": 1, "render_main_table": 1, "render_hyperparams": 1, "render_trajectories": 1,
+                "render_training_curves": 3, "all": 1}  # fmt: skip
+    assert {rule: sum(1 for name, _ in jobs if name == rule) for rule in expected} == expected
+    assert not (tmp_path / "results").exists()
+
+
+def test_conda_environment_pins_the_lock():
+    environment = yaml.safe_load((ROOT / "workflow" / "envs" / "qspirl.yaml").read_text())
+    pip = next(item["pip"] for item in environment["dependencies"] if isinstance(item, dict))
+    pins = [line for line in pip if "==" in line]
+    lock = [line.strip() for line in (ROOT / "environment.lock").read_text().splitlines() if "==" in line]
+    assert pins == lock
+
+
+# ----------------------------------------------------------------------------------------------
+# The smoke pipeline end to end (minutes)
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory) -> Path:
+    """A copy of the workflow after ``snakemake --cores 2 --configfile config/smoke.yaml``."""
+    root = copy_workflow(tmp_path_factory.mktemp("smoke"))
+    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", timeout=900)
+    assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
+    return root
+
+
+def selections(root: Path) -> dict[str, dict]:
+    return {agent: read_json(root / f"results/selected/{ENV}/{agent}.json") for agent in AGENTS}
+
+
+def candidate_runs(root: Path, agent: str) -> list[Path]:
+    return sorted((root / f"results/runs/{ENV}/{agent}").glob("*/seed*"))
+
+
+@pytest.mark.workflow
+def test_every_run_has_its_artefacts(smoke):
+    assert {agent: len(candidate_runs(smoke, agent)) for agent in AGENTS} == {
+        "qtable": 1, "mlp": 2, "snn": 2, "qmlp": 1, "qsnn": 1,
+    }  # fmt: skip
+    for run in (run for agent in AGENTS for run in candidate_runs(smoke, agent)):
+        assert (run / "model.pt").stat().st_size > 0 and not (run / "checkpoint.pt").exists()
+        log = read_parquet(run / "train_log.parquet")
+        assert list(log.columns) == list(LOG_COLUMNS) and len(log) == SMOKE["train"]["episodes"]
+        assert {"config", "seed", "versions", "git_commit"} <= set(read_json(run / "meta.json"))
+        table, meta = load_qtable(run / "qtable.npz")
+        assert table.shape == (2560, 5) and meta["encoding_seed"] == 0
+        episodes = read_parquet(run / "val_episodes.parquet")
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == VALIDATION
+        relative = run.relative_to(smoke / "results/runs")
+        assert (smoke / "results/logs/train" / f"{relative}.log").exists()
+        assert (smoke / "results/benchmarks/train" / f"{relative}.tsv").exists()
+
+
+@pytest.mark.workflow
+def test_selection_follows_the_rule(smoke):
+    threshold = SMOKE["selection"]["threshold"]
+    for agent, record in selections(smoke).items():
+        scores = {}
+        for run in candidate_runs(smoke, agent):
+            episodes = read_parquet(run / "val_episodes.parquet")
+            success = episodes["success"].to_numpy(bool)
+            lengths = episodes["path_length"].to_numpy(float)[success]
+            spl = np.where(success, episodes["shortest_path_length"] / np.maximum(episodes["path_length"],
+                           episodes["shortest_path_length"]), 0.0).mean()  # fmt: skip
+            scores[f"{run.parent.name}/{run.name}"] = (
+                success.mean(),
+                lengths.mean() if success.any() else math.inf,
+                spl,
+            )
+        passing = {cid: s for cid, s in scores.items() if s[0] >= threshold}
+        if passing:
+            expected = min(passing, key=lambda cid: (passing[cid][1], -passing[cid][2], cid))
+        else:
+            expected = min(scores, key=lambda cid: (-scores[cid][0], scores[cid][1], -scores[cid][2], cid))
+        assert record["winner"] == expected, agent
+        assert record["met_threshold"] == bool(passing) and record["below_threshold"] == (not passing)
+        assert set(record["candidates"]) == set(scores)
+        assert record["winner"] == f"{record['config']}/seed{record['seed']}"
+
+
+@pytest.mark.workflow
+def test_selected_tables_and_test_episodes(smoke):
+    for agent, record in selections(smoke).items():
+        table, meta = load_qtable(smoke / f"results/qtables/{ENV}/{agent}.npz")
+        source, _ = load_qtable(
+            smoke / f"results/runs/{ENV}/{agent}/{record['config']}/seed{record['seed']}/qtable.npz"
+        )
+        assert np.array_equal(table, source)
+        assert meta["encoding_seed"] == 0 and meta["selection"]["config"] == record["config"]
+        assert {"versions", "git_commit"} <= set(meta)
+        episodes = read_parquet(smoke / f"results/eval/{ENV}/{agent}.parquet")
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
+
+
+@pytest.mark.workflow
+def test_main_results_table(smoke):
+    table = read_parquet(smoke / "results/tables/main_results.parquet")
+    assert list(table.columns) == list(MAIN_COLUMNS)
+    assert list(table["agent"]) == AGENTS and set(table["env"]) == {ENV}
+    chosen = selections(smoke)
+    for _, row in table.iterrows():
+        expected = summarize(read_parquet(smoke / f"results/eval/{ENV}/{row['agent']}.parquet"))
+        for key in MAIN_COLUMNS[2:12]:
+            assert row[key] == pytest.approx(expected[key], nan_ok=True)
+        assert row["config"] == chosen[row["agent"]]["config"]
+        assert row["below_threshold"] == chosen[row["agent"]]["below_threshold"]
+
+
+def assert_latex_fragment(tex: str) -> None:
+    """Balanced braces, matching environments, booktabs rules in order."""
+    unescaped = tex.replace(r"\{", "").replace(r"\}", "")
+    depth = 0
+    for char in unescaped:
+        depth += {"{": 1, "}": -1}.get(char, 0)
+        assert depth >= 0
+    assert depth == 0
+    assert re.findall(r"\\begin\{(\w+)\}", tex) == re.findall(r"\\end\{(\w+)\}", tex)[::-1] == ["tabular"]
+    assert tex.index(r"\toprule") < tex.index(r"\midrule") < tex.index(r"\bottomrule")
+
+
+@pytest.mark.workflow
+def test_latex_tables_carry_the_numbers(smoke):
+    main = (smoke / "results/paper/main_results.tex").read_text()
+    assert_latex_fragment(main)
+    table = read_parquet(smoke / "results/tables/main_results.parquet")
+    for _, row in table.iterrows():
+        cells = [format_mean_se(row[k], row[f"{k}_se"], d, 4) for k, d in (("sr", 3), ("spl", 4), ("pl", 4), ("tr", 4))]
+        line = next(line for line in main.splitlines() if re.match(rf"& {re.escape(label(row['agent']))}[$&\s]", line))
+        assert [cell.replace(r"\textbf{", "").rstrip("}") for cell in line.rstrip(r" \\").split(" & ")[1:]] == cells
+        assert ("dagger" in line) == bool(row["below_threshold"])
+    hyper = (smoke / "results/paper/hyperparams.tex").read_text()
+    assert_latex_fragment(hyper)
+    for agent, record in selections(smoke).items():
+        for value in record["hparams"].values():
+            assert format_hparam(value) in hyper, (agent, value)
+
+
+def label(agent: str) -> str:
+    return {"qtable": "Q-Table", "mlp": "MLP", "snn": "SNN", "qmlp": "QMLP", "qsnn": "QSNN"}[agent]
+
+
+@pytest.mark.workflow
+def test_latex_tables_compile(smoke, tmp_path):
+    if shutil.which("pdflatex") is None:
+        pytest.skip("pdflatex is not installed; the fragments were checked to parse instead")
+    document = "\n".join([
+        r"\documentclass{article}", r"\usepackage{booktabs,multirow,amsmath}", r"\begin{document}",
+        *(f"\\begin{{table}}\\centering\\input{{{smoke / 'results/paper' / name}}}\\end{{table}}"
+          for name in ("main_results.tex", "hyperparams.tex")),
+        r"\end{document}",
+    ])  # fmt: skip
+    (tmp_path / "tables.tex").write_text(document)
+    result = subprocess.run(["pdflatex", "-halt-on-error", "-interaction=nonstopmode", "tables.tex"],
+                            cwd=tmp_path, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-3000:]
+
+
+@pytest.mark.workflow
+def test_figures_are_written(smoke):
+    paper = smoke / "results/paper"
+    for stem in ("trajectories", f"training_curves_{ENV}"):
+        assert (paper / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+        assert (paper / f"{stem}.png").read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.workflow
+def test_a_second_run_has_nothing_to_do(smoke):
+    result = snakemake(smoke, "-n", "--configfile", "config/smoke.yaml")
+    assert result.returncode == 0, result.stderr
+    assert "Nothing to be done" in result.stdout + result.stderr
+
+
+@pytest.mark.workflow
+def test_changing_one_agent_reruns_only_its_chain(smoke):
+    changed = json.loads(json.dumps(SMOKE))
+    changed["candidates"]["mlp"] = [{"activation": ["relu", "sigmoid"]}]
+    (smoke / "changed.yaml").write_text(yaml.safe_dump(changed))
+    result = snakemake(smoke, "-n", "--configfile", "changed.yaml")
+    assert result.returncode == 0, result.stderr
+    jobs = planned_jobs(result.stdout)
+    per_agent = [(rule, wildcards) for rule, wildcards in jobs if "agent" in wildcards]
+    assert {wildcards["agent"] for _, wildcards in per_agent} == {"mlp"}
+    assert {wildcards.get("cfg") for rule, wildcards in per_agent if rule == "train"} == {"act-sigmoid"}
+    assert {rule for rule, wildcards in jobs if "agent" not in wildcards} <= SHARED_RULES
+
+
+@pytest.mark.workflow
+def test_report_builds(smoke):
+    result = snakemake(smoke, "--configfile", "config/smoke.yaml", "--report", "results/report.html")
+    assert result.returncode == 0, result.stderr
+    html = (smoke / "results/report.html").read_text()
+    assert "success-weighted path length" in html and "Test trajectories of the qsnn agent" in html

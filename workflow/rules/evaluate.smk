@@ -1,0 +1,21 @@
+# Play the selected Q-table greedily on the held-out test seeds (SPEC §6), one row per episode.
+
+
+rule evaluate:
+    input:
+        table="results/qtables/{env}/{agent}.npz",
+    output:
+        episodes="results/eval/{env}/{agent}.parquet",
+    log:
+        "results/logs/evaluate/{env}/{agent}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{env}/{agent}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        env_config=env_config,
+        seeds=TEST_SEEDS,
+        seed_set="test",
+    script:
+        "../scripts/play.py"

@@ -1,0 +1,38 @@
+# Q-tables (SPEC §5): one per trained run (validation plays it), and the selected run's one,
+# copied with its selection record so the test episodes use exactly the validated table.
+
+
+rule run_qtable:
+    input:
+        model=f"{RUN}/model.pt",
+    output:
+        table=f"{RUN}/qtable.npz",
+    log:
+        "results/logs/run_qtable/{env}/{agent}/{cfg}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/run_qtable/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        encoding_seed=config["qtable"]["encoding_seed"],
+    script:
+        "../scripts/run_qtable.py"
+
+
+rule qtable:
+    input:
+        selection="results/selected/{env}/{agent}.json",
+        tables=run_files("qtable.npz"),
+    output:
+        table="results/qtables/{env}/{agent}.npz",
+    log:
+        "results/logs/qtable/{env}/{agent}.log",
+    benchmark:
+        "results/benchmarks/qtable/{env}/{agent}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        runs=candidate_runs,
+    script:
+        "../scripts/export_qtable.py"

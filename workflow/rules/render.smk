@@ -1,0 +1,98 @@
+# The paper's tables and figures, each from one rule and one script (results/paper/).
+
+
+rule render_main_table:
+    input:
+        table="results/tables/main_results.parquet",
+    output:
+        tex=report(
+            "results/paper/main_results.tex",
+            caption="../report/main_results.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/render/main_results.log",
+    benchmark:
+        "results/benchmarks/render/main_results.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        threshold=config["selection"]["threshold"],
+    script:
+        "../scripts/render_main_table.py"
+
+
+rule render_hyperparams:
+    input:
+        selections=per_pair("results/selected/{env}/{agent}.json", family_agents()),
+    output:
+        tex=report(
+            "results/paper/hyperparams.tex",
+            caption="../report/hyperparams.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/render/hyperparams.log",
+    benchmark:
+        "results/benchmarks/render/hyperparams.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        envs=ENVS,
+        pairs=pairs(family_agents()),
+        search=family_search_space(),
+        threshold=config["selection"]["threshold"],
+    script:
+        "../scripts/render_hyperparams.py"
+
+
+rule render_trajectories:
+    input:
+        episodes=expand(
+            "results/eval/{env}/{agent}.parquet",
+            env=ENVS,
+            agent=config["figures"]["trajectory_agent"],
+        ),
+    output:
+        pdf="results/paper/trajectories.pdf",
+        png=report(
+            "results/paper/trajectories.png",
+            caption="../report/trajectories.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/render/trajectories.log",
+    benchmark:
+        "results/benchmarks/render/trajectories.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        agent=config["figures"]["trajectory_agent"],
+        env_configs=[ENV_CONFIGS[env] for env in ENVS],
+    script:
+        "../scripts/render_trajectories.py"
+
+
+rule render_training_curves:
+    input:
+        unpack(curve_inputs),
+    output:
+        pdf="results/paper/training_curves_{env}.pdf",
+        png=report(
+            "results/paper/training_curves_{env}.png",
+            caption="../report/training_curves.rst",
+            category="Figures",
+            subcategory="Training curves",
+        ),
+    log:
+        "results/logs/render/training_curves_{env}.log",
+    benchmark:
+        "results/benchmarks/render/training_curves_{env}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        agents=AGENT_NAMES,
+        runs=curve_runs,
+        window=config["figures"]["rolling_window"],
+    script:
+        "../scripts/render_training_curves.py"

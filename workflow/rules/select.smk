@@ -1,0 +1,20 @@
+# Choose the run an env × agent reports (SPEC §4): SR ≥ threshold, then the smallest path length.
+
+
+rule select:
+    input:
+        episodes=run_files("val_episodes.parquet"),
+    output:
+        selection="results/selected/{env}/{agent}.json",
+    log:
+        "results/logs/select/{env}/{agent}.log",
+    benchmark:
+        "results/benchmarks/select/{env}/{agent}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        runs=candidate_runs,
+        hparams=candidate_hparams,
+        threshold=config["selection"]["threshold"],
+    script:
+        "../scripts/select_run.py"

@@ -1,0 +1,21 @@
+# Play every candidate run's Q-table greedily on the validation seeds (SPEC §4).
+
+
+rule validate:
+    input:
+        table=f"{RUN}/qtable.npz",
+    output:
+        episodes=f"{RUN}/val_episodes.parquet",
+    log:
+        "results/logs/validate/{env}/{agent}/{cfg}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/validate/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        env_config=env_config,
+        seeds=VALIDATION_SEEDS,
+        seed_set="validation",
+    script:
+        "../scripts/play.py"

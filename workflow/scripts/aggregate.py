@@ -1,0 +1,14 @@
+"""Rule aggregate: the main results table, one row per env × agent."""
+
+from rule_setup import start
+
+from qspirl.artefacts import provenance, read_json, read_parquet, write_parquet
+from qspirl.report import results_table
+
+log = start(snakemake)
+keys = [(int(env), agent) for env, agent in snakemake.params.pairs]
+episodes = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes)}
+selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections)}
+table = results_table(episodes, selections)
+write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes)}))
+log.info("%d rows", len(table))

@@ -1,0 +1,22 @@
+"""Rules validate and evaluate: one greedy episode of a Q-table per seed, one Parquet row each."""
+
+from rule_setup import start
+
+from qspirl.artefacts import provenance, write_parquet
+from qspirl.env import EnvConfig
+from qspirl.evaluate import evaluate_policy
+from qspirl.qtable import load_qtable
+
+log = start(snakemake)
+table, table_meta = load_qtable(snakemake.input.table)
+env_config = EnvConfig.from_dict(snakemake.params.env_config)
+episodes = evaluate_policy(table, env_config, snakemake.params.seeds)
+config = {
+    "table": snakemake.input.table,
+    "seed_set": snakemake.params.seed_set,
+    "seeds": list(snakemake.params.seeds),
+    "env": env_config.to_dict(),
+    "encoding_seed": table_meta.get("encoding_seed"),
+}
+write_parquet(snakemake.output.episodes, episodes, provenance(config))
+log.info("%d episodes, %d successful", len(episodes), int(episodes["success"].sum()))

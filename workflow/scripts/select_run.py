@@ -1,0 +1,14 @@
+"""Rule select: the run an env × agent reports, by the SPEC §4 rule on its validation episodes."""
+
+from rule_setup import start
+
+from qspirl.artefacts import provenance, read_parquet, write_json
+from qspirl.select import select_run
+
+log = start(snakemake)
+runs = [(config, int(seed)) for config, seed in snakemake.params.runs]
+episodes = {run: read_parquet(path) for run, path in zip(runs, snakemake.input.episodes)}
+env, agent = int(snakemake.wildcards.env), snakemake.wildcards.agent
+record = select_run(env, agent, episodes, snakemake.params.hparams, snakemake.params.threshold)
+write_json(snakemake.output.selection, {**record, "provenance": provenance({"env": env, "agent": agent})})
+log.info("selected %s (met threshold: %s)", record["winner"], record["met_threshold"])
