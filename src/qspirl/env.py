@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from . import state as state_codec
-from .errors import ConfigError
+from .errors import ConfigError, reject_unknown_keys
 
 #: Static and dynamic obstacle counts per grid size (paper §III-A).
 OBSTACLE_COUNTS: dict[int, tuple[int, int]] = {20: (6, 1), 30: (9, 1), 40: (12, 3)}
@@ -102,10 +102,7 @@ class EnvConfig:
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> EnvConfig:
         """Build from a config mapping, naming any unknown key."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ConfigError(f"env keys {unknown} are unknown; allowed: {sorted(known)}")
+        reject_unknown_keys("env", values, {f.name for f in fields(cls)})
         values = dict(values)
         for name in ("start", "goal"):
             if values.get(name) is not None:

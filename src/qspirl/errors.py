@@ -19,3 +19,10 @@ class UnreachableGoalError(QspirlError):
 
 class CredentialsError(QspirlError):
     """A remote backend was asked for but its credentials are not in the environment."""
+
+
+def reject_unknown_keys(section: str, values: object, known: object) -> None:
+    """Raise ConfigError naming the keys of ``values`` that are not in ``known``, and the allowed ones."""
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f"{section} keys {unknown} are unknown; allowed: {sorted(known)}")

@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 from . import state as state_codec
 from .artefacts import atomic_path, provenance, write_json, write_parquet
 from .env import NUM_ACTIONS, EnvConfig, GridNavEnv
-from .errors import ArtefactError, ConfigError
+from .errors import ArtefactError, ConfigError, reject_unknown_keys
 from .models import AGENTS, build_network
 
 log = logging.getLogger(__name__)
@@ -74,10 +74,7 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> TrainConfig:
         """Build from a config mapping, naming any unknown key."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ConfigError(f"train keys {unknown} are unknown; allowed: {sorted(known)}")
+        reject_unknown_keys("train", values, {f.name for f in fields(cls)})
         return cls(**values)
 
     def env_seed(self, run_seed: int, episode: int) -> int:
