@@ -64,7 +64,13 @@ resources:
     qsnn: {mem_mb: 3000, runtime: 480}
 
 # The hardware episode (workflow/rules/hardware.smk): the selected 20×20 QSNN on one test seed.
-# backend: fake_fez is the local fake ibm_fez with its noise model; `none` skips the hardware rules.
+# backend: fake_fez is the local fake ibm_fez with its noise model (simulated by Aer, no account);
+# aer is noiseless (shot noise only); `none` skips the hardware rules; any other name is an IBM
+# Quantum backend (e.g. ibm_fez), which needs QISKIT_IBM_TOKEN and QISKIT_IBM_INSTANCE set.
+# Optional keys (defaults in qspirl.hardware.HardwareConfig): max_steps (cap on the episode),
+# optimization_level (1) and seed_transpiler (1), which put the 8 logical qubits on 8 physical
+# ones of ibm_fez, or initial_layout (a list of physical qubits); for IBM backends channel
+# (ibm_quantum_platform), session (true: the steps run in one Session) and resilience_level (0).
 hardware:
   backend: fake_fez
   shots: 1024

@@ -431,7 +431,18 @@ class QSNN(SpikingNetwork):
 
     def readout(self, rates: torch.Tensor) -> torch.Tensor:
         """The VQC on the rates r ∈ [0, 1]^q, then the classical head."""
-        return self.post(self.vqc(rates))
+        return self.head(self.vqc(rates))
+
+    def circuit_inputs(self, x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """The VQC's inputs (B, q): the last spiking layer's rates, for one Poisson realisation."""
+        return self.spike_rates(x, generator)[-1]
+
+    def head(self, expvals: torch.Tensor) -> torch.Tensor:
+        """Q-values (B, 5) from the VQC's outputs ⟨Z_i⟩ (B, q): the classical layers after the circuit.
+
+        Split out so that the hardware run (SPEC §7) can feed it ⟨Z_i⟩ measured on a backend.
+        """
+        return self.post(expvals)
 
 
 NETWORKS: dict[str, type[QNetwork]] = {"mlp": MLP, "snn": SNN, "qmlp": QMLP, "qsnn": QSNN}

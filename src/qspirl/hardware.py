@@ -1,0 +1,531 @@
+"""The hardware run (SPEC §7, paper §IV-E): one test episode of a QSNN with its VQC on a Qiskit backend.
+
+The classical layers run on the CPU; at every step the circuit runs on the backend (1024 shots by
+default) and the action is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online.
+The spiking part is not re-sampled: the circuit inputs of all 2560 states are drawn once, from the
+Q-table's encoding seed and in its order (as :func:`qspirl.qtable.table_from_network` does), so the
+exact branch recorded beside the backend's reproduces the Q-table's rows and every difference
+between the two branches is the backend's (shot noise, device noise).
+
+Backends (``hardware.backend``):
+
+- ``fake_fez``: qiskit-ibm-runtime's ``FakeFez``, simulated locally by Aer with its noise model
+  restricted to the physical qubits the transpiled circuit uses. Why: with the full 156-qubit
+  model every job spent 30-40 s passing the model to Aer, and building it takes ~20 s; the
+  restricted one is built in under a second and equals the full one on the kept qubits
+  (tests/test_hardware.py checks that on a small fake device). The default transpiler settings put
+  the 8 logical qubits on 8 physical ones (no routing ancillas), so Aer evolves an 8-qubit density
+  matrix; with routing ancillas (e.g. optimization level 2 or 3, which route through 12 qubits) a
+  step takes ~20 s instead of ~1 s.
+- ``aer``: a noiseless ``AerSimulator``, shot noise only (for tests).
+- ``none``: nothing runs; the outputs say the run was skipped.
+- any other name: that IBM Quantum backend, through ``QiskitRuntimeService`` with the token and
+  instance from ``QISKIT_IBM_TOKEN`` and ``QISKIT_IBM_INSTANCE``, the steps batched in a ``Session``.
+
+Circuits run through qiskit-ibm-runtime's ``EstimatorV2`` (deprecated in 0.50 in favour of the
+client-side ``executor_estimator.Estimator``, whose defaults add twirling and readout mitigation;
+the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on Aer unchanged).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+from matplotlib.figure import Figure
+from qiskit import QuantumCircuit
+from qiskit.converters import circuit_to_dag
+from qiskit.providers import BackendV2
+from qiskit.transpiler import generate_preset_pass_manager
+from qiskit_aer import AerSimulator
+from qiskit_aer.noise import NoiseModel
+from qiskit_aer.noise.device import basic_device_gate_errors, basic_device_readout_errors
+from qiskit_ibm_runtime import EstimatorV2, QiskitRuntimeService, Session
+from qiskit_ibm_runtime.fake_provider import FakeFez
+from qiskit_ibm_runtime.fake_provider.fake_backend import FakeBackendV2
+from qiskit_ibm_runtime.models import BackendProperties
+
+from . import state as state_codec
+from .artefacts import write_atomic, write_json, write_parquet
+from .env import EnvConfig, GridNavEnv
+from .errors import ArtefactError, ConfigError, CredentialsError
+from .evaluate import run_episode
+from .figures import draw_trajectory, save_figure
+from .models import QSNN, QNetwork
+from .report import format_number
+from .vqc import QiskitVQC, qiskit_circuit, z_observables
+
+SKIP: str = "none"
+FAKE_BACKENDS: dict[str, type[FakeBackendV2]] = {"fake_fez": FakeFez}
+NOISELESS: str = "aer"
+TOKEN_VAR: str = "QISKIT_IBM_TOKEN"
+INSTANCE_VAR: str = "QISKIT_IBM_INSTANCE"
+CHANNELS: tuple[str, ...] = ("ibm_quantum_platform", "ibm_cloud")
+#: Columns of ``results/hardware/episode.parquet``, one row per step.
+STEP_COLUMNS: tuple[str, ...] = (
+    "step", "state_index", "rates", "z_backend", "z_exact", "q_backend", "q_exact",
+    "action_backend", "action_exact", "agree", "job_id", "shots", "seconds",
+)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------------------------
+# Configuration
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HardwareConfig:
+    """The ``hardware`` section of the pipeline config; missing keys take these defaults."""
+
+    backend: str = "fake_fez"
+    shots: int = 1024
+    seed: int = 2000
+    max_steps: int | None = None
+    optimization_level: int = 1
+    seed_transpiler: int = 1
+    initial_layout: tuple[int, ...] | None = None
+    channel: str = "ibm_quantum_platform"
+    session: bool = True
+    resilience_level: int = 0
+
+    def __post_init__(self) -> None:
+        """Validate the fields that the schema cannot relate to each other."""
+        if self.shots < 1 or (self.max_steps is not None and self.max_steps < 1):
+            raise ConfigError(f"hardware.shots={self.shots} and hardware.max_steps={self.max_steps} must be ≥ 1")
+        if self.optimization_level not in (0, 1, 2, 3):
+            raise ConfigError(f"hardware.optimization_level={self.optimization_level} must be 0, 1, 2 or 3")
+        if self.channel not in CHANNELS:
+            raise ConfigError(f"hardware.channel={self.channel!r} must be one of {', '.join(CHANNELS)}")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> HardwareConfig:
+        """Build from the config mapping; an unknown key is a ConfigError naming the allowed ones."""
+        allowed = [f.name for f in fields(cls)]
+        unknown = sorted(set(values) - set(allowed))
+        if unknown:
+            raise ConfigError(f"hardware has unknown key(s) {unknown}; allowed: {', '.join(allowed)}")
+        values = dict(values)
+        if values.get("initial_layout") is not None:
+            values["initial_layout"] = tuple(int(q) for q in values["initial_layout"])
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values, for JSON."""
+        values = asdict(self)
+        values["initial_layout"] = None if self.initial_layout is None else list(self.initial_layout)
+        return values
+
+    @property
+    def skipped(self) -> bool:
+        """True when the config asks for no hardware run."""
+        return self.backend == SKIP
+
+    @property
+    def local(self) -> bool:
+        """True when the circuits are simulated on this machine (no account needed)."""
+        return self.backend in FAKE_BACKENDS or self.backend == NOISELESS
+
+
+# ----------------------------------------------------------------------------------------------
+# The classical parts and the exact branch
+# ----------------------------------------------------------------------------------------------
+
+
+def check_qsnn(network: QNetwork) -> QSNN:
+    """Return the network if it is a QSNN, else an ArtefactError naming what was given."""
+    if not isinstance(network, QSNN):
+        raise ArtefactError(f"the hardware run needs a trained QSNN, got a {network.agent} model")
+    return network
+
+
+def circuit_inputs(network: QSNN, encoding_seed: int) -> torch.Tensor:
+    """The VQC inputs (2560, q) of every state: one Poisson realisation, drawn as the Q-table's."""
+    generator = torch.Generator().manual_seed(encoding_seed)
+    states = torch.from_numpy(np.array(state_codec.one_hot_table()))
+    with torch.no_grad():
+        return network.circuit_inputs(states, generator)
+
+
+def exact_outputs(network: QSNN, rates: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    """⟨Z_i⟩ (2560, q) and Q (2560, 5) of the exact simulator for every state, as the Q-table computed them."""
+    with torch.no_grad():
+        expvals = network.vqc(rates)
+        return expvals.double().numpy(), network.head(expvals).double().numpy()
+
+
+def head_q(network: QSNN, expvals: np.ndarray) -> np.ndarray:
+    """Q-values (5,) of one measured ⟨Z⟩ vector (q,), through the classical layers after the circuit."""
+    dtype = next(network.parameters()).dtype
+    with torch.no_grad():
+        return network.head(torch.as_tensor(expvals, dtype=dtype)[None]).double().numpy()[0]
+
+
+def check_matches_table(q_exact: np.ndarray, table: np.ndarray, tolerance: float = 1e-5) -> None:
+    """The exact branch must be the Q-table's network (up to float32 rounding), else ArtefactError."""
+    if q_exact.shape != table.shape or not np.allclose(q_exact, table, rtol=tolerance, atol=tolerance):
+        worst = float(np.max(np.abs(q_exact - table))) if q_exact.shape == table.shape else math.nan
+        raise ArtefactError(
+            f"the model's exact Q-values differ from the Q-table (max |ΔQ| = {worst:.3g}); the model and "
+            "the table do not belong together, or the encoding seed differs: rerun the qtable rule"
+        )
+
+
+def network_angles(network: QSNN) -> tuple[np.ndarray, np.ndarray]:
+    """The trained VQC's ``scaling`` and ``weights`` as float64 arrays (L, q, 3)."""
+    return (network.vqc.scaling.detach().double().numpy(), network.vqc.weights.detach().double().numpy())
+
+
+# ----------------------------------------------------------------------------------------------
+# Backends, transpilation, noise
+# ----------------------------------------------------------------------------------------------
+
+
+def open_backend(config: HardwareConfig) -> BackendV2:
+    """The backend the circuits are transpiled for; an IBM one needs the token in the environment."""
+    if config.skipped:
+        raise ConfigError("hardware.backend is none: there is no backend to open (the run is skipped)")
+    if config.backend in FAKE_BACKENDS:
+        return FAKE_BACKENDS[config.backend]()
+    if config.backend == NOISELESS:
+        return AerSimulator()
+    token = os.environ.get(TOKEN_VAR)
+    if not token:
+        raise CredentialsError(
+            f"hardware.backend is {config.backend!r}, an IBM Quantum backend, but {TOKEN_VAR} is not set: "
+            f"export {TOKEN_VAR}=<your IBM Quantum API key> and {INSTANCE_VAR}=<your instance CRN or name>, "
+            f"or set hardware.backend to one of {', '.join([*FAKE_BACKENDS, NOISELESS])} (local) or none (skip)"
+        )
+    service = QiskitRuntimeService(channel=config.channel, token=token, instance=os.environ.get(INSTANCE_VAR))
+    return service.backend(config.backend)
+
+
+def transpile_vqc(circuit: QuantumCircuit, backend: BackendV2, config: HardwareConfig) -> QuantumCircuit:
+    """The ISA circuit for ``backend`` by the preset pass manager, reproducible by ``seed_transpiler``."""
+    layout = None if config.initial_layout is None else list(config.initial_layout)
+    manager = generate_preset_pass_manager(
+        optimization_level=config.optimization_level,
+        backend=backend,
+        seed_transpiler=config.seed_transpiler,
+        initial_layout=layout,
+    )
+    return manager.run(circuit)
+
+
+def active_qubits(circuit: QuantumCircuit) -> list[int]:
+    """Indices of the (physical) qubits that some instruction of ``circuit`` acts on, sorted."""
+    idle = set(circuit_to_dag(circuit).idle_wires())
+    return sorted(circuit.find_bit(qubit).index for qubit in circuit.qubits if qubit not in idle)
+
+
+def layout_of(circuit: QuantumCircuit, n_qubits: int) -> dict[str, list[int]]:
+    """Physical qubit of each logical one at the start and at the end, and every qubit used."""
+    if circuit.layout is None:
+        initial = final = list(range(n_qubits))
+    else:
+        initial = list(circuit.layout.initial_index_layout(filter_ancillas=True))
+        final = list(circuit.layout.final_index_layout(filter_ancillas=True))
+    return {"initial": initial, "final": final, "physical_qubits": active_qubits(circuit)}
+
+
+def two_qubit_gate_count(circuit: QuantumCircuit) -> int:
+    """Number of two-qubit operations in ``circuit``."""
+    return sum(1 for instruction in circuit.data if instruction.operation.num_qubits == 2)
+
+
+def device_noise_model(backend: FakeBackendV2, qubits: Iterable[int]) -> NoiseModel:
+    """The fake device's noise model (as ``FakeBackendV2`` builds it) on the gates within ``qubits`` only.
+
+    Readout errors, and depolarising plus thermal-relaxation gate errors, from the device properties
+    at temperature 0. The fake backend's delay-relaxation pass is left out: the preset pass manager
+    schedules nothing here, so the circuits hold no delays.
+    """
+    keep = set(qubits)
+    raw = backend.properties().to_dict()
+    raw["gates"] = [gate for gate in raw["gates"] if set(gate["qubits"]) <= keep]
+    properties = BackendProperties.from_dict(raw)
+    model = NoiseModel(basis_gates=backend.configuration().basis_gates)
+    for gate_qubits, error in basic_device_readout_errors(properties):
+        if set(gate_qubits) <= keep:
+            model.add_readout_error(error, gate_qubits)
+    with warnings.catch_warnings():  # T2 > 2·T1 truncation notices, silenced as FakeBackendV2 does
+        warnings.filterwarnings("ignore", module="qiskit_aer.noise.device.models")
+        for name, gate_qubits, error in basic_device_gate_errors(properties, temperature=0):
+            model.add_quantum_error(error, name, gate_qubits)
+    return model
+
+
+def local_simulator(backend: BackendV2, qubits: Iterable[int], threads: int = 1) -> AerSimulator:
+    """The Aer simulator that runs the circuits locally: the fake device's noise on ``qubits``, or none."""
+    if isinstance(backend, FakeBackendV2):
+        return AerSimulator(noise_model=device_noise_model(backend, qubits), max_parallel_threads=threads)
+    if isinstance(backend, AerSimulator):
+        return AerSimulator(max_parallel_threads=threads)
+    raise ConfigError(f"{backend.name} is not simulated locally; choose {', '.join([*FAKE_BACKENDS, NOISELESS])}")
+
+
+@contextlib.contextmanager
+def execution_mode(
+    backend: BackendV2, qubits: Iterable[int], config: HardwareConfig, threads: int = 1
+) -> Iterator[Any]:
+    """What the Estimator runs on: a local simulator, an IBM ``Session`` (closed afterwards), or the backend."""
+    if config.local:
+        yield local_simulator(backend, qubits, threads)
+    elif config.session:
+        with Session(backend=backend) as session:
+            yield session
+    else:
+        yield backend
+
+
+def precision_for(shots: int) -> float:
+    """The Estimator precision that makes Qiskit's local rule ``ceil(1 / precision²)`` give ``shots``."""
+    precision = 1.0 / math.sqrt(shots)
+    while math.ceil(1.0 / precision**2) > shots:
+        precision = math.nextafter(precision, 1.0)
+    return precision
+
+
+def shot_seed(seed: int, step: int) -> int:
+    """Simulator seed of one step: distinct per step, never 0 (local mode ignores a seed of 0)."""
+    return int(np.random.SeedSequence([seed, step]).generate_state(1, np.uint32)[0]) + 1
+
+
+# ----------------------------------------------------------------------------------------------
+# Running the circuit and the episode
+# ----------------------------------------------------------------------------------------------
+
+
+class CircuitRunner:
+    """⟨Z_i⟩ of the transpiled VQC for one input, one Estimator job per call."""
+
+    def __init__(
+        self,
+        vqc: QiskitVQC,
+        isa: QuantumCircuit,
+        angles: tuple[np.ndarray, np.ndarray],
+        mode: Any,
+        config: HardwareConfig,
+    ) -> None:
+        self.vqc, self.isa, self.angles, self.config = vqc, isa, angles, config
+        n_qubits = vqc.circuit.num_qubits
+        self.observables = [obs.apply_layout(isa.layout) for obs in z_observables(n_qubits)]
+        with warnings.catch_warnings():  # the deprecation of EstimatorV2 (see the module docstring)
+            warnings.filterwarnings("ignore", category=DeprecationWarning, message=".*EstimatorV2.*")
+            self.estimator = EstimatorV2(mode=mode)
+        if not config.local:
+            self.estimator.options.default_shots = config.shots
+            self.estimator.options.resilience_level = config.resilience_level
+
+    def expval(self, x: np.ndarray, step: int) -> tuple[np.ndarray, str, int]:
+        """Measured ⟨Z_i⟩ (q,), the job id and the shots it took, for circuit input x (q,)."""
+        values = self.vqc.parameter_values(x, *self.angles)
+        if self.config.local:
+            self.estimator.options.simulator.seed_simulator = shot_seed(self.config.seed, step)
+            pub = (self.isa, self.observables, values, precision_for(self.config.shots))
+        else:
+            pub = (self.isa, self.observables, values)
+        job = self.estimator.run([pub])
+        result = job.result()[0]
+        shots = int(result.metadata.get("shots", self.config.shots))
+        return np.asarray(result.data.evs, dtype=float).reshape(-1), str(job.job_id()), shots
+
+
+@dataclass
+class HardwarePolicy:
+    """The greedy online policy on backend ⟨Z⟩; records every step beside the exact branch."""
+
+    network: QSNN
+    rates: np.ndarray
+    z_exact: np.ndarray
+    q_exact: np.ndarray
+    runner: CircuitRunner
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def __call__(self, state_index: int) -> int:
+        """Run the circuit for this state's rates; return the argmax of the resulting Q-values."""
+        step = len(self.rows)
+        start = time.perf_counter()
+        z_backend, job_id, shots = self.runner.expval(self.rates[state_index], step)
+        q_backend = head_q(self.network, z_backend)
+        action, exact = int(np.argmax(q_backend)), int(np.argmax(self.q_exact[state_index]))
+        self.rows.append({
+            "step": step, "state_index": int(state_index), "rates": self.rates[state_index].tolist(),
+            "z_backend": z_backend.tolist(), "z_exact": self.z_exact[state_index].tolist(),
+            "q_backend": q_backend.tolist(), "q_exact": self.q_exact[state_index].tolist(),
+            "action_backend": action, "action_exact": exact, "agree": action == exact,
+            "job_id": job_id, "shots": shots, "seconds": time.perf_counter() - start,
+        })  # fmt: skip
+        return action
+
+    def frame(self) -> pd.DataFrame:
+        """The recorded steps, one row each, columns :data:`STEP_COLUMNS`."""
+        return pd.DataFrame(self.rows, columns=list(STEP_COLUMNS))
+
+
+@dataclass(frozen=True)
+class HardwareRun:
+    """What a hardware run produced: the episode row, the per-step frame, the metrics."""
+
+    episode: dict[str, Any]
+    steps: pd.DataFrame
+    metrics: dict[str, Any]
+
+
+def episode_env(env_config: EnvConfig, config: HardwareConfig) -> EnvConfig:
+    """The test environment of the episode, with its step limit capped by ``hardware.max_steps``."""
+    if config.max_steps is None:
+        return env_config
+    return env_config.with_(max_steps=min(env_config.max_steps, config.max_steps))
+
+
+def run_hardware_episode(
+    network: QNetwork,
+    table: np.ndarray,
+    env_config: EnvConfig,
+    config: HardwareConfig,
+    encoding_seed: int,
+    threads: int = 1,
+) -> HardwareRun:
+    """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it."""
+    started = time.perf_counter()
+    backend = open_backend(config)  # first, so missing credentials fail before any work
+    network = check_qsnn(network)
+    rates_t = circuit_inputs(network, encoding_seed)
+    z_exact, q_exact = exact_outputs(network, rates_t)
+    check_matches_table(q_exact, table)
+    hp = network.hparams
+    vqc = qiskit_circuit(hp.n_qubits, hp.n_layers)
+    isa = transpile_vqc(vqc.circuit, backend, config)
+    layout = layout_of(isa, hp.n_qubits)
+    env = GridNavEnv(episode_env(env_config, config), training=False)
+    with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
+        runner = CircuitRunner(vqc, isa, network_angles(network), mode, config)
+        policy = HardwarePolicy(network, rates_t.double().numpy(), z_exact, q_exact, runner)
+        setup = time.perf_counter() - started
+        episode = run_episode(policy, env, config.seed)
+    steps = policy.frame()
+    metrics = episode_metrics(episode, steps, config, backend.name) | circuit_metrics(isa, layout)
+    seconds = steps["seconds"]
+    metrics["encoding_seed"] = encoding_seed
+    metrics["seconds"] = {"setup": setup, "episode": float(seconds.sum()), "per_step": float(seconds.mean())}
+    return HardwareRun(episode, steps, metrics)
+
+
+def circuit_metrics(isa: QuantumCircuit, layout: Mapping[str, list[int]]) -> dict[str, Any]:
+    """Depth, two-qubit gate count, gate counts and layout of the transpiled circuit."""
+    return {
+        "transpiled_depth": int(isa.depth()),
+        "two_qubit_gates": two_qubit_gate_count(isa),
+        "count_ops": {name: int(count) for name, count in isa.count_ops().items()},
+        "layout": dict(layout),
+    }
+
+
+def episode_metrics(
+    episode: Mapping[str, Any], steps: pd.DataFrame, config: HardwareConfig, backend_name: str
+) -> dict[str, Any]:
+    """SR, SPL, PL, TR of the episode, how it ran, and how often the backend agreed with the exact branch."""
+    z_error = np.abs(np.stack(steps["z_backend"]) - np.stack(steps["z_exact"]))
+    return {
+        "skipped": False,
+        "backend": config.backend,
+        "backend_name": backend_name,
+        "shots": config.shots,
+        "seed": config.seed,
+        "outcome": episode["outcome"],
+        "steps": int(episode["steps"]),
+        "sr": float(bool(episode["success"])),
+        "spl": float(episode["spl"]),
+        "pl": float(episode["path_length"]),
+        "tr": float(episode["turn_rate"]),
+        "shortest_path_length": float(episode["shortest_path_length"]),
+        "action_agreement": float(steps["agree"].mean()),
+        "n_disagreements": int((~steps["agree"]).sum()),
+        "mean_abs_z_error": float(z_error.mean()),
+        "job_ids": steps["job_id"].tolist(),
+        "hardware": config.to_dict(),
+    }
+
+
+def skipped_run(config: HardwareConfig) -> HardwareRun:
+    """The outputs of a run that ``hardware.backend: none`` skips: they say so."""
+    reason = "hardware.backend is none; set it to fake_fez (local) or an IBM backend name to run"
+    metrics = {"skipped": True, "reason": reason, "backend": config.backend, "hardware": config.to_dict()}
+    return HardwareRun({}, pd.DataFrame(columns=list(STEP_COLUMNS)), metrics)
+
+
+# ----------------------------------------------------------------------------------------------
+# Outputs: Parquet, JSON, LaTeX, figure
+# ----------------------------------------------------------------------------------------------
+
+
+def _tt(text: str) -> str:
+    """``text`` in typewriter type, LaTeX-escaped."""
+    return r"\texttt{" + text.replace("_", r"\_") + "}"
+
+
+def hardware_latex(metrics: Mapping[str, Any]) -> str:
+    """The hardware episode's metrics as a booktabs ``tabular`` (a fragment for a ``table`` float)."""
+    lines = [r"\begin{tabular}{lrrrrrr}", r"\toprule",
+             r"\textbf{Backend} & \textbf{Shots} & \textbf{SR} & \textbf{SPL} & \textbf{PL (m)} & "
+             r"\textbf{TR} & \textbf{Agreement} \\", r"\midrule"]  # fmt: skip
+    if metrics["skipped"]:
+        lines.append(r"\multicolumn{7}{c}{hardware run skipped (" + _tt("hardware.backend: none") + r")} \\")
+    else:
+        cells = [_tt(metrics["backend"]), str(metrics["shots"]), format_number(metrics["sr"], 0),
+                 format_number(metrics["spl"], 4), format_number(metrics["pl"], 2),
+                 format_number(metrics["tr"], 3), format_number(metrics["action_agreement"], 3)]  # fmt: skip
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    if not metrics["skipped"]:
+        layout = metrics["layout"]
+        lines.append(
+            f"% seed {metrics['seed']}, outcome {metrics['outcome']} after {metrics['steps']} steps; "
+            f"transpiled depth {metrics['transpiled_depth']}, {metrics['two_qubit_gates']} two-qubit gates, "
+            f"physical qubits {layout['physical_qubits']}; Agreement: share of steps whose action equals "
+            "the exact simulator's"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def hardware_figure(env_config: EnvConfig, run: HardwareRun) -> Figure:
+    """The hardware episode's trajectory on its layout, or a panel saying the run was skipped."""
+    figure = Figure(figsize=(4.2, 4.6), layout="constrained")
+    ax = figure.add_subplot()
+    if run.metrics["skipped"]:
+        ax.text(0.5, 0.5, "hardware run skipped\n(hardware.backend: none)", ha="center", va="center")
+        ax.set_axis_off()
+        return figure
+    draw_trajectory(ax, env_config, run.episode)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    metrics = run.metrics
+    figure.suptitle(f"QSNN on {metrics['backend_name']}, {metrics['shots']} shots per circuit", fontsize=9)
+    return figure
+
+
+def write_outputs(
+    run: HardwareRun,
+    env_config: EnvConfig,
+    meta: Mapping[str, Any],
+    episode_path: str | Path,
+    metrics_path: str | Path,
+    tex_path: str | Path,
+    pdf_path: str | Path,
+    png_path: str | Path,
+) -> None:
+    """Write every output of the hardware rule, each atomically, with ``meta`` as provenance."""
+    write_parquet(episode_path, run.steps, {**meta, "metrics": run.metrics})
+    write_json(metrics_path, {**run.metrics, "provenance": dict(meta)})
+    text = hardware_latex(run.metrics)
+    write_atomic(tex_path, lambda tmp: tmp.write_text(text))
+    save_figure(hardware_figure(env_config, run), pdf_path, png_path)

@@ -1,0 +1,304 @@
+"""The hardware run (SPEC §7): exact branch = Q-table, backends agree with it, outputs, credentials."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from qiskit import QuantumCircuit
+from qiskit.quantum_info import SparsePauliOp, Statevector
+from qiskit_aer import AerSimulator
+from qiskit_ibm_runtime.fake_provider import FakeManilaV2
+
+from qspirl import hardware
+from qspirl.artefacts import parquet_meta, read_parquet
+from qspirl.env import EnvConfig
+from qspirl.errors import ArtefactError, ConfigError, CredentialsError
+from qspirl.hardware import (
+    STEP_COLUMNS,
+    CircuitRunner,
+    HardwareConfig,
+    active_qubits,
+    check_matches_table,
+    check_qsnn,
+    circuit_inputs,
+    device_noise_model,
+    exact_outputs,
+    hardware_latex,
+    layout_of,
+    local_simulator,
+    network_angles,
+    open_backend,
+    precision_for,
+    run_hardware_episode,
+    shot_seed,
+    skipped_run,
+    transpile_vqc,
+    write_outputs,
+)
+from qspirl.models import build_network
+from qspirl.qtable import build_qtable, greedy_policy, load_model, network_from_payload
+from qspirl.train import TrainConfig, train
+from qspirl.vqc import pennylane_qnode, qiskit_circuit
+
+ENV20 = EnvConfig.for_size(20)
+QSNN_HPARAMS = {"f_max": 100, "num_steps": 5, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
+ENCODING_SEED = 0
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A QSNN after two training episodes (no updates: fast), and its Q-table."""
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("qsnn")
+    model = train("qsnn", QSNN_HPARAMS, ENV20, TrainConfig(episodes=2, learning_starts=10_000), 1, out)
+    table = build_qtable(model, ENCODING_SEED)
+    return network_from_payload(load_model(model)), table
+
+
+def out_paths(directory: Path) -> dict[str, Path]:
+    names = {"episode_path": "episode.parquet", "metrics_path": "metrics.json", "tex_path": "hardware.tex",
+             "pdf_path": "trajectory.pdf", "png_path": "trajectory.png"}  # fmt: skip
+    return {key: directory / name for key, name in names.items()}
+
+
+# ----------------------------------------------------------------------------------------------
+# Configuration
+# ----------------------------------------------------------------------------------------------
+
+
+def test_config_defaults_and_errors():
+    config = HardwareConfig.from_dict({"backend": "fake_fez", "shots": 1024, "seed": 2000, "max_steps": None})
+    assert config == HardwareConfig()
+    assert (config.optimization_level, config.seed_transpiler, config.resilience_level) == (1, 1, 0)
+    assert config.local and not config.skipped and HardwareConfig(backend="none").skipped
+    assert not HardwareConfig(backend="ibm_fez").local
+    pinned = HardwareConfig.from_dict({"initial_layout": [3, 2, 1, 0]})
+    assert pinned.initial_layout == (3, 2, 1, 0) and pinned.to_dict()["initial_layout"] == [3, 2, 1, 0]
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['shot'\]"):
+        HardwareConfig.from_dict({"shot": 10})
+    with pytest.raises(ConfigError, match="optimization_level=4"):
+        HardwareConfig(optimization_level=4)
+    with pytest.raises(ConfigError, match="channel='ibm_quantum'"):
+        HardwareConfig(channel="ibm_quantum")
+
+
+def test_precision_gives_exactly_the_shots_and_seeds_are_never_zero():
+    for shots in range(1, 3000):
+        assert math.ceil(1.0 / precision_for(shots) ** 2) == shots
+    seeds = {shot_seed(2000, step) for step in range(300)}
+    assert len(seeds) == 300 and min(seeds) >= 1
+
+
+# ----------------------------------------------------------------------------------------------
+# The exact branch
+# ----------------------------------------------------------------------------------------------
+
+
+def test_exact_branch_reproduces_the_qtable_rows_exactly(trained):
+    network, table = trained
+    rates = circuit_inputs(network, ENCODING_SEED)
+    assert rates.shape == (2560, 8) and float(rates.min()) >= 0 and float(rates.max()) <= 1
+    z_exact, q_exact = exact_outputs(network, rates)
+    assert z_exact.shape == (2560, 8) and np.array_equal(q_exact, table)
+    assert torch.equal(circuit_inputs(network, ENCODING_SEED), rates)
+    assert not torch.equal(circuit_inputs(network, ENCODING_SEED + 1), rates)
+    check_matches_table(q_exact, table)
+    with pytest.raises(ArtefactError, match="rerun the qtable rule"):
+        check_matches_table(q_exact + 1e-3, table)
+
+
+def test_only_a_qsnn_runs_on_hardware():
+    torch.manual_seed(0)
+    with pytest.raises(ArtefactError, match="needs a trained QSNN, got a mlp model"):
+        check_qsnn(build_network("mlp"))
+
+
+# ----------------------------------------------------------------------------------------------
+# Circuits on backends
+# ----------------------------------------------------------------------------------------------
+
+
+def test_transpiled_circuit_equals_pennylane_on_its_layout(trained):
+    """FakeFez's ISA circuit, restricted to the qubits it uses, is the VQC with qubit i at final[i]."""
+    network, _ = trained
+    config = HardwareConfig()
+    vqc = qiskit_circuit()
+    isa = transpile_vqc(vqc.circuit, open_backend(config), config)
+    layout = layout_of(isa, 8)
+    used = layout["physical_qubits"]
+    assert len(used) == 8 and sorted(layout["final"]) == used  # 8 logical on 8 physical qubits
+    scaling, weights = network_angles(network)
+    x = np.random.default_rng(3).random(8)
+    bound = isa.assign_parameters(vqc.parameter_values(x, scaling, weights))
+    compact = QuantumCircuit(len(used), global_phase=bound.global_phase)
+    position = {physical: i for i, physical in enumerate(used)}
+    for instruction in bound.data:
+        compact.append(instruction.operation, [position[bound.find_bit(q).index] for q in instruction.qubits])
+    where = [position[physical] for physical in layout["final"]]
+    reference = QuantumCircuit(len(used)).compose(vqc.bind(x, scaling, weights), qubits=where)
+    assert Statevector(compact).equiv(Statevector(reference))
+    state = Statevector(compact)
+    measured = [state.expectation_value(SparsePauliOp.from_sparse_list([("Z", [c], 1.0)], len(used))).real
+                for c in where]  # fmt: skip
+    qnode = pennylane_qnode()
+    as_torch = [torch.tensor(a, dtype=torch.float64) for a in (x, scaling, weights)]
+    expected = torch.stack(list(qnode(*as_torch))).numpy()
+    np.testing.assert_allclose(measured, expected, atol=1e-9)
+    runner = CircuitRunner(vqc, isa, (scaling, weights), local_simulator(AerSimulator(), used), config)
+    for i, observable in enumerate(runner.observables):
+        assert np.flatnonzero(observable.paulis.z[0]).tolist() == [layout["final"][i]]
+
+
+def test_noiseless_aer_agrees_with_the_exact_simulator_within_shot_noise(trained):
+    network, table = trained
+    shots = 20_000
+    config = HardwareConfig(backend="aer", shots=shots)
+    vqc = qiskit_circuit()
+    backend = open_backend(config)
+    isa = transpile_vqc(vqc.circuit, backend, config)
+    rates = circuit_inputs(network, ENCODING_SEED)
+    z_exact, _ = exact_outputs(network, rates)
+    runner = CircuitRunner(vqc, isa, network_angles(network), local_simulator(backend, active_qubits(isa)), config)
+    bound = 5 / math.sqrt(shots)  # 5 standard deviations of a ±1 mean over `shots` samples, at most
+    for step, state in enumerate(np.random.default_rng(0).choice(2560, size=12, replace=False)):
+        z, job_id, executed = runner.expval(rates[state].double().numpy(), step)
+        assert executed == shots and job_id
+        assert np.max(np.abs(z - z_exact[state])) < bound
+
+
+def test_noiseless_aer_episode_takes_the_qtables_actions(trained):
+    network, table = trained
+    run = run_hardware_episode(network, table, ENV20, HardwareConfig(backend="aer", shots=200_000, max_steps=20),
+                               ENCODING_SEED)  # fmt: skip
+    steps = run.steps
+    greedy = greedy_policy(table)[steps["state_index"].to_numpy()]
+    assert len(steps) == run.metrics["steps"] >= 1
+    assert steps["action_exact"].tolist() == greedy.tolist() == steps["action_backend"].tolist()
+    assert run.metrics["action_agreement"] == 1.0 and run.metrics["n_disagreements"] == 0
+    assert run.episode["actions"] == steps["action_backend"].tolist()
+    np.testing.assert_array_equal(np.stack(steps["q_exact"]), table[steps["state_index"]])
+    assert np.max(np.abs(np.stack(steps["z_backend"]) - np.stack(steps["z_exact"]))) < 5 / math.sqrt(200_000)
+
+
+def test_fake_fez_runs_an_episode_end_to_end(trained, tmp_path):
+    network, table = trained
+    config = HardwareConfig(shots=256, max_steps=3)
+    run = run_hardware_episode(network, table, ENV20, config, ENCODING_SEED)
+    metrics = run.metrics
+    assert metrics["backend"] == metrics["backend_name"] == "fake_fez" and metrics["shots"] == 256
+    assert 1 <= metrics["steps"] <= 3 and len(metrics["job_ids"]) == metrics["steps"]
+    assert len(set(metrics["job_ids"])) == metrics["steps"]
+    assert len(metrics["layout"]["physical_qubits"]) == 8
+    assert metrics["two_qubit_gates"] == metrics["count_ops"]["cz"] > 0 and metrics["transpiled_depth"] > 0
+    assert set(run.steps["shots"]) == {256}
+    # device noise plus shot noise: close to the exact values, but not equal to them
+    error = np.abs(np.stack(run.steps["z_backend"]) - np.stack(run.steps["z_exact"]))
+    assert 0 < error.max() < 0.5
+    paths = out_paths(tmp_path)
+    write_outputs(run, ENV20, {"config": {"test": True}}, **paths)
+    frame = read_parquet(paths["episode_path"])
+    assert list(frame.columns) == list(STEP_COLUMNS) and len(frame) == metrics["steps"]
+    assert parquet_meta(paths["episode_path"])["metrics"]["steps"] == metrics["steps"]
+    written = json.loads(paths["metrics_path"].read_text())
+    assert {"sr", "spl", "pl", "tr", "job_ids", "transpiled_depth", "two_qubit_gates", "layout",
+            "action_agreement", "provenance"} <= set(written)  # fmt: skip
+    tex = paths["tex_path"].read_text()
+    assert r"\toprule" in tex and r"\texttt{fake\_fez} & 256 &" in tex
+    assert paths["pdf_path"].read_bytes()[:4] == b"%PDF" and paths["png_path"].stat().st_size > 0
+
+
+def test_the_restricted_noise_model_is_the_fake_devices_on_the_kept_qubits():
+    fake = FakeManilaV2()
+    full = fake._get_noise_model_from_backend_v2()  # private: how FakeBackendV2 builds its own model
+    kept = {0, 1, 2}
+    small = device_noise_model(fake, kept)
+    expected = {(name, qubits): error for name, errors in full._local_quantum_errors.items()
+                for qubits, error in errors.items() if set(qubits) <= kept}  # fmt: skip
+    actual = {(name, qubits): error for name, errors in small._local_quantum_errors.items()
+              for qubits, error in errors.items()}  # fmt: skip
+    assert actual.keys() == expected.keys() and ("cx", (0, 1)) in actual
+    assert all(actual[key] == expected[key] for key in expected)
+    assert small._local_readout_errors == {q: e for q, e in full._local_readout_errors.items() if set(q) <= kept}
+    assert small.basis_gates == full.basis_gates
+
+
+# ----------------------------------------------------------------------------------------------
+# IBM backends, skipping, LaTeX
+# ----------------------------------------------------------------------------------------------
+
+
+def test_an_ibm_backend_without_credentials_fails_naming_the_variables(trained, monkeypatch):
+    network, table = trained
+    monkeypatch.delenv("QISKIT_IBM_TOKEN", raising=False)
+    monkeypatch.delenv("QISKIT_IBM_INSTANCE", raising=False)
+
+    def no_network(*args, **kwargs):
+        raise AssertionError("QiskitRuntimeService must not be contacted without a token")
+
+    monkeypatch.setattr(hardware, "QiskitRuntimeService", no_network)
+    with pytest.raises(CredentialsError, match="QISKIT_IBM_TOKEN is not set.*QISKIT_IBM_INSTANCE"):
+        open_backend(HardwareConfig(backend="ibm_fez"))
+    with pytest.raises(CredentialsError, match="'ibm_fez', an IBM Quantum backend"):
+        run_hardware_episode(network, table, ENV20, HardwareConfig(backend="ibm_fez"), ENCODING_SEED)
+
+
+@pytest.mark.filterwarnings("ignore:The resilience_level option has no effect in local testing mode")
+def test_an_ibm_backend_runs_its_steps_in_a_session(trained, monkeypatch):
+    """The IBM path with the service faked: it hands out a local Aer backend, so no network is used."""
+    network, table = trained
+    monkeypatch.setenv("QISKIT_IBM_TOKEN", "secret")
+    monkeypatch.setenv("QISKIT_IBM_INSTANCE", "crn:test")
+    calls = {}
+
+    class FakeService:
+        def __init__(self, **kwargs):
+            calls["service"] = kwargs
+
+        def backend(self, name):
+            calls["backend"] = name
+            return AerSimulator()
+
+    class RecordingSession(hardware.Session):
+        def __enter__(self):
+            calls["session"] = True
+            return super().__enter__()
+
+    monkeypatch.setattr(hardware, "QiskitRuntimeService", FakeService)
+    monkeypatch.setattr(hardware, "Session", RecordingSession)
+    config = HardwareConfig(backend="ibm_test", shots=4096, max_steps=2)
+    run = run_hardware_episode(network, table, ENV20, config, ENCODING_SEED)
+    assert calls == {"service": {"channel": "ibm_quantum_platform", "token": "secret", "instance": "crn:test"},
+                     "backend": "ibm_test", "session": True}  # fmt: skip
+    assert run.metrics["backend"] == "ibm_test" and run.metrics["backend_name"] == "aer_simulator"
+    assert set(run.steps["shots"]) == {4096}  # default_shots, not a precision, on IBM backends
+
+
+def test_a_skipped_run_says_so_in_every_output(tmp_path):
+    paths = out_paths(tmp_path)
+    write_outputs(skipped_run(HardwareConfig(backend="none")), ENV20, {}, **paths)
+    assert json.loads(paths["metrics_path"].read_text())["skipped"] is True
+    assert len(read_parquet(paths["episode_path"])) == 0
+    assert "hardware run skipped" in paths["tex_path"].read_text()
+    assert paths["png_path"].exists() and paths["pdf_path"].exists()
+    with pytest.raises(ConfigError, match="backend is none"):
+        open_backend(HardwareConfig(backend="none"))
+
+
+def test_latex_table_hand_checked():
+    metrics = {
+        "skipped": False, "backend": "ibm_fez", "shots": 1024, "sr": 1.0, "spl": 0.81894, "pl": 19.7487,
+        "tr": 0.69231, "action_agreement": 0.95, "seed": 2000, "outcome": "goal", "steps": 26,
+        "transpiled_depth": 1119, "two_qubit_gates": 204, "layout": {"physical_qubits": [1, 2]},
+    }  # fmt: skip
+    lines = hardware_latex(metrics).splitlines()
+    assert lines[0] == r"\begin{tabular}{lrrrrrr}" and lines[1] == r"\toprule"
+    assert lines[4] == r"\texttt{ibm\_fez} & 1024 & 1 & 0.8189 & 19.75 & 0.692 & 0.950 \\"
+    assert lines[5:7] == [r"\bottomrule", r"\end{tabular}"] and lines[7].startswith("% seed 2000, outcome goal")
