@@ -266,13 +266,19 @@ def _signed(value: float, decimals: int) -> str:
     return f"${value:+.{decimals}f}$"
 
 
+def _midrule_groups(lines: list[str], table: pd.DataFrame, key: str):
+    """Yield ``table``'s (value, block) groups by ``key``, appending a \\midrule to ``lines`` between them."""
+    for index, group in enumerate(table.groupby(key, sort=True)):
+        if index:
+            lines.append(r"\midrule")
+        yield group
+
+
 def versus_paper_latex(table: pd.DataFrame) -> str:
     """The side-by-side table (booktabs): ours and the paper's mean ± SE, difference, z, verdict."""
     header = r"Environment & Model & Metric & Ours & Paper & Difference & $z$ & Verdict \\"
     lines = [r"\begin{tabular}{lllccrrl}", r"\toprule", header, r"\midrule"]
-    for index, (env, block) in enumerate(table.groupby("env", sort=True)):
-        if index:
-            lines.append(r"\midrule")
+    for env, block in _midrule_groups(lines, table, "env"):
         previous = None
         for _, row in block.iterrows():
             metric = row["metric"]
@@ -306,9 +312,7 @@ def claims_latex(claims: pd.DataFrame) -> str:
         r"\begin{tabular}{p{0.25\linewidth}llp{0.5\linewidth}}", r"\toprule",
         r"Claim & Environment & Verdict & Detail \\", r"\midrule",
     ]  # fmt: skip
-    for index, (claim, block) in enumerate(claims.groupby("claim", sort=True)):
-        if index:
-            lines.append(r"\midrule")
+    for claim, block in _midrule_groups(lines, claims, "claim"):
         for position, (_, row) in enumerate(block.iterrows()):
             statement = f"({latex_escape(claim)}) {latex_escape(row['statement'])}" if position == 0 else ""
             env = "all" if pd.isna(row["env"]) else env_label(int(row["env"]))
@@ -339,9 +343,7 @@ def agent_comparison_latex(table: pd.DataFrame) -> str:
         r"95\% CI (training seeds) & Test & $p$ \\"
     )
     lines = [r"\begin{tabular}{lllrccll}", r"\toprule", header, r"\midrule"]
-    for index, (env, block) in enumerate(table.groupby("env", sort=True)):
-        if index:
-            lines.append(r"\midrule")
+    for env, block in _midrule_groups(lines, table, "env"):
         previous = None
         for _, row in block.iterrows():
             pair = (row["agent_a"], row["agent_b"])
