@@ -365,24 +365,56 @@ def run_synaptic(neuron: snn.Synaptic, current: torch.Tensor) -> torch.Tensor:
     """Spikes (T, B, n) of a Synaptic layer driven by ``current`` (T, B, n), starting from rest.
 
     The update is ``snn.Synaptic.forward``'s own (reset by subtraction of the previous step's
-    spike, detached; its surrogate gradient), written as a loop over T on whole-batch tensors.
-    Calling the module once per step gives the same numbers but costs about 2× per training
-    step and 5× per single-state forward, and it keeps the last state (with its autograd graph)
+    spike, detached; the fast-sigmoid surrogate gradient), run over T on whole-batch tensors by
+    :class:`_SynapticBPTT`. Calling the module once per step gives the same numbers but costs
+    several times more per training step, and it keeps the last state (with its autograd graph)
     in module buffers, which breaks ``copy.deepcopy`` after a forward. tests/test_models.py
     checks spikes and gradients against the module.
     """
-    alpha, beta, threshold = neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1), neuron.threshold
-    syn = torch.zeros_like(current[0])
-    mem = torch.zeros_like(current[0])
-    reset = torch.zeros_like(current[0])
-    spikes = []
-    for step_current in current.unbind(0):
-        syn = alpha * syn + step_current
-        mem = beta * mem + syn - reset * threshold
-        spike = neuron.spike_grad(mem - threshold)
-        reset = spike.detach()
-        spikes.append(spike)
-    return torch.stack(spikes)
+    alpha, beta = neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1)
+    return _SynapticBPTT.apply(current, alpha, beta, neuron.threshold, SURROGATE_SLOPE)
+
+
+class _SynapticBPTT(torch.autograd.Function):
+    """The Synaptic recursion with a hand-written backpropagation through time.
+
+    Forward: syn_t = α·syn_{t−1} + I_t, mem_t = β·mem_{t−1} + syn_t − θ·s_{t−1}, s_t = H(mem_t − θ).
+    Backward, with the surrogate σ'(u) = 1/(1 + k|u|)² and no gradient through the reset:
+    g_mem_t = g_s_t·σ'(mem_t − θ) + β·g_mem_{t+1}, g_I_t = g_syn_t = g_mem_t + α·g_syn_{t+1}.
+    Autograd recording every step keeps ~10 tensors a step and launches ~3× the kernels; this
+    keeps only the membrane and made a T = 20 training step about 2× faster.
+    """
+
+    @staticmethod
+    def forward(ctx, current, alpha, beta, threshold, slope):
+        syn = torch.zeros_like(current[0])
+        mem = torch.zeros_like(current[0])
+        spike = torch.zeros_like(current[0])
+        shifted = torch.empty_like(current)
+        spikes = torch.empty_like(current)
+        for t, step_current in enumerate(current.unbind(0)):
+            syn = alpha * syn + step_current
+            mem = beta * mem + syn - spike * threshold
+            torch.sub(mem, threshold, out=shifted[t])
+            spike = (shifted[t] > 0).to(current.dtype)
+            spikes[t] = spike
+        ctx.save_for_backward(shifted, alpha, beta)
+        ctx.slope = slope
+        return spikes
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_spikes):
+        shifted, alpha, beta = ctx.saved_tensors
+        grad_mem_from_spike = grad_spikes / (ctx.slope * shifted.abs() + 1.0) ** 2
+        grad_current = torch.empty_like(grad_spikes)
+        grad_mem = torch.zeros_like(grad_spikes[0])
+        grad_syn = torch.zeros_like(grad_spikes[0])
+        for t in range(grad_spikes.shape[0] - 1, -1, -1):
+            grad_mem = grad_mem_from_spike[t] + beta * grad_mem
+            grad_syn = grad_mem + alpha * grad_syn
+            grad_current[t] = grad_syn
+        return grad_current, None, None, None, None
 
 
 class SpikingNetwork(QNetwork):

@@ -1,0 +1,27 @@
+"""Milliseconds of one DQN update (batch 128) and one greedy action for one agent, on one core.
+
+Run: python benchmarks/profile_step.py qsnn --num-steps 20
+A quick probe for profiling work; benchmarks/bench_train.py gives the full table.
+"""
+
+import argparse
+
+import torch
+
+from bench_train import SPIKING, step_costs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("agent", choices=["mlp", "snn", "qmlp", "qsnn"])
+    parser.add_argument("--num-steps", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=30)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    hparams = {**SPIKING, "num_steps": args.num_steps} if "snn" in args.agent else {"activation": "relu"}
+    update, action = step_costs(args.agent, hparams, args.repeats)
+    print(f"{args.agent}: update {update:.2f} ms, action {action:.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
