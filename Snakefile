@@ -1,6 +1,7 @@
 # Q-SpiRL: regenerate every result of the paper (see README and ../shared/GUIDE.md for the DAG).
 #   snakemake --cores 2                                  the default config (paper's hyperparameters)
 #   snakemake --cores 2 --configfile config/smoke.yaml   every rule on tiny budgets
+#   snakemake --cores 2 --configfile config/seeds.yaml   the default on five training seeds
 #   snakemake --profile profiles/slurm --configfile config/search.yaml   the full grid search
 # The config is validated before any job runs: the JSON schema, then the cross-field checks.
 
@@ -29,6 +30,7 @@ rule all:
     input:
         final_outputs,
         hardware_outputs,
+        report_outputs,
 
 
 # Light jobs run where Snakemake runs, also on a cluster.
@@ -36,11 +38,18 @@ localrules:
     all,
     select,
     qtable,
+    seed_qtable,
     aggregate,
+    seed_summary,
     render_main_table,
     render_hyperparams,
     render_trajectories,
     render_training_curves,
+    compare_agents,
+    versus_paper,
+    paper_claims,
+    numbers,
+    report_source,
 
 
 include: "workflow/rules/train.smk"
@@ -50,6 +59,8 @@ include: "workflow/rules/select.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/render.smk"
+include: "workflow/rules/compare.smk"
+include: "workflow/rules/report.smk"
 
 
 if HARDWARE_RULES.exists():

@@ -63,6 +63,17 @@ resources:
     qmlp: {mem_mb: 3000, runtime: 240}
     qsnn: {mem_mb: 3000, runtime: 480}
 
+# Agent against agent (results/tables/agent_comparison.parquet, qspirl.stats.compare_agents):
+# resamples of the paired bootstrap (SPL; the SR interval) and the seed they are drawn from.
+statistics:
+  n_resamples: 10000
+  seed: 0
+
+# The reproduction report (results/paper/report.pdf): the TeX engine that compiles it. auto takes
+# latexmk, else tectonic, when on PATH as the workflow is planned; none writes the LaTeX only.
+report:
+  engine: auto
+
 # The hardware episode (workflow/rules/hardware.smk): the selected 20×20 QSNN on one test seed.
 # backend: fake_fez is the local fake ibm_fez with its noise model (simulated by Aer, no account);
 # aer is noiseless (shot noise only); `none` skips the hardware rules; any other name is an IBM
@@ -71,6 +82,10 @@ resources:
 # optimization_level (1) and seed_transpiler (1), which put the 8 logical qubits on 8 physical
 # ones of ibm_fez, or initial_layout (a list of physical qubits); for IBM backends channel
 # (ibm_quantum_platform), session (true: the steps run in one Session) and resilience_level (0).
+# noisy_eval (null: on for fake_fez and aer, off for IBM backends) adds the noisy Q-table over every
+# test seed: each state's circuit run once through the backend (and once with shot noise alone) in one
+# batched job, the measured Q-values frozen into a table and played like the exact one
+# (results/tables/noisy_eval.parquet, results/paper/noisy_eval.tex).
 hardware:
   backend: fake_fez
   shots: 1024

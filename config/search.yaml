@@ -49,6 +49,13 @@ resources:
     qmlp: {mem_mb: 3000, runtime: 240}
     qsnn: {mem_mb: 3000, runtime: 480}
 
+statistics:
+  n_resamples: 10000
+  seed: 0
+
+report:
+  engine: auto
+
 hardware:
   backend: fake_fez
   shots: 1024

@@ -55,6 +55,13 @@ resources:
     qmlp: {mem_mb: 1000, runtime: 5}
     qsnn: {mem_mb: 1000, runtime: 5}
 
+statistics:
+  n_resamples: 2000
+  seed: 0
+
+report:
+  engine: auto
+
 hardware:
   backend: fake_fez
   shots: 128

@@ -109,6 +109,15 @@ def test_smoke_config_is_small_but_complete():
     assert smoke["hardware"]["backend"] == "fake_fez" and smoke["hardware"]["max_steps"] >= 1
 
 
+def test_seeds_config_trains_every_candidate_on_five_seeds(default):
+    seeds = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml")
+    assert seeds["seeds"]["train"] == [1, 2, 3, 4, 5]
+    assert {key: value for key, value in seeds.items() if key != "seeds"} == {
+        key: value for key, value in default.items() if key != "seeds"
+    }
+    assert seeds["seeds"]["test"] == default["seeds"]["test"] and len(runs(seeds)) == 5 * len(runs(default))
+
+
 @pytest.mark.parametrize("name", ["search.yaml", "smoke.yaml"])
 def test_overlay_on_the_default_equals_the_file_alone(name):
     """Snakemake merges --configfile over config/config.yaml; each shipped file sets every key itself."""
@@ -217,6 +226,8 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
             {"figures.trajectory_agent": "snn", "agents": ["qtable", "qsnn"]},
             r"figures.trajectory_agent='snn' is not a configured agent",
         ),
+        ({"statistics.n_resamples": 0}, r"statistics: n_resamples=0 must be ≥ 1"),
+        ({"report.engine": "pdflatex"}, r"report.engine='pdflatex' is unknown; choose one of auto, latexmk"),
     ],
 )
 def test_validate_config_rejects(default, changes, message):
@@ -242,6 +253,8 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
         ),
         ({"seeds.validation": {"first": 1000}}, r"config\['seeds'\]\['validation'\]: 'count' is a required property"),
         ({"envs": [20, 3]}, r"config\['envs'\]\[1\]: 3 is less than the minimum of 4"),
+        ({"report.engine": "pdflatex"}, r"config\['report'\]\['engine'\]: 'pdflatex' is not one of \['auto'"),
+        ({"statistics.seed": -1}, r"config\['statistics'\]\['seed'\]: -1 is less than the minimum of 0"),
     ],
 )
 def test_schema_rejects(default, changes, message):
@@ -251,11 +264,12 @@ def test_schema_rejects(default, changes, message):
 
 def test_schema_fills_defaults():
     config = yaml.safe_load((CONFIG / "config.yaml").read_text())
-    for section in ("selection", "qtable", "figures", "env", "env_by_size"):
+    for section in ("selection", "qtable", "figures", "env", "env_by_size", "statistics", "report"):
         del config[section]
     del config["hardware"]["shots"]
     apply_schema(config, SCHEMA)
     assert config["selection"] == {"threshold": 0.95} and config["qtable"] == {"encoding_seed": 0}
+    assert config["statistics"] == {"n_resamples": 10000, "seed": 0} and config["report"] == {"engine": "auto"}
     assert config["figures"] == {"trajectory_agent": "qsnn", "rolling_window": 50}
     assert config["hardware"]["shots"] == 1024 and config["env"] == {}
     validate_config(config)

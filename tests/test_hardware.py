@@ -1,10 +1,14 @@
-"""The hardware run (SPEC §7): exact branch = Q-table, backends agree with it, outputs, credentials."""
+"""The hardware run (SPEC §7): exact branch = Q-table, backends agree with it, outputs, credentials;
+and the noisy Q-table over the test set (batched circuits, shot-noise bound, outputs)."""
 
+import copy
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from qiskit import QuantumCircuit
@@ -14,30 +18,43 @@ from qiskit_ibm_runtime.fake_provider import FakeManilaV2
 
 from qspirl import hardware
 from qspirl.artefacts import parquet_meta, read_parquet
+from qspirl.config import LOCAL_BACKENDS
 from qspirl.env import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError, CredentialsError
+from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy
 from qspirl.hardware import (
+    FAKE_BACKENDS,
+    LOCAL_JOB_STATES,
+    NOISELESS,
+    NOISY_COLUMNS,
+    NOISY_CONDITIONS,
     STEP_COLUMNS,
     CircuitRunner,
     HardwareConfig,
     active_qubits,
+    batch_seed,
     check_matches_table,
     check_qsnn,
     circuit_inputs,
     device_noise_model,
     exact_outputs,
     hardware_latex,
+    job_chunks,
     layout_of,
     local_simulator,
     network_angles,
+    noisy_latex,
     open_backend,
     precision_for,
     run_hardware_episode,
+    run_noisy_eval,
     shot_seed,
     skipped_run,
     transpile_vqc,
+    write_noisy_outputs,
     write_outputs,
 )
+from qspirl.metrics import summarize
 from qspirl.models import build_network
 from qspirl.qtable import build_qtable, greedy_policy, load_model, network_from_payload
 from qspirl.train import TrainConfig, train
@@ -302,3 +319,138 @@ def test_latex_table_hand_checked():
     assert lines[0] == r"\begin{tabular}{lrrrrrr}" and lines[1] == r"\toprule"
     assert lines[4] == r"\texttt{ibm\_fez} & 1024 & 1 & 0.8189 & 19.75 & 0.692 & 0.950 \\"
     assert lines[5:7] == [r"\bottomrule", r"\end{tabular}"] and lines[7].startswith("% seed 2000, outcome goal")
+
+
+# ----------------------------------------------------------------------------------------------
+# The noisy Q-table over the test set
+# ----------------------------------------------------------------------------------------------
+
+
+def identity_head(network):
+    """A copy of ``network`` whose head gives Q_a = ⟨Z_a⟩ exactly (ReLU(z) − ReLU(−z)): |ΔQ| = |Δz|."""
+    network = copy.deepcopy(network)
+    first, _, last = network.post
+    q = first.in_features
+    assert first.out_features >= 2 * q
+    with torch.no_grad():
+        for layer in (first, last):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        first.weight[:q] = torch.eye(q)
+        first.weight[q : 2 * q] = -torch.eye(q)
+        last.weight[:, :q] = torch.eye(5, q)
+        last.weight[:, q : 2 * q] = -torch.eye(5, q)
+    return network
+
+
+def test_noisy_eval_config_and_seeds():
+    assert set(LOCAL_BACKENDS) == {*FAKE_BACKENDS, NOISELESS}
+    assert HardwareConfig().noisy_eval is None and HardwareConfig().runs_noisy_eval
+    assert HardwareConfig(backend="aer").runs_noisy_eval and not HardwareConfig(backend="none").runs_noisy_eval
+    assert not HardwareConfig(backend="ibm_fez").runs_noisy_eval
+    assert HardwareConfig.from_dict({"backend": "ibm_fez", "noisy_eval": True}).runs_noisy_eval
+    assert not HardwareConfig(noisy_eval=False).runs_noisy_eval
+    assert not HardwareConfig(backend="none", noisy_eval=True).runs_noisy_eval
+    seeds = [batch_seed(2000, condition, job) for condition in NOISY_CONDITIONS for job in range(10)]
+    assert len(set(seeds)) == 30 and min(seeds) >= 1 and batch_seed(2000, "device_noise", 0) == seeds[20]
+    assert not set(seeds) & {shot_seed(2000, step) for step in range(300)}
+    states = np.arange(2560)
+    assert [chunk.size for chunk in job_chunks(states, HardwareConfig())] == [LOCAL_JOB_STATES] * 10
+    assert np.array_equal(np.concatenate(job_chunks(states[::7], HardwareConfig())), states[::7])
+    assert [chunk.size for chunk in job_chunks(states, HardwareConfig(backend="ibm_fez"))] == [2560]
+
+
+def test_noiseless_aer_noisy_table_keeps_the_actions_outside_the_shot_noise_band(trained, monkeypatch):
+    """With Q_a = ⟨Z_a⟩ each Q stays within 6σ ≤ 6/√shots of the exact one, so only near-ties may flip."""
+    monkeypatch.setattr(hardware, "LOCAL_JOB_STATES", 16)  # 4 jobs of 16 states: their order is kept
+    network = identity_head(trained[0])
+    rates = circuit_inputs(network, ENCODING_SEED)
+    _, table = exact_outputs(network, rates)
+    shots, states = 20_000, np.arange(0, 2560, 40)
+    config = HardwareConfig(backend="aer", shots=shots)
+    result = run_noisy_eval(network, table, ENV20, config, ENCODING_SEED, [2000, 2001], states=states)
+    bound = 6 / math.sqrt(shots)
+    exact_actions = greedy_policy(table)
+    top2 = np.sort(table, axis=1)[:, -2:]
+    clear = states[top2[states, 1] - top2[states, 0] > 2 * bound]  # gap beyond the noise band
+    assert clear.size >= 0.7 * states.size
+    for condition in ("shot_noise", "device_noise"):  # backend aer: both noiseless
+        noisy = result.tables[condition]
+        assert noisy.shots == shots and noisy.backend == "aer" and len(set(noisy.job_ids)) == 4
+        assert np.array_equal(noisy.states, states)
+        assert np.max(np.abs(noisy.z[states] - result.tables["exact"].z[states])) < bound
+        np.testing.assert_allclose(noisy.q[states], noisy.z[states, :5], atol=1e-6)
+        others = np.setdiff1d(np.arange(2560), states)
+        assert np.array_equal(noisy.q[others], table[others])  # rows whose circuit did not run stay exact
+        actions = greedy_policy(noisy.q)
+        assert np.array_equal(actions[clear], exact_actions[clear])
+        row = result.summary.set_index("condition").loc[condition]
+        assert row["changed_actions"] == np.mean(actions[states] != exact_actions[states])
+        assert row["changed_actions"] <= 1 - clear.size / states.size
+        assert row["n_states"] == states.size
+    assert not np.array_equal(result.tables["shot_noise"].z, result.tables["device_noise"].z)  # own seeds
+
+
+def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_path):
+    network, table = trained
+    seeds, states = [2000, 2001, 2002], np.arange(0, 2560, 80)  # 32 circuits: the full 2560 take minutes
+    result = run_noisy_eval(network, table, ENV20, HardwareConfig(shots=256), ENCODING_SEED, seeds, states=states)
+    summary = result.summary
+    assert list(summary.columns) == list(NOISY_COLUMNS) and list(summary["condition"]) == list(NOISY_CONDITIONS)
+    assert list(summary["backend"]) == ["exact", "aer", "fake_fez"] and list(summary["shots"]) == [0, 256, 256]
+    exact_episodes = evaluate_policy(table, ENV20, seeds)
+    for key, value in summarize(exact_episodes).items():
+        assert summary.loc[0, key] == pytest.approx(value, nan_ok=True)
+    assert summary.loc[0, "changed_actions"] == 0 and summary.loc[0, "n_states"] == 2560
+    device = result.tables["device_noise"]
+    assert device.circuit["layout"]["physical_qubits"] and device.circuit["two_qubit_gates"] > 0
+    error = np.abs(device.z[states] - result.tables["exact"].z[states])
+    assert 0 < error.max() < 0.5  # device noise plus shot noise: close, not equal
+    names = {condition: tmp_path / f"noisy_eval_{condition}.parquet" for condition in NOISY_CONDITIONS}
+    paths = {"summary_path": tmp_path / "noisy_eval.parquet", "tables_path": tmp_path / "noisy_qtables.npz",
+             "episode_paths": names, "tex_path": tmp_path / "noisy_eval.tex"}  # fmt: skip
+    write_noisy_outputs(result, {"config": {"test": True}}, **paths)
+    written = read_parquet(paths["summary_path"])
+    assert written.drop(columns=["job_ids"]).equals(summary.drop(columns=["job_ids"]))
+    assert [list(ids) for ids in written["job_ids"]] == [[], list(result.tables["shot_noise"].job_ids),
+                                                         list(device.job_ids)]  # fmt: skip
+    assert "one noisy draw per state" in parquet_meta(paths["summary_path"])["method"]
+    for condition, path in names.items():
+        frame = read_parquet(path)
+        assert list(frame.columns) == list(EPISODE_COLUMNS) and list(frame["seed"]) == seeds
+        assert parquet_meta(path)["condition"] == condition
+    scalars = ["seed", "outcome", "success", "steps", "path_length", "shortest_path_length", "spl", "turn_rate"]
+    exact_frame = read_parquet(names["exact"])
+    assert exact_frame[scalars].equals(exact_episodes[scalars])
+    assert [list(actions) for actions in exact_frame["actions"]] == exact_episodes["actions"].tolist()
+    with np.load(paths["tables_path"]) as data:
+        assert np.array_equal(data["q_exact"], table) and np.array_equal(data["q_device_noise"], device.q)
+        assert data["z_shot_noise"].shape == (2560, 8) and np.array_equal(data["states_device_noise"], states)
+        assert data["rates"].shape == (2560, 8) and "method" in json.loads(str(data["meta"]))
+    tex = paths["tex_path"].read_text()
+    assert r"Device noise & \texttt{fake\_fez} & 256 &" in tex and "one noisy draw per state" in tex
+
+
+def test_noisy_eval_on_ibm_without_credentials_fails_before_any_circuit(trained, monkeypatch):
+    network, table = trained
+    monkeypatch.delenv("QISKIT_IBM_TOKEN", raising=False)
+    monkeypatch.setattr(hardware, "circuit_inputs", None)  # reached only after the backend opened
+    with pytest.raises(CredentialsError, match="QISKIT_IBM_TOKEN is not set"):
+        run_noisy_eval(network, table, ENV20, HardwareConfig(backend="ibm_fez", noisy_eval=True), ENCODING_SEED, [2000])
+
+
+def test_noisy_latex_table_hand_checked():
+    base = {"n_episodes": 100, "n_success": 96, "n_states": 2560, "backend_name": "", "mean_abs_z_error": 0.0,
+            "job_ids": [], "seconds": 0.0, "sr_se": 0.0197, "spl": 0.81894, "spl_se": 0.01, "pl": 19.7487,
+            "pl_se": 0.2, "tr": 0.69231, "tr_se": 0.012}  # fmt: skip
+    rows = [{**base, "condition": "exact", "backend": "exact", "shots": 0, "sr": 0.96, "changed_actions": 0.0},
+            {**base, "condition": "device_noise", "backend": "fake_fez", "shots": 1024, "sr": 0.9,
+             "changed_actions": 0.0421875, "pl": float("nan")}]  # fmt: skip
+    lines = noisy_latex(pd.DataFrame(rows, columns=list(NOISY_COLUMNS))).splitlines()
+    assert lines[:2] == [r"\begin{tabular}{llrccccr}", r"\toprule"] and lines[3] == r"\midrule"
+    assert lines[4] == (r"Exact (Q-table) & \texttt{exact} & -- & 0.960 $\pm$ 0.0197 & 0.8189 $\pm$ 0.0100 & "
+                        r"19.7487 $\pm$ 0.2000 & 0.6923 $\pm$ 0.0120 & 0.000 \\")  # fmt: skip
+    assert lines[5] == (r"Device noise & \texttt{fake\_fez} & 1024 & 0.900 $\pm$ 0.0197 & 0.8189 $\pm$ 0.0100 & "
+                        r"-- & 0.6923 $\pm$ 0.0120 & 0.042 \\")  # fmt: skip
+    assert lines[6:8] == [r"\bottomrule", r"\end{tabular}"]
+    assert re.match(r"% each noisy row: 2560 circuits .*one noisy draw per state.* on 100 test seeds", lines[8])

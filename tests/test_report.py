@@ -9,15 +9,20 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from qspirl.errors import ArtefactError
 from qspirl.metrics import mean_se, summarize
 from qspirl.report import (
     MAIN_COLUMNS,
+    SEED_COLUMNS,
     format_hparam,
+    format_interval,
     format_mean_se,
     hyperparams_latex,
     main_results_latex,
     results_table,
+    seed_summary_latex,
 )
+from qspirl.stats import seed_summary
 
 AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
 # The paper's Table main_results (SPEC §8): env -> agent -> (sr, sr_se, spl, spl_se, pl, pl_se, tr, tr_se).
@@ -109,6 +114,66 @@ def test_results_table_summarises_each_env_and_agent():
     for key in MAIN_COLUMNS[2:12]:
         assert row[key] == pytest.approx(expected[key])
     assert row["config"] == "cfg-snn" and table.loc[table["agent"] == "mlp", "below_threshold"].all()
+
+
+def seed_rows(n_seeds: int = 3) -> pd.DataFrame:
+    """A seed summary of QSNN and SNN at 20x20 over ``n_seeds`` seeds (SR 0.90, 0.95, 1.0, ...)."""
+    rows = [{"env": 20, "agent": agent, "train_seed": s, "sr": 0.9 + 0.05 * s, "spl": 0.8,
+             "pl": math.nan if s else 17.0, "tr": 0.2}
+            for agent in ("qsnn", "snn") for s in range(n_seeds)]  # fmt: skip
+    return seed_summary(pd.DataFrame(rows))
+
+
+def test_results_table_takes_its_seed_columns_from_the_seed_summary():
+    frame = pd.DataFrame({"success": [True, False], "path_length": [20.0, 5.0], "shortest_path_length": [20.0, 4.0],
+                          "turn_rate": [0.1, 0.9]})  # fmt: skip
+    keys = [(20, "snn"), (20, "qsnn")]
+    selections = {key: {"config": "c", "seed": 1, "below_threshold": False} for key in keys}
+    table = results_table({key: frame for key in keys}, selections, seed_rows())
+    assert list(table.columns) == list(MAIN_COLUMNS) and MAIN_COLUMNS[-len(SEED_COLUMNS):] == SEED_COLUMNS
+    row = table.iloc[1]
+    assert row["agent"] == "qsnn" and row["n_seeds"] == 3 and row["sr"] == 0.5
+    assert (row["sr_seed_mean"], row["pl_seed_mean"]) == pytest.approx((0.95, 17.0)) and math.isnan(row["pl_seed_low"])
+    alone = results_table({key: frame for key in keys}, selections).iloc[0]
+    assert alone["n_seeds"] == 1 and alone["sr_seed_mean"] == 0.5 and math.isnan(alone["sr_seed_low"])
+    with pytest.raises(ArtefactError, match="no row for env 20, agent snn"):
+        results_table({key: frame for key in keys}, selections, seed_rows().iloc[:1])
+
+
+def test_interval_format():
+    assert format_interval(0.95, 0.8258, 1.0742, 3) == "0.950 [0.826, 1.074]"
+    assert format_interval(0.95, math.nan, math.nan, 3) == "0.950"
+    assert format_interval(math.nan, math.nan, math.nan, 3) == "--"
+
+
+def test_a_multi_seed_main_table_gives_each_agent_a_row_of_seed_means():
+    table = paper_table()
+    table["n_seeds"] = 5
+    for metric in ("sr", "spl", "pl", "tr"):
+        table[f"{metric}_seed_mean"], table[f"{metric}_seed_low"], table[f"{metric}_seed_high"] = 0.5, 0.25, 0.75
+    tex = main_results_latex(table)
+    assert_balanced(tex)
+    assert r"\multirow{10}{*}{20$\times$20}" in tex and tex.count("over 5 seeds") == 10
+    lines = tex.splitlines()
+    qsnn = lines.index(row_of(tex, "QSNN"))
+    assert lines[qsnn + 1] == (r" & {\footnotesize over 5 seeds} & {\footnotesize 0.500 [0.250, 0.750]} & "
+                               r"{\footnotesize 0.5000 [0.2500, 0.7500]} & {\footnotesize 0.5000 [0.2500, 0.7500]} & "
+                               r"{\footnotesize 0.5000 [0.2500, 0.7500]} \\")  # fmt: skip
+    assert "Second row of each model" in tex
+    table["n_seeds"] = 1
+    assert main_results_latex(table) == main_results_latex(paper_table())
+
+
+def test_seed_summary_table():
+    tex = seed_summary_latex(seed_rows())
+    assert_balanced(tex)
+    assert tex.startswith("\\begin{tabular}{llrcccc}\n\\toprule\n")
+    assert row_of(tex, "QSNN") == (
+        r"& QSNN & 3 & 0.950 [0.826, 1.074] & 0.8000 [0.8000, 0.8000] & 17.0000 ($n=1$) & 0.2000 [0.2000, 0.2000] \\"
+    )
+    assert "95\\% t-interval across seeds" in tex
+    one = seed_summary_latex(seed_rows(1))
+    assert row_of(one, "SNN") == r"& SNN & 1 & 0.900 & 0.8000 & 17.0000 & 0.2000 \\"
 
 
 def test_main_table_has_the_paper_layout_and_bold_best_values():

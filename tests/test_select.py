@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qspirl.select import run_id, select_candidate, select_from_episodes, select_run
+from qspirl.select import pooled_by_config, run_id, select_candidate, select_from_episodes, select_run
 
 
 def summary(sr: float, pl: float = math.nan, spl: float = 0.5) -> dict:
@@ -78,6 +78,39 @@ def test_select_run_names_the_config_seed_and_hyperparameters():
     assert record["winner"] == run_id("act-tanh", 1) == "act-tanh/seed1"
     assert (record["env"], record["agent"], record["config"], record["seed"]) == (20, "mlp", "act-tanh", 1)
     assert record["hparams"] == {"activation": "tanh"}
+
+
+def test_a_config_is_chosen_on_its_seeds_pooled():
+    # steady: SR 0.95 on both seeds at PL 18; lucky: SR 1.0 at PL 15 on seed 1 but 0.5 on seed 2.
+    frames = {
+        ("lucky", 1): episodes([True] * 20, [15.0] * 20),
+        ("lucky", 2): episodes([True] * 10 + [False] * 10, [15.0] * 20),
+        ("steady", 1): episodes([True] * 19 + [False], [18.0] * 20),
+        ("steady", 2): episodes([True] * 19 + [False], [18.0] * 20),
+    }
+    record = select_run(20, "snn", frames, {"lucky": {"dt": 0.1}, "steady": {"dt": 0.2}}, 0.95)
+    assert (record["config"], record["seed"], record["seeds"]) == ("steady", 1, [1, 2])
+    assert record["winner"] == "steady/seed1"
+    assert record["hparams"] == {"dt": 0.2} and record["passing"] == ["steady"] and record["met_threshold"]
+    assert record["configs"]["lucky"]["sr"] == 0.75 and record["configs"]["lucky"]["n_episodes"] == 40
+    assert record["configs"]["steady"]["pl"] == 18.0
+    assert set(record["candidates"]) == {"lucky/seed1", "lucky/seed2", "steady/seed1", "steady/seed2"}
+    assert record["candidates"]["lucky/seed1"]["sr"] == 1.0  # per run, the lucky seed would have won
+
+
+def test_pooled_path_length_weighs_every_successful_episode():
+    frames = {("c", 1): episodes([True] * 4, [10.0] * 4), ("c", 2): episodes([True, False, False, False], [20.0] * 4)}
+    pooled = pooled_by_config(frames)["c"]
+    assert len(pooled) == 8 and select_from_episodes({"c": pooled}, 0.5)["candidates"]["c"]["pl"] == 12.0
+
+
+def test_with_one_seed_configs_are_the_runs_and_the_reported_seed_is_the_first_listed():
+    frames = {("act-relu", 3): episodes([True] * 4, [20.0] * 4), ("act-tanh", 3): episodes([True] * 4, [18.0] * 4)}
+    record = select_run(20, "mlp", frames, {"act-relu": {}, "act-tanh": {}}, 0.95)
+    assert record["configs"] == {cid.split("/")[0]: summary for cid, summary in record["candidates"].items()}
+    assert record["winner"] == "act-tanh/seed3" and record["seeds"] == [3]
+    reordered = {("c", 5): episodes([True], [9.0]), ("c", 2): episodes([True], [9.0])}
+    assert select_run(20, "qtable", reordered, {"c": {}}, 0.95)["seed"] == 5
 
 
 def test_no_candidate_is_an_error():

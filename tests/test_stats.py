@@ -12,7 +12,17 @@ from hypothesis import strategies as st
 from scipy import stats as scipy_stats
 
 from qspirl.errors import ArtefactError, ConfigError
-from qspirl.stats import COMPARISON_COLUMNS, compare_agents, mcnemar, paired_bootstrap, seed_interval, seed_summary
+from qspirl.metrics import summarize
+from qspirl.stats import (
+    COMPARISON_COLUMNS,
+    SEED_METRICS_COLUMNS,
+    compare_agents,
+    mcnemar,
+    paired_bootstrap,
+    seed_interval,
+    seed_metrics,
+    seed_summary,
+)
 
 T_975_4 = 2.7764451051977987  # t_{0.975, 4}, from tables
 T_975_1 = 12.706204736174696  # t_{0.975, 1}
@@ -263,3 +273,18 @@ def test_seed_summary_checks_its_input():
     doubled = pd.concat([per_seed(), per_seed().iloc[:1]])
     with pytest.raises(ArtefactError, match="twice"):
         seed_summary(doubled)
+
+
+def test_seed_metrics_summarise_each_model_and_feed_the_summary():
+    frames = {(40, "snn", 1): frame([1, 0], 0.5), (20, "qsnn", 2): frame([1, 1, 0, 0], 0.8),
+              (20, "qsnn", 1): frame([1] * 4, 0.8)}  # fmt: skip
+    for episodes in frames.values():
+        episodes["shortest_path_length"] = 8.0
+    table = seed_metrics(frames)
+    assert list(table.columns) == list(SEED_METRICS_COLUMNS)
+    keys = list(zip(table["env"], table["agent"], table["train_seed"]))
+    assert keys == [(20, "qsnn", 2), (20, "qsnn", 1), (40, "snn", 1)]
+    assert table.iloc[0]["sr"] == 0.5 and table.iloc[0]["n_episodes"] == 4
+    assert table.iloc[2]["spl"] == pytest.approx(summarize(frames[(40, "snn", 1)])["spl"])
+    summary = seed_summary(table)
+    assert summary.iloc[0]["n_seeds"] == 2 and summary.iloc[0]["sr_mean"] == pytest.approx(0.75)

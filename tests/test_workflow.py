@@ -3,8 +3,11 @@
 The end-to-end tests (marked ``workflow``, a few minutes on two cores) run
 ``snakemake --cores 2 --configfile config/smoke.yaml`` once, then check every artefact and its
 columns, that selection chose what the SPEC §4 rule says, that the LaTeX tables parse (and compile
-when pdflatex is installed) and carry the Parquet table's numbers, that a second run has nothing to
-do, and that changing one agent's candidates reruns only that agent's chain.
+when pdflatex is installed) and carry the Parquet table's numbers, that the comparisons with the
+paper and the report come out, that a second run has nothing to do, and that changing one agent's
+candidates reruns only that agent's chain. A copy of that run then trains a second seed of the MLP
+and QMLP candidates: selection over pooled seeds, the statistics across seeds, and the report
+without its hardware section.
 """
 
 from __future__ import annotations
@@ -18,14 +21,18 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
 from qspirl.artefacts import read_json, read_parquet
+from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
 from qspirl.evaluate import EPISODE_COLUMNS
 from qspirl.metrics import summarize
+from qspirl.paper import load_paper_results
 from qspirl.qtable import load_qtable
 from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
+from qspirl.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
 from qspirl.train import LOG_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +43,11 @@ ENV = SMOKE["envs"][0]
 VALIDATION = list(range(SMOKE["seeds"]["validation"]["first"], SMOKE["seeds"]["validation"]["first"] + 5))
 TEST = list(range(SMOKE["seeds"]["test"]["first"], SMOKE["seeds"]["test"]["first"] + 5))
 #: Rules whose jobs span every agent, so they rerun whenever any agent's results change.
-SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all"}
+SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all",
+                "seed_summary", "compare_agents", "versus_paper", "paper_claims", "numbers", "report_source",
+                "report_pdf"}  # fmt: skip
+#: Whether the report is compiled here: as the workflow decides (report.engine: auto).
+TEX_ENGINE = shutil.which("latexmk") or shutil.which("tectonic")
 
 
 def copy_workflow(destination: Path) -> Path:
@@ -267,7 +278,7 @@ def test_a_second_run_has_nothing_to_do(smoke):
 def test_changing_one_agent_reruns_only_its_chain(smoke):
     changed = json.loads(json.dumps(SMOKE))
     changed["candidates"]["mlp"] = [{"activation": ["relu", "sigmoid"]}]
-    (smoke / "changed.yaml").write_text(yaml.safe_dump(changed))
+    (smoke / "changed.yaml").write_text(yaml.safe_dump(changed, sort_keys=False))  # key order is part of params
     result = snakemake(smoke, "-n", "--configfile", "changed.yaml")
     assert result.returncode == 0, result.stderr
     jobs = planned_jobs(result.stdout)
@@ -283,3 +294,145 @@ def test_report_builds(smoke):
     assert result.returncode == 0, result.stderr
     html = (smoke / "results/report.html").read_text()
     assert "success-weighted path length" in html and "Test trajectories of the qsnn agent" in html
+
+
+@pytest.mark.workflow
+def test_noisy_eval_covers_every_test_seed(smoke):
+    """The noisy Q-table (issue 7): exact, shot noise and device noise on every test seed; exact = main table."""
+    summary = read_parquet(smoke / "results/tables/noisy_eval.parquet")
+    shots = SMOKE["hardware"]["shots"]
+    assert list(summary["condition"]) == ["exact", "shot_noise", "device_noise"]
+    assert list(summary["shots"]) == [0, shots, shots] and set(summary["n_states"]) == {2560}
+    assert set(summary["n_episodes"]) == {len(TEST)}
+    main = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
+    for key in ("sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se"):
+        assert summary.loc[0, key] == pytest.approx(main[key], nan_ok=True)
+    table, _ = load_qtable(smoke / f"results/qtables/{ENV}/qsnn.npz")
+    with np.load(smoke / "results/hardware/noisy_qtables.npz") as data:
+        assert np.array_equal(data["q_exact"], table) and data["q_device_noise"].shape == table.shape
+    for condition in summary["condition"]:
+        episodes = read_parquet(smoke / f"results/hardware/noisy_eval_{condition}.parquet")
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
+    assert_latex_fragment((smoke / "results/paper/noisy_eval.tex").read_text())
+
+
+# ----------------------------------------------------------------------------------------------
+# Beside the paper, and the report
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.workflow
+def test_versus_paper_has_every_number_of_the_smoke_env(smoke):
+    table = read_parquet(smoke / "results/tables/vs_paper.parquet")
+    assert list(table.columns) == list(VERSUS_COLUMNS) and len(table) == len(AGENTS) * 4 == 20
+    main = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent")
+    paper = load_paper_results().set_index(["env", "agent"])
+    for _, row in table.iterrows():
+        assert row["env"] == ENV and row["ours"] == pytest.approx(main.at[row["agent"], row["metric"]], nan_ok=True)
+        assert row["paper"] == paper.at[(ENV, row["agent"]), row["metric"]]
+        assert row["verdict"] in {"agrees", "differs", "undetermined"}
+    assert_latex_fragment((smoke / "results/paper/vs_paper.tex").read_text())
+
+
+@pytest.mark.workflow
+def test_paper_claims_are_checked_where_one_env_allows(smoke):
+    claims = read_parquet(smoke / "results/tables/paper_claims.parquet")
+    assert list(claims.columns) == list(CLAIM_COLUMNS) and list(claims["claim"]) == ["a", "b", "c", "d"]
+    assert claims.set_index("claim")["holds"].isna().to_dict() == {"a": False, "b": True, "c": False, "d": False}
+    assert_latex_fragment((smoke / "results/paper/paper_claims.tex").read_text())
+
+
+@pytest.mark.workflow
+def test_one_seed_statistics(smoke):
+    summary = read_parquet(smoke / "results/tables/seed_summary.parquet")
+    main = read_parquet(smoke / "results/tables/main_results.parquet")
+    assert (summary["n_seeds"] == 1).all() and summary["sr_low"].isna().all()
+    assert list(main["sr_seed_mean"]) == list(main["sr"]) and (main["n_seeds"] == 1).all()
+    comparison = read_parquet(smoke / "results/tables/agent_comparison.parquet")
+    assert list(comparison.columns) == list(COMPARISON_COLUMNS) and len(comparison) == 2 * len(DEFAULT_PAIRS)
+    assert (comparison["n_pairs"] == len(TEST)).all() and comparison["seed_low"].isna().all()
+    for name in ("seed_summary", "agent_comparison"):
+        assert_latex_fragment((smoke / f"results/paper/{name}.tex").read_text())
+
+
+@pytest.mark.workflow
+def test_the_report_source_its_numbers_and_its_pdf(smoke):
+    paper = smoke / "results/paper"
+    assert (paper / "report.tex").read_text() == (ROOT / "workflow/report/reproduction.tex").read_text()
+    sections = ["hyperparams", "hardware"] + (["noisy"] if (paper / "noisy_eval.tex").exists() else [])
+    assert (paper / "report_sections.tex").read_text().splitlines()[1:] == [f"\\qs{name}true" for name in sections]
+    numbers = (paper / "numbers.tex").read_text()
+    qsnn = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
+    assert f"\\newcommand{{\\qsnnSRtwenty}}{{{qsnn['sr']:.3f}}}" in numbers
+    assert "\\newcommand{\\nTrainSeeds}{1}" in numbers and "\\hwSPL" in numbers
+    status = read_json(paper / "report_status.json")
+    assert status["sections"] == sections
+    if TEX_ENGINE is None:
+        assert status["engine"] is None and status["pdf"] is None and not (paper / "report.pdf").exists()
+    else:
+        assert status["engine"] == Path(TEX_ENGINE).name and status["pdf"] == "results/paper/report.pdf"
+        assert (paper / "report.pdf").read_bytes().startswith(b"%PDF")
+        assert sorted(path.name for path in paper.glob("report.*")) == ["report.pdf", "report.tex"]
+
+
+# ----------------------------------------------------------------------------------------------
+# Two training seeds: selection over pooled seeds, every seed of the winner evaluated
+# ----------------------------------------------------------------------------------------------
+
+#: The second-seed run: a copy of the smoke run, MLP (two candidates) and QMLP only, no hardware,
+#: so that it stays short and the report is built without its hardware section.
+TWO_SEEDS = {"seeds": {"train": [1, 2]}, "agents": ["mlp", "qmlp"], "figures": {"trajectory_agent": "qmlp"},
+             "hardware": {"backend": "none"}}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def two_seeds(smoke, tmp_path_factory) -> Path:
+    """A copy of the smoke run, then MLP and QMLP with a second training seed of every candidate."""
+    root = tmp_path_factory.mktemp("seeds") / "workflow"
+    shutil.copytree(smoke, root, symlinks=True)
+    (root / "seeds.yaml").write_text(yaml.safe_dump(TWO_SEEDS))
+    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", "seeds.yaml", timeout=900)
+    assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
+    return root
+
+
+@pytest.mark.workflow
+def test_two_seeds_select_a_config_and_evaluate_both_of_its_seeds(two_seeds):
+    for agent in TWO_SEEDS["agents"]:
+        record = read_json(two_seeds / f"results/selected/{ENV}/{agent}.json")
+        assert record["seeds"] == [1, 2] and record["winner"] == f"{record['config']}/seed1"
+        assert len(record["candidates"]) == 2 * len(record["configs"]) == len(candidate_runs(two_seeds, agent))
+        pooled = pd.concat([read_parquet(two_seeds / f"results/runs/{ENV}/{agent}/{record['config']}/seed{seed}"
+                                         "/val_episodes.parquet") for seed in (1, 2)])  # fmt: skip
+        assert record["configs"][record["config"]]["sr"] == pytest.approx(pooled["success"].mean())
+        assert list(read_parquet(two_seeds / f"results/eval/{ENV}/{agent}/seed2.parquet")["seed"]) == TEST
+        _, meta = load_qtable(two_seeds / f"results/qtables/{ENV}/{agent}/seed2.npz")
+        assert meta["selection"]["seed"] == 2 and meta["source"].endswith(f"{record['config']}/seed2/qtable.npz")
+    assert not list((two_seeds / "results/eval").glob("*/*/seed1.parquet"))
+
+
+@pytest.mark.workflow
+def test_two_seeds_summary_comparison_and_report(two_seeds):
+    agents = TWO_SEEDS["agents"]
+    per_seed = read_parquet(two_seeds / "results/tables/seed_metrics.parquet")
+    assert list(per_seed.columns) == list(SEED_METRICS_COLUMNS) and len(per_seed) == 2 * len(agents)
+    summary = read_parquet(two_seeds / "results/tables/seed_summary.parquet").set_index("agent")
+    main = read_parquet(two_seeds / "results/tables/main_results.parquet").set_index("agent")
+    for agent in agents:
+        paths = (f"results/eval/{ENV}/{agent}.parquet", f"results/eval/{ENV}/{agent}/seed2.parquet")
+        rates = [summarize(read_parquet(two_seeds / path))["sr"] for path in paths]
+        assert summary.at[agent, "n_seeds"] == main.at[agent, "n_seeds"] == 2
+        assert summary.at[agent, "sr_mean"] == pytest.approx(np.mean(rates)) == main.at[agent, "sr_seed_mean"]
+        assert summary.at[agent, "sr_low"] <= np.mean(rates) <= summary.at[agent, "sr_high"]
+    assert "over 2 seeds" in (two_seeds / "results/paper/main_results.tex").read_text()
+    comparison = read_parquet(two_seeds / "results/tables/agent_comparison.parquet")
+    assert list(zip(comparison["agent_a"], comparison["agent_b"], comparison["metric"])) == [
+        ("qmlp", "mlp", "sr"), ("qmlp", "mlp", "spl"),
+    ]  # fmt: skip
+    assert (comparison["n_seeds"] == 2).all() and (comparison["n_pairs"] == 2 * len(TEST)).all()
+    assert len(read_parquet(two_seeds / "results/tables/vs_paper.parquet")) == 4 * len(agents)
+    paper = two_seeds / "results/paper"
+    assert "\\newcommand{\\nTrainSeeds}{2}" in (paper / "numbers.tex").read_text()
+    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams"]
+    if TEX_ENGINE is not None:
+        assert (paper / "report.pdf").stat().st_mtime >= (paper / "numbers.tex").stat().st_mtime

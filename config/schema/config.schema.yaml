@@ -6,7 +6,8 @@ description: >
   buildable, hyperparameters known to the library) live in qspirl.config.validate_config.
 type: object
 propertyNames:
-  enum: [envs, agents, env, env_by_size, train, seeds, selection, qtable, candidates, figures, resources, hardware]
+  enum: [envs, agents, env, env_by_size, train, seeds, selection, qtable, candidates, figures, resources, hardware,
+         statistics, report]
 required: [envs, agents, train, seeds, candidates, resources]
 
 $defs:
@@ -272,6 +273,35 @@ properties:
           $ref: "#/$defs/agent"
         additionalProperties:
           $ref: "#/$defs/budget"
+  statistics:
+    description: the agent comparison (qspirl.stats.compare_agents)
+    type: object
+    propertyNames:
+      enum: [n_resamples, seed]
+    properties:
+      n_resamples:
+        description: resamples of the paired bootstrap over (training seed, test seed) pairs
+        $ref: "#/$defs/count"
+        default: 10000
+      seed:
+        description: seed of the bootstrap's resampling (each table row draws from it, its env and pair)
+        type: integer
+        minimum: 0
+        default: 0
+    default: {}
+  report:
+    description: the reproduction report results/paper/report.pdf (qspirl.document)
+    type: object
+    propertyNames:
+      enum: [engine]
+    properties:
+      engine:
+        description: >
+          TeX engine that compiles it: auto (latexmk, else tectonic, if on PATH when the workflow is
+          planned), latexmk, tectonic, or none (write the LaTeX source and say how to compile it)
+        enum: [auto, latexmk, tectonic, none]
+        default: auto
+    default: {}
   hardware:
     description: >
       the hardware episode (workflow/rules/hardware.smk; fields of qspirl.hardware.HardwareConfig,
@@ -279,7 +309,7 @@ properties:
     type: object
     propertyNames:
       enum: [backend, shots, seed, max_steps, optimization_level, seed_transpiler, initial_layout, channel,
-             session, resilience_level]
+             session, resilience_level, noisy_eval]
     properties:
       backend:
         description: "fake_fez (local fake ibm_fez with its noise model), aer (noiseless), an IBM backend, or none"
@@ -330,4 +360,12 @@ properties:
         type: integer
         minimum: 0
         maximum: 2
+      noisy_eval:
+        description: >
+          also evaluate the Q-table realised on the backend over every test seed (rule noisy_eval: the
+          2560 circuits in batched jobs per condition, shot noise alone and the backend); null (the
+          default) - on for fake_fez and aer, off for an IBM backend, where it would spend ~15 min of QPU time
+        oneOf:
+          - type: boolean
+          - type: "null"
     default: {}

@@ -44,7 +44,8 @@ default-resources:
 
 # One Slurm job per training run: train, its Q-table and its validation run back to back in one
 # allocation (Snakemake groups a run's three jobs, as they form one connected chain), and one per
-# env x agent for select, qtable and evaluate. The search is then 3,261 + 15 + 8 jobs instead of
+# env x agent for select, qtable and evaluate (with several training seeds, also each seed's
+# seed_qtable and evaluate_seed). The search is then 3,261 + 15 + 8 jobs instead of
 # 9,836, and no run waits in the queue three times. A group's runtime is the sum of its rules'.
 groups:
   train: run
@@ -53,6 +54,8 @@ groups:
   select: pick
   qtable: pick
   evaluate: pick
+  seed_qtable: pick
+  evaluate_seed: pick
 
 # mem_mb (MB), runtime (minutes) and cpus_per_task of each rule not covered by default-resources.
 # train is not here: its mem_mb and runtime are per agent, under `resources: train:` in the config
@@ -72,6 +75,9 @@ set-resources:
     mem_mb: 1000
     runtime: 5
   evaluate:
+    mem_mb: 1000
+    runtime: 15
+  evaluate_seed:
     mem_mb: 1000
     runtime: 15
   aggregate:

@@ -257,7 +257,7 @@ def latex_escape(text: str) -> str:
     return "".join(_LATEX_SPECIALS.get(char, char) for char in str(text))
 
 
-def _signed(value: float, decimals: int) -> str:
+def format_signed(value: float, decimals: int) -> str:
     """'$+0.010$' / '$-0.010$', or '--'."""
     if math.isnan(value):
         return "--"
@@ -291,7 +291,7 @@ def versus_paper_latex(table: pd.DataFrame) -> str:
                 env_cell, agent_cell, latex_escape(METRIC_LABELS[metric]),
                 format_mean_se(row["ours"], row["ours_se"], decimals, se_decimals),
                 format_mean_se(row["paper"], row["paper_se"], decimals, se_decimals),
-                _signed(row["difference"], se_decimals), _signed(row["z"], 2), latex_escape(row["verdict"]),
+                format_signed(row["difference"], se_decimals), format_signed(row["z"], 2), latex_escape(row["verdict"]),
             ]  # fmt: skip
             lines.append(" & ".join(cells) + r" \\")
             previous = row["agent"]
@@ -322,7 +322,7 @@ def claims_latex(claims: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _p_text(p: float) -> str:
+def format_p(p: float) -> str:
     """A p-value to three decimals, '$<$0.001' below that, '--' when missing."""
     if pd.isna(p):
         return "--"
@@ -353,10 +353,10 @@ def agent_comparison_latex(table: pd.DataFrame) -> str:
             cells = [
                 env_label(env) if previous is None else "",
                 latex_escape(f"{_label(pair[0])} vs {_label(pair[1])}") if pair != previous else "",
-                latex_escape(METRIC_LABELS[row["metric"]]), _signed(row["delta"], decimals),
+                latex_escape(METRIC_LABELS[row["metric"]]), format_signed(row["delta"], decimals),
                 _interval(row["episode_low"], row["episode_high"], decimals),
                 _interval(row["seed_low"], row["seed_high"], decimals),
-                latex_escape("McNemar" if row["test"] == "mcnemar" else row["test"]), _p_text(row["p"]),
+                latex_escape("McNemar" if row["test"] == "mcnemar" else row["test"]), format_p(row["p"]),
             ]  # fmt: skip
             lines.append(" & ".join(cells) + r" \\")
             previous = pair

@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from .document import ENGINE_CHOICES
 from .env import EnvConfig
 from .errors import ConfigError
 from .models import AGENTS, build_params
@@ -29,7 +30,7 @@ from .train import TrainConfig
 #: Top-level sections every config has.
 SECTIONS: tuple[str, ...] = (
     "envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "qtable",
-    "candidates", "figures", "resources", "hardware",
+    "candidates", "figures", "resources", "hardware", "statistics", "report",
 )  # fmt: skip
 #: Short names of hyperparameters in config ids, in the order they appear there.
 ID_NAMES: dict[str, str] = {
@@ -42,6 +43,8 @@ EMPTY_ID: str = "tabular"
 ENVS_KEY: str = "envs"
 #: Numeric budgets under ``train`` that must be at least 1 (the rest must be ≥ 0).
 POSITIVE_TRAIN_KEYS: tuple[str, ...] = ("episodes", "buffer_size", "batch_size", "target_sync", "checkpoint_every")
+#: Hardware backends simulated on this machine (qspirl.hardware's fake devices and noiseless Aer).
+LOCAL_BACKENDS: tuple[str, ...] = ("fake_fez", "aer")
 _ID_CHARS = re.compile(r"^[A-Za-z0-9.+_-]+$")
 
 
@@ -141,6 +144,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
                 )
     _check_figures(config, agents)
     _check_selection(config)
+    _check_statistics(config)
+    _check_report(config)
 
 
 def _check_sections(config: Mapping[str, Any]) -> None:
@@ -262,6 +267,22 @@ def _check_selection(config: Mapping[str, Any]) -> None:
         raise ConfigError(f"selection.threshold={threshold} must lie in [0, 1] (the paper: 0.95)")
 
 
+def _check_statistics(config: Mapping[str, Any]) -> None:
+    """At least one bootstrap resample, drawn from a seed ≥ 0."""
+    statistics = config["statistics"]
+    if statistics["n_resamples"] < 1 or statistics["seed"] < 0:
+        raise ConfigError(
+            f"statistics: n_resamples={statistics['n_resamples']} must be ≥ 1 and seed={statistics['seed']} ≥ 0"
+        )
+
+
+def _check_report(config: Mapping[str, Any]) -> None:
+    """The report's TeX engine is one the report knows (whether it is installed is checked when planning)."""
+    engine = config["report"]["engine"]
+    if engine not in ENGINE_CHOICES:
+        raise ConfigError(f"report.engine={engine!r} is unknown; choose one of {', '.join(ENGINE_CHOICES)}")
+
+
 def _span(seeds: range) -> str:
     """'first..last' of a seed range."""
     return f"{seeds.start}..{seeds.stop - 1}"
@@ -312,6 +333,18 @@ def seed_range(seeds: Mapping[str, Any], name: str) -> range:
 def seed_list(config: Mapping[str, Any], name: str) -> list[int]:
     """The seeds of set ``name`` ('validation' or 'test') of a config, in order."""
     return list(seed_range(config["seeds"], name))
+
+
+def noisy_eval_enabled(hardware: Mapping[str, Any]) -> bool:
+    """Whether the noisy Q-table evaluation runs: ``hardware.noisy_eval``, or if null, on local backends only.
+
+    Null means off on an IBM backend: its 2560 circuits at 1024 shots would take ~15 min of QPU time.
+    """
+    backend = hardware.get("backend", "none")
+    if backend == "none":
+        return False
+    choice = hardware.get("noisy_eval")
+    return backend in LOCAL_BACKENDS if choice is None else bool(choice)
 
 
 def config_id(hparams: Mapping[str, Any]) -> str:

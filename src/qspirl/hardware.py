@@ -15,12 +15,21 @@ Backends (``hardware.backend``):
   restricted one is built in under a second and equals the full one on the kept qubits
   (tests/test_hardware.py checks that on a small fake device). The default transpiler settings put
   the 8 logical qubits on 8 physical ones (no routing ancillas), so Aer evolves an 8-qubit density
-  matrix; with routing ancillas (e.g. optimization level 2 or 3, which route through 12 qubits) a
-  step takes ~20 s instead of ~1 s.
+  matrix, at any shot count (see :func:`local_simulator`); with routing ancillas (e.g. optimization
+  level 2 or 3, which route through 12 qubits) a step takes ~20 s instead of ~1 s.
 - ``aer``: a noiseless ``AerSimulator``, shot noise only (for tests).
 - ``none``: nothing runs; the outputs say the run was skipped.
 - any other name: that IBM Quantum backend, through ``QiskitRuntimeService`` with the token and
   instance from ``QISKIT_IBM_TOKEN`` and ``QISKIT_IBM_INSTANCE``, the steps batched in a ``Session``.
+
+The noisy evaluation (``hardware.noisy_eval``) asks what the one episode cannot: how the backend's
+noise moves SR, SPL, PL and TR over all test seeds. The greedy policy only ever reads the 2560-state
+Q-table, so the 2560 circuits (one per state, the state's fixed rates as inputs) run once per
+condition, batched: one PUB of 256 parameter sets per job on a local simulator (ten jobs), a
+single job on an IBM backend. The conditions: shot noise alone (noiseless Aer) and the configured
+backend (device noise plus shot noise). Each state's measured ⟨Z⟩ goes through the classical head into a
+noisy Q-table, and that table is played on the test seeds like the exact one. That is one noisy
+draw per state frozen into a table, not fresh noise at every visit as the online episode has.
 
 Circuits run through qiskit-ibm-runtime's ``EstimatorV2`` (deprecated in 0.50 in favour of the
 client-side ``executor_estimator.Estimator``, whose defaults add twirling and readout mitigation;
@@ -30,12 +39,13 @@ the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import time
 import warnings
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,13 +66,16 @@ from qiskit_ibm_runtime.fake_provider.fake_backend import FakeBackendV2
 from qiskit_ibm_runtime.models import BackendProperties
 
 from . import state as state_codec
-from .artefacts import write_atomic, write_json, write_parquet
+from .artefacts import atomic_path, write_atomic, write_json, write_parquet
+from .config import noisy_eval_enabled
 from .env import EnvConfig, GridNavEnv
 from .errors import ArtefactError, ConfigError, CredentialsError
-from .evaluate import run_episode
+from .evaluate import evaluate_policy, run_episode
 from .figures import draw_trajectory, save_figure
+from .metrics import summarize
 from .models import QSNN, QNetwork
-from .report import format_number
+from .qtable import greedy_policy
+from .report import METRICS, MISSING, format_mean_se, format_number
 from .vqc import QiskitVQC, qiskit_circuit, z_observables
 
 SKIP: str = "none"
@@ -71,6 +84,11 @@ NOISELESS: str = "aer"
 TOKEN_VAR: str = "QISKIT_IBM_TOKEN"
 INSTANCE_VAR: str = "QISKIT_IBM_INSTANCE"
 CHANNELS: tuple[str, ...] = ("ibm_quantum_platform", "ibm_cloud")
+#: Most active qubits for which a fake device is simulated as a density matrix (see local_simulator).
+DENSITY_MATRIX_MAX_QUBITS: int = 10
+#: States per batched job on a local simulator: a job holds all its bound circuits at once, ~2 MB
+#: each on FakeFez's 156 qubits, so the 2560 in one job would take ~5 GB. IBM backends take one job.
+LOCAL_JOB_STATES: int = 256
 #: Columns of ``results/hardware/episode.parquet``, one row per step.
 STEP_COLUMNS: tuple[str, ...] = (
     "step", "state_index", "rates", "z_backend", "z_exact", "q_backend", "q_exact",
@@ -97,6 +115,7 @@ class HardwareConfig:
     channel: str = "ibm_quantum_platform"
     session: bool = True
     resilience_level: int = 0
+    noisy_eval: bool | None = None
 
     def __post_init__(self) -> None:
         """Validate the fields that the schema cannot relate to each other."""
@@ -135,6 +154,11 @@ class HardwareConfig:
         """True when the circuits are simulated on this machine (no account needed)."""
         return self.backend in FAKE_BACKENDS or self.backend == NOISELESS
 
+    @property
+    def runs_noisy_eval(self) -> bool:
+        """True when the noisy Q-table evaluation runs: ``noisy_eval``, or if null, on local backends only."""
+        return noisy_eval_enabled(self.to_dict())
+
 
 # ----------------------------------------------------------------------------------------------
 # The classical parts and the exact branch
@@ -163,11 +187,16 @@ def exact_outputs(network: QSNN, rates: torch.Tensor) -> tuple[np.ndarray, np.nd
         return expvals.double().numpy(), network.head(expvals).double().numpy()
 
 
-def head_q(network: QSNN, expvals: np.ndarray) -> np.ndarray:
-    """Q-values (5,) of one measured ⟨Z⟩ vector (q,), through the classical layers after the circuit."""
+def head_qs(network: QSNN, expvals: np.ndarray) -> np.ndarray:
+    """Q-values (n, 5) of measured ⟨Z⟩ vectors (n, q), through the classical layers after the circuit."""
     dtype = next(network.parameters()).dtype
     with torch.no_grad():
-        return network.head(torch.as_tensor(expvals, dtype=dtype)[None]).double().numpy()[0]
+        return network.head(torch.as_tensor(expvals, dtype=dtype)).double().numpy()
+
+
+def head_q(network: QSNN, expvals: np.ndarray) -> np.ndarray:
+    """Q-values (5,) of one measured ⟨Z⟩ vector (q,)."""
+    return head_qs(network, np.asarray(expvals)[None])[0]
 
 
 def check_matches_table(q_exact: np.ndarray, table: np.ndarray, tolerance: float = 1e-5) -> None:
@@ -265,11 +294,21 @@ def device_noise_model(backend: FakeBackendV2, qubits: Iterable[int]) -> NoiseMo
 
 
 def local_simulator(backend: BackendV2, qubits: Iterable[int], threads: int = 1) -> AerSimulator:
-    """The Aer simulator that runs the circuits locally: the fake device's noise on ``qubits``, or none."""
+    """The Aer simulator that runs the circuits locally: the fake device's noise on ``qubits``, or none.
+
+    A fake device on at most :data:`DENSITY_MATRIX_MAX_QUBITS` qubits is simulated as a density
+    matrix, whose cost does not depend on the shots (~0.09 s a circuit on 8 qubits). Aer's automatic
+    choice would take noisy statevector trajectories whenever shots ≤ 2^qubits, one per shot
+    (~0.6 s a circuit at 256 shots on 8 qubits). ``threads`` run whole circuits of a job side by
+    side: splitting one 8-qubit density matrix's updates over two threads was ~2.5× slower than one.
+    """
+    qubits = list(qubits)
+    parallel = {"max_parallel_threads": threads, "max_parallel_experiments": threads}
     if isinstance(backend, FakeBackendV2):
-        return AerSimulator(noise_model=device_noise_model(backend, qubits), max_parallel_threads=threads)
+        method = "density_matrix" if len(qubits) <= DENSITY_MATRIX_MAX_QUBITS else "automatic"
+        return AerSimulator(method=method, noise_model=device_noise_model(backend, qubits), **parallel)
     if isinstance(backend, AerSimulator):
-        return AerSimulator(max_parallel_threads=threads)
+        return AerSimulator(**parallel)
     raise ConfigError(f"{backend.name} is not simulated locally; choose {', '.join([*FAKE_BACKENDS, NOISELESS])}")
 
 
@@ -306,7 +345,7 @@ def shot_seed(seed: int, step: int) -> int:
 
 
 class CircuitRunner:
-    """⟨Z_i⟩ of the transpiled VQC for one input, one Estimator job per call."""
+    """⟨Z_i⟩ of the transpiled VQC, one Estimator job per call: for one input, or for a batch in one PUB."""
 
     def __init__(
         self,
@@ -329,15 +368,25 @@ class CircuitRunner:
     def expval(self, x: np.ndarray, step: int) -> tuple[np.ndarray, str, int]:
         """Measured ⟨Z_i⟩ (q,), the job id and the shots it took, for circuit input x (q,)."""
         values = self.vqc.parameter_values(x, *self.angles)
+        evs, job_id, shots = self._run(values, shot_seed(self.config.seed, step))
+        return evs.reshape(-1), job_id, shots
+
+    def expvals(self, xs: np.ndarray, seed: int) -> tuple[np.ndarray, str, int]:
+        """Measured ⟨Z_i⟩ (n, q) for inputs xs (n, q): one job, one PUB of n parameter sets × q observables."""
+        values = self.vqc.parameter_values(np.atleast_2d(xs), *self.angles)[:, None, :]  # broadcasts to (n, q)
+        return self._run(values, seed)
+
+    def _run(self, values: np.ndarray, seed: int) -> tuple[np.ndarray, str, int]:
+        """Run one PUB of parameter ``values``; ``seed`` seeds a local simulator (IBM backends ignore it)."""
         if self.config.local:
-            self.estimator.options.simulator.seed_simulator = shot_seed(self.config.seed, step)
+            self.estimator.options.simulator.seed_simulator = seed
             pub = (self.isa, self.observables, values, precision_for(self.config.shots))
         else:
             pub = (self.isa, self.observables, values)
         job = self.estimator.run([pub])
         result = job.result()[0]
         shots = int(result.metadata.get("shots", self.config.shots))
-        return np.asarray(result.data.evs, dtype=float).reshape(-1), str(job.job_id()), shots
+        return np.asarray(result.data.evs, dtype=float), str(job.job_id()), shots
 
 
 @dataclass
@@ -465,6 +514,152 @@ def skipped_run(config: HardwareConfig) -> HardwareRun:
 
 
 # ----------------------------------------------------------------------------------------------
+# The noisy Q-table over the whole test set
+# ----------------------------------------------------------------------------------------------
+
+#: Conditions of the noisy evaluation, in table order: the Q-table itself, shot noise alone
+#: (noiseless Aer), and the configured backend (its device noise plus shot noise).
+NOISY_CONDITIONS: tuple[str, ...] = ("exact", "shot_noise", "device_noise")
+#: How the LaTeX table names each condition.
+NOISY_LABELS: dict[str, str] = {"exact": "Exact (Q-table)", "shot_noise": "Shot noise", "device_noise": "Device noise"}
+#: Columns of ``results/tables/noisy_eval.parquet``, one row per condition. ``shots`` is 0 for the
+#: exact ⟨Z⟩; ``n_states`` counts the states whose circuit ran (2560 in the pipeline) and
+#: ``changed_actions`` is the share of them whose greedy action differs from the exact table's.
+NOISY_COLUMNS: tuple[str, ...] = (
+    "condition", "backend", "backend_name", "shots", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se",
+    "tr", "tr_se", "n_episodes", "n_success", "n_states", "changed_actions", "mean_abs_z_error",
+    "job_ids", "seconds",
+)  # fmt: skip
+#: What the noisy evaluation did, in words, for its outputs' metadata.
+NOISY_METHOD: str = (
+    "per condition, the circuit of every state (its fixed spike rates from the encoding seed as inputs) ran "
+    "once, in batched Estimator jobs (one PUB of many states each); the measured <Z> went through the "
+    "classical head into a noisy Q-table, which was played greedily on the test seeds: one noisy draw per "
+    "state frozen into a table, not fresh noise at every visit"
+)
+#: The ``backend`` of the exact condition: the Q-table's own simulator, no circuit run.
+EXACT_BACKEND: str = "exact"
+
+
+@dataclass(frozen=True)
+class NoisyTable:
+    """One condition's Q-table: each state's ⟨Z⟩ measured once and frozen (not re-drawn at each visit)."""
+
+    condition: str
+    backend: str
+    backend_name: str
+    shots: int  # 0: exact expectation values
+    z: np.ndarray  # (2560, q)
+    q: np.ndarray  # (2560, 5)
+    states: np.ndarray  # indices of the states whose circuit ran; the other rows are the exact ones
+    job_ids: tuple[str, ...] = ()
+    seconds: float = 0.0  # the batched jobs, from binding the parameters to the results
+    circuit: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class NoisyEval:
+    """The noisy evaluation: each condition's table, its test episodes, and one summary row each."""
+
+    tables: dict[str, NoisyTable]
+    episodes: dict[str, pd.DataFrame]
+    summary: pd.DataFrame
+    rates: np.ndarray  # (2560, q) circuit inputs of every state
+
+
+def batch_seed(seed: int, condition: str, job: int) -> int:
+    """Simulator seed of one batched job of a condition; Aer derives each circuit's own seed from it."""
+    entropy = [seed, NOISY_CONDITIONS.index(condition), job]
+    return int(np.random.SeedSequence(entropy, spawn_key=(1,)).generate_state(1, np.uint32)[0]) + 1
+
+
+def job_chunks(states: np.ndarray, config: HardwareConfig) -> list[np.ndarray]:
+    """The states of each batched job: :data:`LOCAL_JOB_STATES` at most on a local simulator, else all."""
+    size = LOCAL_JOB_STATES if config.local else max(states.size, 1)
+    return [states[start : start + size] for start in range(0, states.size, size)]
+
+
+def backend_table(
+    network: QSNN,
+    rates: np.ndarray,
+    exact: NoisyTable,
+    states: np.ndarray,
+    backend: BackendV2,
+    config: HardwareConfig,
+    condition: str,
+    threads: int = 1,
+) -> NoisyTable:
+    """The Q-table whose rows ``states`` come from ``backend``: their circuits in one PUB per job (see job_chunks)."""
+    hp = network.hparams
+    vqc = qiskit_circuit(hp.n_qubits, hp.n_layers)
+    isa = transpile_vqc(vqc.circuit, backend, config)
+    layout = layout_of(isa, hp.n_qubits)
+    with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
+        runner = CircuitRunner(vqc, isa, network_angles(network), mode, config)
+        started = time.perf_counter()
+        jobs = [runner.expvals(rates[chunk], batch_seed(config.seed, condition, job))
+                for job, chunk in enumerate(job_chunks(states, config))]  # fmt: skip
+        seconds = time.perf_counter() - started
+    z_states = np.concatenate([evs for evs, _, _ in jobs])
+    z, q = exact.z.copy(), exact.q.copy()
+    z[states], q[states] = z_states, head_qs(network, z_states)
+    job_ids = tuple(job_id for _, job_id, _ in jobs)
+    metrics = circuit_metrics(isa, layout)
+    return NoisyTable(condition, config.backend, backend.name, jobs[0][2], z, q, states, job_ids, seconds, metrics)
+
+
+def noisy_summary_row(noisy: NoisyTable, exact: NoisyTable, episodes: pd.DataFrame) -> dict[str, Any]:
+    """One condition's summary: SR, SPL, PL, TR ± SE, and how far its table lies from the exact one."""
+    states = noisy.states
+    changed = greedy_policy(noisy.q[states]) != greedy_policy(exact.q[states])
+    return {
+        "condition": noisy.condition, "backend": noisy.backend, "backend_name": noisy.backend_name,
+        "shots": noisy.shots, **summarize(episodes), "n_states": int(states.size),
+        "changed_actions": float(changed.mean()),
+        "mean_abs_z_error": float(np.abs(noisy.z[states] - exact.z[states]).mean()),
+        "job_ids": list(noisy.job_ids), "seconds": noisy.seconds,
+    }  # fmt: skip
+
+
+def run_noisy_eval(
+    network: QNetwork,
+    table: np.ndarray,
+    env_config: EnvConfig,
+    config: HardwareConfig,
+    encoding_seed: int,
+    seeds: Iterable[int],
+    threads: int = 1,
+    states: Iterable[int] | None = None,
+) -> NoisyEval:
+    """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``.
+
+    Every noisy table holds one measured realisation per state, frozen (see the module docstring).
+    ``states`` is for tests only (the pipeline runs all 2560): it restricts the circuits run to
+    those state indices, the other rows keeping their exact values.
+    """
+    device = open_backend(config)  # first, so missing credentials fail before any work
+    network = check_qsnn(network)
+    rates_t = circuit_inputs(network, encoding_seed)
+    z_exact, q_exact = exact_outputs(network, rates_t)
+    check_matches_table(q_exact, table)
+    rates = rates_t.double().numpy()
+    every = np.arange(state_codec.NUM_STATES)
+    chosen = every if states is None else np.unique(np.fromiter(states, dtype=int))
+    exact = NoisyTable("exact", EXACT_BACKEND, "qspirl.vqc", 0, z_exact, np.asarray(table, dtype=float), every)
+    noiseless = replace(config, backend=NOISELESS)
+    tables = {
+        "exact": exact,
+        "shot_noise": backend_table(network, rates, exact, chosen, open_backend(noiseless), noiseless,
+                                    "shot_noise", threads),
+        "device_noise": backend_table(network, rates, exact, chosen, device, config, "device_noise", threads),
+    }  # fmt: skip
+    seeds = [int(seed) for seed in seeds]
+    episodes = {name: evaluate_policy(noisy.q, env_config, seeds) for name, noisy in tables.items()}
+    rows = [noisy_summary_row(tables[name], exact, episodes[name]) for name in NOISY_CONDITIONS]
+    return NoisyEval(tables, episodes, pd.DataFrame(rows, columns=list(NOISY_COLUMNS)), rates)
+
+
+# ----------------------------------------------------------------------------------------------
 # Outputs: Parquet, JSON, LaTeX, figure
 # ----------------------------------------------------------------------------------------------
 
@@ -529,3 +724,48 @@ def write_outputs(
     text = hardware_latex(run.metrics)
     write_atomic(tex_path, lambda tmp: tmp.write_text(text))
     save_figure(hardware_figure(env_config, run), pdf_path, png_path)
+
+
+def noisy_latex(summary: pd.DataFrame) -> str:
+    """The noisy evaluation, one row per condition, as a booktabs ``tabular`` (a fragment for a ``table``)."""
+    keys = ("sr", "spl", "pl", "tr")
+    header = [r"\textbf{Condition}", r"\textbf{Backend}", r"\textbf{Shots}", *(METRICS[key][0] for key in keys),
+              r"\textbf{Changed}"]  # fmt: skip
+    lines = [r"\begin{tabular}{llrccccr}", r"\toprule", " & ".join(header) + r" \\", r"\midrule"]
+    for row in summary.to_dict("records"):
+        cells = [NOISY_LABELS[row["condition"]], _tt(row["backend"]), str(row["shots"]) if row["shots"] else MISSING,
+                 *(format_mean_se(row[key], row[f"{key}_se"], METRICS[key][1], METRICS[key][2]) for key in keys),
+                 format_number(row["changed_actions"], 3)]  # fmt: skip
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    episodes, circuits = int(summary["n_episodes"].max()), int(summary["n_states"].min())
+    lines.append(
+        f"% each noisy row: {circuits} circuits (one per state) in batched Estimator jobs, each state's <Z> "
+        f"measured once and frozen into a Q-table (one noisy draw per state, not fresh noise at every visit), "
+        f"played greedily on {episodes} test seeds; Changed: share of those states whose greedy action "
+        "differs from the exact table's"
+    )
+    return "\n".join(lines) + "\n"
+
+
+def write_noisy_outputs(
+    result: NoisyEval,
+    meta: Mapping[str, Any],
+    summary_path: str | Path,
+    tables_path: str | Path,
+    episode_paths: Mapping[str, str | Path],
+    tex_path: str | Path,
+) -> None:
+    """Write the noisy evaluation: summary, tables (.npz), per-condition episodes, LaTeX; ``meta`` as provenance."""
+    tables = result.tables
+    circuits = {name: noisy.circuit for name, noisy in tables.items() if noisy.circuit}
+    common = {**meta, "method": NOISY_METHOD}
+    write_parquet(summary_path, result.summary, {**common, "circuits": circuits})
+    arrays = {f"{kind}_{name}": getattr(noisy, kind) for name, noisy in tables.items() for kind in ("q", "z", "states")}
+    with atomic_path(tables_path) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, rates=result.rates, **arrays, meta=np.array(json.dumps(common, default=str)))
+    for name, noisy in tables.items():
+        episode_meta = {**common, "condition": name, "backend": noisy.backend, "shots": noisy.shots}
+        write_parquet(episode_paths[name], result.episodes[name], episode_meta)
+    text = noisy_latex(result.summary)
+    write_atomic(tex_path, lambda tmp: tmp.write_text(text))

@@ -7,6 +7,10 @@ of each environment in bold (higher SR and SPL, lower PL and TR; ties all bold, 
 the hyperparameter table has the search values and the selected values per environment for the
 classical and the quantum variant of each family. An agent whose selection missed the validation
 threshold carries a dagger and the note says why.
+
+With several training seeds the main table also carries, per env × agent, the mean of each metric
+over the selected config's seeds and its 95% t-interval (``qspirl.stats.seed_summary``), and its
+LaTeX gives each agent a second row with them; :func:`seed_summary_latex` is that summary alone.
 """
 
 from __future__ import annotations
@@ -18,12 +22,18 @@ from typing import Any
 import pandas as pd
 
 from . import metrics
+from .errors import ArtefactError
 from .models import AGENTS
 
-#: Columns of ``results/tables/main_results.parquet``, in order.
+#: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
+SEED_COLUMNS: tuple[str, ...] = (
+    "n_seeds", "sr_seed_mean", "sr_seed_low", "sr_seed_high", "spl_seed_mean", "spl_seed_low", "spl_seed_high",
+    "pl_seed_mean", "pl_seed_low", "pl_seed_high", "tr_seed_mean", "tr_seed_low", "tr_seed_high",
+)  # fmt: skip
+#: Columns of ``results/tables/main_results.parquet``, in order: the reported run, then its seeds.
 MAIN_COLUMNS: tuple[str, ...] = (
     "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
-    "n_episodes", "n_success", "config", "seed", "below_threshold",
+    "n_episodes", "n_success", "config", "seed", "below_threshold", *SEED_COLUMNS,
 )  # fmt: skip
 #: How the paper names each agent.
 AGENT_LABELS: dict[str, str] = {"qtable": "Q-Table", "mlp": "MLP", "snn": "SNN", "qmlp": "QMLP", "qsnn": "QSNN"}
@@ -48,6 +58,15 @@ HPARAM_LABELS: dict[str, str] = {
 ACTIVATION_LABELS: dict[str, str] = {"relu": "ReLU", "tanh": "Tanh", "sigmoid": "Sigmoid"}
 DAGGER: str = r"$^\dagger$"
 MISSING: str = "--"
+SEED_NOTE: str = (
+    "Second row of each model: the mean over the training seeds of its selected configuration, with "
+    "its 95\\% t-interval across seeds; first row: the reported run (the first seed), mean $\\pm$ SE "
+    "over the test episodes."
+)
+SUMMARY_NOTE: str = (
+    "Mean over the training seeds of each selected configuration and its 95\\% t-interval across seeds "
+    "(none for one seed); PL and TR average over the seeds with a successful episode ($n$ when fewer)."
+)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -68,12 +87,33 @@ def results_row(env: int, agent: str, episodes: pd.DataFrame, selection: Mapping
     }
 
 
+def seed_columns(row: Mapping[str, Any], seeds: pd.DataFrame | None) -> dict[str, Any]:
+    """The seed columns of one main-table row from the seed summary; without one, its run is its only seed."""
+    if seeds is None:
+        return {"n_seeds": 1, **{f"{m}_seed_{part}": row[m] if part == "mean" else math.nan
+                                 for m in METRICS for part in ("mean", "low", "high")}}  # fmt: skip
+    match = seeds[(seeds["env"] == row["env"]) & (seeds["agent"] == row["agent"])]
+    if match.empty:
+        raise ArtefactError(
+            f"the seed summary has no row for env {row['env']}, agent {row['agent']}; rerun the seed_summary rule"
+        )
+    found = match.iloc[0]
+    return {"n_seeds": int(found["n_seeds"]), **{f"{m}_seed_{part}": float(found[f"{m}_{part}"])
+                                                  for m in METRICS for part in ("mean", "low", "high")}}  # fmt: skip
+
+
 def results_table(
-    episodes: Mapping[tuple[int, str], pd.DataFrame], selections: Mapping[tuple[int, str], Mapping[str, Any]]
+    episodes: Mapping[tuple[int, str], pd.DataFrame],
+    selections: Mapping[tuple[int, str], Mapping[str, Any]],
+    seeds: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
-    """The main results: one row per env × agent, envs ascending, agents in the paper's order."""
+    """The main results: one row per env × agent, envs ascending, agents in the paper's order.
+
+    ``seeds`` is the seed summary (``qspirl.stats.seed_summary``) the seed columns come from.
+    """
     keys = sorted(episodes, key=lambda key: (int(key[0]), AGENTS.index(key[1])))
     rows = [results_row(env, agent, episodes[(env, agent)], selections[(env, agent)]) for env, agent in keys]
+    rows = [{**row, **seed_columns(row, seeds)} for row in rows]
     return pd.DataFrame(rows, columns=list(MAIN_COLUMNS))
 
 
@@ -94,6 +134,14 @@ def format_mean_se(mean: float | None, se: float | None, decimals: int, se_decim
     if format_number(mean, decimals) == MISSING:
         return MISSING
     return f"{format_number(mean, decimals)} $\\pm$ {format_number(se, se_decimals)}"
+
+
+def format_interval(mean: float | None, low: float | None, high: float | None, decimals: int) -> str:
+    """'0.952 [0.931, 0.973]': a mean over training seeds and its interval; the mean alone without one."""
+    text = format_number(mean, decimals)
+    if text == MISSING or format_number(low, decimals) == MISSING:
+        return text
+    return f"{text} [{format_number(low, decimals)}, {format_number(high, decimals)}]"
 
 
 def env_label(env: int) -> str:
@@ -124,10 +172,24 @@ def _note(threshold: float | None) -> str:
 # ----------------------------------------------------------------------------------------------
 
 
+def _multi_seed(table: pd.DataFrame) -> bool:
+    """Whether any row of a main table averages several training seeds."""
+    return "n_seeds" in table.columns and bool((table["n_seeds"].fillna(1) > 1).any())
+
+
+def _seed_row(row: Mapping[str, Any]) -> str:
+    """The second row of an agent in a multi-seed main table: means over seeds and their intervals."""
+    cells = [format_interval(row[f"{m}_seed_mean"], row[f"{m}_seed_low"], row[f"{m}_seed_high"], spec[1])
+             for m, spec in METRICS.items()]  # fmt: skip
+    label = f"over {int(row['n_seeds'])} seeds"
+    return " & ".join(["", *(f"{{\\footnotesize {text}}}" for text in [label, *cells])]) + r" \\"
+
+
 def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> str:
     """The main results table in the paper's layout (booktabs, one multirow block per environment)."""
     header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", *(spec[0] for spec in METRICS.values())])
     lines = [r"\begin{tabular}{llcccc}", r"\toprule", header + r" \\", r"\midrule"]
+    multi = _multi_seed(table)
     envs = sorted(table["env"].unique())
     for index, env in enumerate(envs):
         block = table[table["env"] == env]
@@ -139,7 +201,7 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
             key: _best([format_number(row[key], METRICS[key][1]) for _, row in block.iterrows()], METRICS[key][3])
             for key in METRICS
         }
-        lines.append(f"\\multirow{{{len(block)}}}{{*}}{{{env_label(env)}}}")
+        lines.append(f"\\multirow{{{len(block) * (2 if multi else 1)}}}{{*}}{{{env_label(env)}}}")
         for position, (_, row) in enumerate(block.iterrows()):
             label = AGENT_LABELS[row["agent"]] + (DAGGER if row["below_threshold"] else "")
             values = []
@@ -148,12 +210,41 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
                 bold = format_number(row[key], METRICS[key][1]) in best[key]
                 values.append(f"\\textbf{{{text}}}" if bold else text)
             lines.append(f"& {label} & " + " & ".join(values) + r" \\")
+            if multi:
+                lines.append(_seed_row(row))
         if index < len(envs) - 1:
             lines.append(r"\midrule")
     lines += [r"\bottomrule", r"\end{tabular}"]
-    if table["below_threshold"].any():
-        lines += [r"\par\smallskip", f"{{\\footnotesize {_note(threshold)}\\par}}"]
+    notes = ([SEED_NOTE] if multi else []) + ([_note(threshold)] if table["below_threshold"].any() else [])
+    if notes:
+        lines += [r"\par\smallskip", f"{{\\footnotesize {' '.join(notes)}\\par}}"]
     return "\n".join(lines) + "\n"
+
+
+def seed_summary_latex(summary: pd.DataFrame) -> str:
+    """The seed summary (``qspirl.stats.seed_summary``) as booktabs: mean [95% interval] over training seeds."""
+    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}",
+                         *(spec[0] for spec in METRICS.values())])  # fmt: skip
+    lines = [r"\begin{tabular}{llrcccc}", r"\toprule", header + r" \\", r"\midrule"]
+    envs = sorted(summary["env"].unique())
+    for index, env in enumerate(envs):
+        block = summary[summary["env"] == env]
+        lines.append(f"\\multirow{{{len(block)}}}{{*}}{{{env_label(env)}}}")
+        for _, row in block.iterrows():
+            cells = [_summary_cell(row, metric, spec[1]) for metric, spec in METRICS.items()]
+            label = AGENT_LABELS.get(row["agent"], row["agent"])
+            lines.append(f"& {label} & {int(row['n_seeds'])} & " + " & ".join(cells) + r" \\")
+        if index < len(envs) - 1:
+            lines.append(r"\midrule")
+    lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip", f"{{\\footnotesize {SUMMARY_NOTE}\\par}}"]
+    return "\n".join(lines) + "\n"
+
+
+def _summary_cell(row: Mapping[str, Any], metric: str, decimals: int) -> str:
+    """One seed-summary cell, with the number of seeds where the metric is defined when fewer than all."""
+    text = format_interval(row[f"{metric}_mean"], row[f"{metric}_low"], row[f"{metric}_high"], decimals)
+    defined = int(row[f"{metric}_n"])
+    return text if defined == int(row["n_seeds"]) or text == MISSING else f"{text} ($n={defined}$)"
 
 
 def format_hparam(value: Any, search: bool = False) -> str:

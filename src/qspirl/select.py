@@ -4,6 +4,11 @@ Keep the candidates whose validation success rate reaches the threshold; of thos
 mean path length over successful episodes, ties broken by the higher SPL, then the smaller candidate
 id. If none reaches the threshold, take the highest success rate (then the smallest path length,
 the higher SPL, the smaller id) and say so: ``met_threshold`` is False and every table marks it.
+
+With several training seeds the candidates are configs, not runs (:func:`select_run`): a config's
+validation episodes of all its seeds are pooled, so its SR and SPL are the means over its seeds and
+its PL the mean over all its successful episodes. One lucky seed cannot carry a config, and every
+seed of the winner is then evaluated on the test seeds. With one seed this is the per-run rule.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ CANDIDATE_FIELDS: tuple[str, ...] = (
     "n_success",
 )
 RULE: str = (
+    "per config, its validation episodes of every training seed pooled; "
     "keep SR >= threshold; of those the smallest PL over successful episodes (ties: higher SPL, then id); "
     "if none reaches the threshold, the highest SR (then smallest PL, higher SPL, id)"
 )
@@ -68,10 +74,13 @@ def select_candidate(summaries: Mapping[str, Mapping[str, Any]], threshold: floa
         "below_threshold": not passing,
         "passing": sorted(passing),
         "rule": RULE,
-        "candidates": {
-            cid: {field: _plain(summaries[cid].get(field)) for field in CANDIDATE_FIELDS} for cid in sorted(summaries)
-        },
+        "candidates": _recorded(summaries),
     }
+
+
+def _recorded(summaries: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The summary fields of every candidate, JSON-friendly, by id."""
+    return {cid: {field: _plain(summaries[cid].get(field)) for field in CANDIDATE_FIELDS} for cid in sorted(summaries)}
 
 
 def select_from_episodes(episodes: Mapping[str, pd.DataFrame], threshold: float) -> dict[str, Any]:
@@ -91,6 +100,14 @@ def run_id(config: str, seed: int) -> str:
     return f"{config}/seed{seed}"
 
 
+def pooled_by_config(episodes: Mapping[tuple[str, int], pd.DataFrame]) -> dict[str, pd.DataFrame]:
+    """Config id → its validation episodes of every training seed in one frame, seeds in the given order."""
+    grouped: dict[str, list[pd.DataFrame]] = {}
+    for (config, _), frame in episodes.items():
+        grouped.setdefault(config, []).append(frame)
+    return {config: pd.concat(frames, ignore_index=True) for config, frames in grouped.items()}
+
+
 def select_run(
     env: int,
     agent: str,
@@ -98,10 +115,18 @@ def select_run(
     hparams: Mapping[str, Mapping[str, Any]],
     threshold: float,
 ) -> dict[str, Any]:
-    """The selection record of one env × agent: the winning run, its hyperparameters, every candidate."""
-    by_id = {run_id(config, seed): frame for (config, seed), frame in episodes.items()}
-    runs = {run_id(config, seed): (config, seed) for config, seed in episodes}
-    record = select_from_episodes(by_id, threshold)
-    config, seed = runs[record["winner"]]
-    return {"env": int(env), "agent": agent, "config": config, "seed": int(seed),
-            "hparams": dict(hparams[config]), **record}  # fmt: skip
+    """The selection record of one env × agent: the winning config, the run it reports, every candidate.
+
+    ``episodes`` maps (config id, training seed) to that run's validation episodes. The rule compares
+    configs on their pooled episodes (:func:`pooled_by_config`); ``configs`` records those pooled
+    summaries and ``passing`` the configs that reached the threshold. ``config`` and ``seeds`` name
+    the winner and all its training seeds; ``seed`` and ``winner`` its reported run, the first of
+    its seeds in the order of ``episodes``. ``candidates`` records every run's own summary.
+    """
+    record = select_from_episodes(pooled_by_config(episodes), threshold)
+    config = record["winner"]
+    seeds = [int(seed) for c, seed in episodes if c == config]
+    runs = {run_id(c, seed): metrics.summarize(frame) for (c, seed), frame in episodes.items()}
+    return {"env": int(env), "agent": agent, "config": config, "seed": seeds[0], "seeds": seeds,
+            "hparams": dict(hparams[config]), **record, "winner": run_id(config, seeds[0]),
+            "configs": record["candidates"], "candidates": _recorded(runs)}  # fmt: skip

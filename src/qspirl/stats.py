@@ -19,10 +19,18 @@ import numpy as np
 import pandas as pd
 from scipy import stats as scipy_stats
 
+from . import metrics
 from .errors import ArtefactError, ConfigError
 
+#: Confidence level of every interval here unless a caller asks for another.
+CONFIDENCE: float = 0.95
 #: Metrics of a per-seed metrics frame that :func:`seed_summary` summarizes.
 SEED_METRICS: tuple[str, ...] = ("sr", "spl", "pl", "tr")
+#: Columns of :func:`seed_metrics`: a model's test summary (as ``metrics.summarize``) per training seed.
+SEED_METRICS_COLUMNS: tuple[str, ...] = (
+    "env", "agent", "train_seed", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
+    "n_episodes", "n_success",
+)  # fmt: skip
 #: Agent pairs (a, b) compared by default, each as a - b: the QSNN against every other agent, then
 #: the QMLP against the MLP (the QSNN against the SNN is among the first).
 DEFAULT_PAIRS: tuple[tuple[str, str], ...] = (
@@ -91,7 +99,7 @@ def _percentiles(means: np.ndarray, confidence: float) -> tuple[float, float]:
 
 def seed_interval(
     values: Iterable[float],
-    confidence: float = 0.95,
+    confidence: float = CONFIDENCE,
     method: Literal["t", "bootstrap"] = "t",
     rng: RandomState | None = None,
     n_resamples: int = 10_000,
@@ -150,7 +158,7 @@ def paired_bootstrap(
     b: Iterable[float],
     n_resamples: int = 10_000,
     rng: RandomState | None = None,
-    confidence: float = 0.95,
+    confidence: float = CONFIDENCE,
 ) -> BootstrapResult:
     """Mean of a - b over pairs, percentile interval and two-sided p from resampling the pairs.
 
@@ -274,7 +282,20 @@ def compare_agents(
     return table.astype({"discordant_a": "Int64", "discordant_b": "Int64"})
 
 
-def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+def seed_metrics(eval_frames: Mapping[tuple[int, str, int], pd.DataFrame]) -> pd.DataFrame:
+    """One row per env x agent x training seed: the :func:`qspirl.metrics.summarize` of its test episodes.
+
+    The input of :func:`seed_summary`; rows come sorted by env, then in the order of ``eval_frames``.
+    """
+    rows = [
+        {"env": int(env), "agent": str(agent), "train_seed": int(seed), **metrics.summarize(frame)}
+        for (env, agent, seed), frame in eval_frames.items()
+    ]
+    table = pd.DataFrame(rows, columns=list(SEED_METRICS_COLUMNS))
+    return table.sort_values("env", kind="stable", ignore_index=True)
+
+
+def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE) -> pd.DataFrame:
     """Per env x agent: n_seeds, and for SR, SPL, PL, TR the mean over seeds with its t-interval.
 
     Rows come by env ascending, agents in the order they first appear in the input.

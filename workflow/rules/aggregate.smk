@@ -1,10 +1,35 @@
-# The main results as data: SR, SPL, PL, TR (mean ± SE) per env × agent, with the selected config.
+# The main results as data: SR, SPL, PL, TR (mean ± SE) per env × agent, with the selected config,
+# and across training seeds: every seed's metrics and their mean with a 95% t-interval.
+
+
+rule seed_summary:
+    input:
+        episodes=seed_episode_files(),
+    output:
+        metrics="results/tables/seed_metrics.parquet",
+        summary="results/tables/seed_summary.parquet",
+        tex=report(
+            "results/paper/seed_summary.tex",
+            caption="../report/seed_summary.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/aggregate/seed_summary.log",
+    benchmark:
+        "results/benchmarks/aggregate/seed_summary.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        models=seed_keys(),
+    script:
+        "../scripts/seed_summary.py"
 
 
 rule aggregate:
     input:
         episodes=per_pair("results/eval/{env}/{agent}.parquet"),
         selections=per_pair("results/selected/{env}/{agent}.json"),
+        seeds="results/tables/seed_summary.parquet",
     output:
         table="results/tables/main_results.parquet",
     log:

@@ -13,6 +13,7 @@ from qspirl.config import (
     seed_list,
     train_config_of,
 )
+from qspirl.document import find_engine
 from qspirl.models import AGENTS
 from qspirl.report import FAMILIES
 from qspirl.select import run_id
@@ -20,6 +21,8 @@ from qspirl.select import run_id
 ENVS = [int(size) for size in config["envs"]]
 AGENT_NAMES = list(config["agents"])
 TRAIN_SEEDS = [int(seed) for seed in config["seeds"]["train"]]
+# The reported run of a selected config is its first training seed (select.select_run).
+REPORTED_SEED = TRAIN_SEEDS[0]
 # Hyperparameters are stored key-sorted, so reordering keys in the YAML triggers no rerun.
 CANDIDATES = {
     (env, agent): {
@@ -35,6 +38,25 @@ VALIDATION_SEEDS = seed_list(config, "validation")
 TEST_SEEDS = seed_list(config, "test")
 RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
 HARDWARE_RULES = Path(workflow.basedir) / "workflow" / "rules" / "hardware.smk"
+# Found when the DAG is built, where Snakemake runs: the report rules are local rules.
+REPORT_ENGINE = find_engine(config["report"]["engine"])
+# What the report source reads (results/paper/): always, and per optional section.
+REPORT_FILES = {
+    name: f"results/paper/{name}.tex"
+    for name in (
+        "numbers",
+        "main_results",
+        "seed_summary",
+        "agent_comparison",
+        "vs_paper",
+        "paper_claims",
+    )
+} | {"trajectories": "results/paper/trajectories.pdf"}
+REPORT_OPTIONAL = {
+    "hyperparams": ["results/paper/hyperparams.tex"],
+    "hardware": ["results/paper/hardware.tex", "results/paper/hardware_trajectory.pdf"],
+    "noisy": ["results/paper/noisy_eval.tex"],
+}
 
 if config["hardware"]["backend"] != "none" and not HARDWARE_RULES.exists():
     logger.warning(
@@ -73,6 +95,41 @@ def run_files(name):
 def candidate_runs(wildcards):
     """Params: [config id, seed] of every candidate run, aligned with ``run_files``."""
     return [[cid, seed] for cid, seed in runs_of(wildcards.env, wildcards.agent)]
+
+
+def seed_run_files(name):
+    """Input function: file ``name`` of every candidate config's run with the job's training seed."""
+    return lambda wildcards: [
+        f"{RUN}/{name}".format(
+            env=wildcards.env, agent=wildcards.agent, cfg=cid, seed=wildcards.seed
+        )
+        for cid in CANDIDATES[(int(wildcards.env), wildcards.agent)]
+    ]
+
+
+def seed_candidate_runs(wildcards):
+    """Params: [config id, seed] of every candidate run with the job's seed, aligned with ``seed_run_files``."""
+    return [
+        [cid, int(wildcards.seed)]
+        for cid in CANDIDATES[(int(wildcards.env), wildcards.agent)]
+    ]
+
+
+def seed_episodes(env, agent, seed):
+    """Test episodes of the selected config's run with training ``seed`` (the reported one: eval/{env}/{agent})."""
+    if int(seed) == REPORTED_SEED:
+        return f"results/eval/{env}/{agent}.parquet"
+    return f"results/eval/{env}/{agent}/seed{seed}.parquet"
+
+
+def seed_keys():
+    """[env, agent, training seed] of every selected config's every run."""
+    return [[env, agent, seed] for env, agent in pairs() for seed in TRAIN_SEEDS]
+
+
+def seed_episode_files():
+    """The test episodes of every selected config's every run, aligned with ``seed_keys``."""
+    return [seed_episodes(env, agent, seed) for env, agent, seed in seed_keys()]
 
 
 def candidate_hparams(wildcards):
@@ -145,13 +202,15 @@ def curve_runs(wildcards):
 
 
 def final_outputs(wildcards):
-    """What ``all`` builds: the main table (Parquet and LaTeX), the hyperparameters, the figures."""
+    """What ``all`` builds: the tables (Parquet and LaTeX), the hyperparameters, the figures."""
     outputs = [
         "results/tables/main_results.parquet",
         "results/paper/main_results.tex",
         "results/paper/trajectories.pdf",
         "results/paper/trajectories.png",
     ]
+    for table in ("seed_summary", "agent_comparison", "vs_paper", "paper_claims"):
+        outputs += [f"results/tables/{table}.parquet", f"results/paper/{table}.tex"]
     if any(agent in AGENT_NAMES for agent in family_agents()):
         outputs.append("results/paper/hyperparams.tex")
     for env in ENVS:
@@ -167,3 +226,39 @@ def hardware_outputs(wildcards):
     if config["hardware"]["backend"] == "none":
         return []
     return list(globals().get("HARDWARE_OUTPUTS", []))
+
+
+def report_sections(wildcards):
+    """Params: the optional report sections (qspirl.document) whose files ``all`` builds."""
+    built = set(final_outputs(wildcards)) | set(hardware_outputs(wildcards))
+    return [name for name, files in REPORT_OPTIONAL.items() if set(files) <= built]
+
+
+def report_inputs(wildcards):
+    """Named inputs of the report source: the source, and every file it reads in this run."""
+    named = {"source": "workflow/report/reproduction.tex", **REPORT_FILES}
+    for section in report_sections(wildcards):
+        named |= {Path(path).stem: path for path in REPORT_OPTIONAL[section]}
+    return named
+
+
+def number_inputs(wildcards):
+    """Named inputs of the report's macros: the tables, and the hardware ones when reported."""
+    named = {
+        "main": "results/tables/main_results.parquet",
+        "comparison": "results/tables/agent_comparison.parquet",
+        "versus": "results/tables/vs_paper.parquet",
+        "claims": "results/tables/paper_claims.parquet",
+    }
+    sections = report_sections(wildcards)
+    if "hardware" in sections:
+        named["hardware"] = "results/hardware/metrics.json"
+    if "noisy" in sections:
+        named["noisy"] = "results/tables/noisy_eval.parquet"
+    return named
+
+
+def report_outputs(wildcards):
+    """What ``all`` asks of the report: its source and status, and the PDF when a TeX engine was found."""
+    outputs = ["results/paper/report.tex", "results/paper/report_status.json"]
+    return outputs + (["results/paper/report.pdf"] if REPORT_ENGINE else [])

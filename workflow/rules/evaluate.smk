@@ -19,3 +19,24 @@ rule evaluate:
         seed_set="test",
     script:
         "../scripts/play.py"
+
+
+# The same test episodes for the selected config's other training seeds (seed statistics).
+rule evaluate_seed:
+    input:
+        table="results/qtables/{env}/{agent}/seed{seed}.npz",
+    output:
+        episodes="results/eval/{env}/{agent}/seed{seed}.parquet",
+    log:
+        "results/logs/evaluate_seed/{env}/{agent}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/evaluate_seed/{env}/{agent}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        env_config=env_config,
+        seeds=TEST_SEEDS,
+        seed_set="test",
+    script:
+        "../scripts/play.py"

@@ -3,10 +3,26 @@
 # includes this file when it exists, and `rule all` asks for HARDWARE_OUTPUTS through
 # hardware_outputs() of common.smk. The selected run's model is picked from the candidates' models
 # by the selection record, as the qtable rule picks its table.
+# The noisy evaluation (rule noisy_eval, config `hardware.noisy_eval`; null: on for the local
+# backends, off for IBM ones): the same QSNN's Q-table realised on the backend, every state's
+# circuit run once in batched jobs (and once with shot noise alone), played on every test seed.
+
+from qspirl.config import noisy_eval_enabled
 
 HARDWARE_ENV = 20
 HARDWARE_AGENT = "qsnn"
 HARDWARE_CONFIGURED = HARDWARE_ENV in ENVS and HARDWARE_AGENT in AGENT_NAMES
+NOISY_EVAL = HARDWARE_CONFIGURED and noisy_eval_enabled(config["hardware"])
+# Key-sorted, so that reordering the YAML (or a tool that sorts keys) triggers no rerun.
+HARDWARE_PARAMS = dict(sorted(config["hardware"].items()))
+NOISY_OUTPUTS = [
+    "results/tables/noisy_eval.parquet",
+    "results/hardware/noisy_qtables.npz",
+    "results/hardware/noisy_eval_exact.parquet",
+    "results/hardware/noisy_eval_shot_noise.parquet",
+    "results/hardware/noisy_eval_device_noise.parquet",
+    "results/paper/noisy_eval.tex",
+]
 HARDWARE_OUTPUTS = (
     [
         "results/hardware/episode.parquet",
@@ -17,7 +33,7 @@ HARDWARE_OUTPUTS = (
     ]
     if HARDWARE_CONFIGURED
     else []
-)
+) + (NOISY_OUTPUTS if NOISY_EVAL else [])
 
 if not HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none":
     logger.warning(
@@ -60,7 +76,39 @@ if HARDWARE_CONFIGURED:
         threads: 1
         params:
             runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
-            hardware=config["hardware"],
+            hardware=HARDWARE_PARAMS,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
         script:
             "../scripts/hardware.py"
+
+
+if NOISY_EVAL:
+
+    rule noisy_eval:
+        input:
+            **HARDWARE_INPUTS,
+        output:
+            summary="results/tables/noisy_eval.parquet",
+            tables="results/hardware/noisy_qtables.npz",
+            exact="results/hardware/noisy_eval_exact.parquet",
+            shot_noise="results/hardware/noisy_eval_shot_noise.parquet",
+            device_noise="results/hardware/noisy_eval_device_noise.parquet",
+            tex=report(
+                "results/paper/noisy_eval.tex",
+                caption="../report/noisy_eval.rst",
+                category="Hardware",
+            ),
+        log:
+            "results/logs/hardware/noisy_eval.log",
+        benchmark:
+            "results/benchmarks/hardware/noisy_eval.tsv"
+        conda:
+            "../envs/qspirl.yaml"
+        threads: 2
+        params:
+            runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
+            hardware=HARDWARE_PARAMS,
+            env_config=ENV_CONFIGS.get(HARDWARE_ENV),
+            seeds=TEST_SEEDS,
+        script:
+            "../scripts/noisy_eval.py"

@@ -1,5 +1,7 @@
 # Q-tables (SPEC §5): one per trained run (validation plays it), and the selected run's one,
 # copied with its selection record so the test episodes use exactly the validated table.
+# The selected run is picked from the candidates' tables by the selection record, so the DAG is
+# known before selection runs (no checkpoint).
 
 
 rule run_qtable:
@@ -34,5 +36,25 @@ rule qtable:
         "../envs/qspirl.yaml"
     params:
         runs=candidate_runs,
+    script:
+        "../scripts/export_qtable.py"
+
+
+# The selected config's table of another training seed (its first, reported seed is the qtable
+# rule's): the seed statistics evaluate every seed of the winning config.
+rule seed_qtable:
+    input:
+        selection="results/selected/{env}/{agent}.json",
+        tables=seed_run_files("qtable.npz"),
+    output:
+        table="results/qtables/{env}/{agent}/seed{seed}.npz",
+    log:
+        "results/logs/seed_qtable/{env}/{agent}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/seed_qtable/{env}/{agent}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        runs=seed_candidate_runs,
     script:
         "../scripts/export_qtable.py"

@@ -1,4 +1,4 @@
-"""Rule aggregate: the main results table, one row per env × agent."""
+"""Rule aggregate: the main results table, one row per env × agent, with its seed statistics."""
 
 from rule_setup import start
 
@@ -9,6 +9,6 @@ log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]
 episodes = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes)}
 selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections)}
-table = results_table(episodes, selections)
+table = results_table(episodes, selections, read_parquet(snakemake.input.seeds))
 write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes)}))
 log.info("%d rows", len(table))

@@ -1,4 +1,8 @@
-"""Rule qtable: the selected run's Q-table, with the selection it came from in its metadata."""
+"""Rules qtable and seed_qtable: a selected run's Q-table, with the selection it came from in its metadata.
+
+Rule qtable copies the reported run (the selection's winner); seed_qtable the winning config's run
+with the job's training seed.
+"""
 
 from rule_setup import start
 
@@ -8,9 +12,11 @@ from qspirl.select import run_id
 
 log = start(snakemake)
 selection = read_json(snakemake.input.selection)
-tables = {run_id(config, seed): path for (config, seed), path in zip(snakemake.params.runs, snakemake.input.tables)}
-source = tables[selection["winner"]]
+seed = int(snakemake.wildcards.get("seed", selection["seed"]))
+tables = {run_id(config, s): path for (config, s), path in zip(snakemake.params.runs, snakemake.input.tables)}
+source = tables[run_id(selection["config"], seed)]
 table, meta = load_qtable(source)
 keys = ("env", "agent", "config", "seed", "hparams", "met_threshold", "below_threshold", "threshold")
-save_qtable(snakemake.output.table, table, {**meta, "source": source, "selection": {k: selection[k] for k in keys}})
+record = {**{key: selection[key] for key in keys}, "seed": seed}
+save_qtable(snakemake.output.table, table, {**meta, "source": source, "selection": record})
 log.info("copied %s", source)

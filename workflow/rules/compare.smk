@@ -1,0 +1,66 @@
+# Comparisons, each one table written as Parquet and as LaTeX by one rule: agent against agent on
+# the shared test seeds and training seeds (qspirl.stats.compare_agents), and our main table against
+# the paper's, number by number and claim by claim (qspirl.compare).
+
+
+rule compare_agents:
+    input:
+        episodes=seed_episode_files(),
+    output:
+        table="results/tables/agent_comparison.parquet",
+        tex=report(
+            "results/paper/agent_comparison.tex",
+            caption="../report/agent_comparison.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/compare/agent_comparison.log",
+    benchmark:
+        "results/benchmarks/compare/agent_comparison.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        models=seed_keys(),
+        statistics=config["statistics"],
+    script:
+        "../scripts/compare_agents.py"
+
+
+rule versus_paper:
+    input:
+        table="results/tables/main_results.parquet",
+    output:
+        table="results/tables/vs_paper.parquet",
+        tex=report(
+            "results/paper/vs_paper.tex",
+            caption="../report/vs_paper.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/compare/vs_paper.log",
+    benchmark:
+        "results/benchmarks/compare/vs_paper.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    script:
+        "../scripts/versus_paper.py"
+
+
+rule paper_claims:
+    input:
+        table="results/tables/main_results.parquet",
+    output:
+        table="results/tables/paper_claims.parquet",
+        tex=report(
+            "results/paper/paper_claims.tex",
+            caption="../report/paper_claims.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/compare/paper_claims.log",
+    benchmark:
+        "results/benchmarks/compare/paper_claims.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    script:
+        "../scripts/paper_claims.py"

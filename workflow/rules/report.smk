@@ -1,0 +1,81 @@
+# The reproduction report (qspirl.document): workflow/report/reproduction.tex copied beside the
+# tables and figures it reads, with its macros (numbers.tex: every number its text quotes) and its
+# section switches (report_sections.tex: hardware, noisy evaluation, hyperparameters when built).
+# The PDF rule exists only when a TeX engine was found as the DAG was built (REPORT_ENGINE of
+# common.smk, config report.engine), and runs where Snakemake runs, where the engine was found;
+# otherwise report_status.json says how to compile by hand.
+
+
+rule numbers:
+    input:
+        unpack(number_inputs),
+    output:
+        tex="results/paper/numbers.tex",
+    log:
+        "results/logs/report/numbers.log",
+    benchmark:
+        "results/benchmarks/report/numbers.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        run={
+            "envs": ENVS,
+            "agents": AGENT_NAMES,
+            "train_episodes": TRAIN_CONFIG["episodes"],
+            "train_seeds": TRAIN_SEEDS,
+            "validation_seeds": VALIDATION_SEEDS,
+            "test_seeds": TEST_SEEDS,
+            "threshold": config["selection"]["threshold"],
+            "max_steps": [ENV_CONFIGS[env]["max_steps"] for env in ENVS],
+            "trajectory_agent": config["figures"]["trajectory_agent"],
+        },
+    script:
+        "../scripts/numbers.py"
+
+
+rule report_source:
+    input:
+        unpack(report_inputs),
+    output:
+        tex="results/paper/report.tex",
+        sections="results/paper/report_sections.tex",
+        status="results/paper/report_status.json",
+    log:
+        "results/logs/report/report_source.log",
+    benchmark:
+        "results/benchmarks/report/report_source.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        sections=report_sections,
+        engine=REPORT_ENGINE,
+        pdf="results/paper/report.pdf",
+    script:
+        "../scripts/report_source.py"
+
+
+if REPORT_ENGINE:
+
+    localrules:
+        report_pdf,
+
+    rule report_pdf:
+        input:
+            tex="results/paper/report.tex",
+            sections="results/paper/report_sections.tex",
+        output:
+            pdf=report(
+                "results/paper/report.pdf",
+                caption="../report/report_pdf.rst",
+                category="Report",
+            ),
+        log:
+            "results/logs/report/report_pdf.log",
+        benchmark:
+            "results/benchmarks/report/report_pdf.tsv"
+        conda:
+            "../envs/qspirl.yaml"
+        params:
+            engine=REPORT_ENGINE,
+        script:
+            "../scripts/report_pdf.py"

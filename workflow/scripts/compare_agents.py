@@ -1,0 +1,17 @@
+"""Rule compare_agents: agent against agent per environment, with intervals and paired tests."""
+
+from rule_setup import start
+
+from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
+from qspirl.compare import agent_comparison_latex
+from qspirl.stats import compare_agents
+
+log = start(snakemake)
+keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]
+frames = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes)}
+statistics = snakemake.params.statistics
+table = compare_agents(frames, n_resamples=statistics["n_resamples"], seed=statistics["seed"])
+write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes), **statistics}))
+text = agent_comparison_latex(table)
+write_atomic(snakemake.output.tex, lambda tmp: tmp.write_text(text))
+log.info("%d rows", len(table))
