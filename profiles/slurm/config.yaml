@@ -98,3 +98,8 @@ set-resources:
   hardware:
     mem_mb: 4000
     runtime: 120
+  # 2,560 density-matrix circuits of 8 qubits: about 4 min and 1 GB on one core (measured).
+  noisy_eval:
+    mem_mb: 2000
+    runtime: 30
+    cpus_per_task: 2
