@@ -13,7 +13,7 @@ from bench_train import SPIKING, step_costs
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("agent", choices=["mlp", "snn", "qmlp", "qsnn"])
+    parser.add_argument("agent", nargs="?", default="qsnn", choices=["mlp", "snn", "qmlp", "qsnn"])
     parser.add_argument("--num-steps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
