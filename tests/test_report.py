@@ -22,35 +22,19 @@ from qspirl.report import (
     results_table,
     seed_summary_latex,
 )
+from qspirl.paper import load_paper_results
 from qspirl.stats import seed_summary
 
 AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
-# The paper's Table main_results (SPEC §8): env -> agent -> (sr, sr_se, spl, spl_se, pl, pl_se, tr, tr_se).
-PAPER = {
-    20: {
-        "qtable": (0.930, 0.0256, 0.8068, 0.0243, 18.5853, 0.2662, 0.4857, 0.0160),
-        "mlp": (0.940, 0.0239, 0.8519, 0.0227, 17.6262, 0.1518, 0.3247, 0.0201),
-        "snn": (0.950, 0.0219, 0.8765, 0.0211, 17.2842, 0.1253, 0.2625, 0.0158),
-        "qmlp": (0.890, 0.0314, 0.8596, 0.0307, 16.4759, 0.1103, 0.2670, 0.0192),
-        "qsnn": (0.960, 0.0197, 0.8933, 0.0192, 17.1272, 0.1165, 0.2282, 0.0135),
-    },
-    40: {
-        "qtable": (0.990, 0.0100, 0.8477, 0.0097, 39.1974, 0.2143, 0.4766, 0.0100),
-        "mlp": (0.770, 0.0423, 0.7600, 0.0418, 33.8613, 0.1172, 0.0607, 0.0082),
-        "snn": (0.980, 0.0141, 0.8849, 0.0137, 37.1888, 0.2217, 0.3236, 0.0143),
-        "qmlp": (0.930, 0.0256, 0.8236, 0.0233, 37.9331, 0.2356, 0.2973, 0.0134),
-        "qsnn": (0.990, 0.0100, 0.9023, 0.0105, 36.8400, 0.2104, 0.2604, 0.0129),
-    },
-}
-
-
 def paper_table(below: tuple[tuple[int, str], ...] = ()) -> pd.DataFrame:
+    """The paper's main table for 20×20 and 40×40 (qspirl.paper's data) in the main-results schema."""
+    paper = load_paper_results()
     rows = []
-    for env, block in PAPER.items():
-        for agent, values in block.items():
-            metrics = dict(zip(MAIN_COLUMNS[2:10], values, strict=True))
-            rows.append({"env": env, "agent": agent, **metrics, "n_episodes": 100, "n_success": round(100 * values[0]),
-                         "config": "c", "seed": 1, "below_threshold": (env, agent) in below})  # fmt: skip
+    for _, row in paper[paper["env"].isin([20, 40])].iterrows():
+        env, agent = int(row["env"]), row["agent"]
+        metrics = {column: row[column] for column in MAIN_COLUMNS[2:10]}
+        rows.append({"env": env, "agent": agent, **metrics, "n_episodes": 100, "n_success": round(100 * row["sr"]),
+                     "config": "c", "seed": 1, "below_threshold": (env, agent) in below})  # fmt: skip
     return pd.DataFrame(rows, columns=list(MAIN_COLUMNS))
 
 
