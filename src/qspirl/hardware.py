@@ -66,7 +66,7 @@ from qiskit_ibm_runtime.fake_provider.fake_backend import FakeBackendV2
 from qiskit_ibm_runtime.models import BackendProperties
 
 from . import state as state_codec
-from .artefacts import atomic_path, write_atomic, write_json, write_parquet
+from .artefacts import atomic_path, read_json, write_atomic, write_json, write_parquet
 from .config import noisy_eval_enabled
 from .env import EnvConfig, GridNavEnv
 from .errors import ArtefactError, ConfigError, CredentialsError
@@ -74,8 +74,9 @@ from .evaluate import evaluate_policy, run_episode
 from .figures import draw_trajectory, save_figure
 from .metrics import summarize
 from .models import QSNN, QNetwork
-from .qtable import greedy_policy
+from .qtable import greedy_policy, load_model, load_qtable, network_from_payload
 from .report import METRICS, MISSING, format_mean_se, format_number
+from .select import run_id
 from .vqc import QiskitVQC, qiskit_circuit, z_observables
 
 SKIP: str = "none"
@@ -170,6 +171,24 @@ def check_qsnn(network: QNetwork) -> QSNN:
     if not isinstance(network, QSNN):
         raise ArtefactError(f"the hardware run needs a trained QSNN, got a {network.agent} model")
     return network
+
+
+@dataclass(frozen=True)
+class SelectedModel:
+    """The selected run's model file, its rebuilt network, and the Q-table converted from it."""
+
+    model: str
+    network: QNetwork
+    table: np.ndarray
+    encoding_seed: int
+
+
+def load_selected(runs: Iterable[tuple[str, int]], models: Iterable[str], selection: str, table: str) -> SelectedModel:
+    """Pick the winner of ``selection`` among the candidate ``runs`` (aligned with ``models``) and load it."""
+    by_run = {run_id(cid, seed): path for (cid, seed), path in zip(runs, models, strict=True)}
+    model = by_run[read_json(selection)["winner"]]
+    q, meta = load_qtable(table)
+    return SelectedModel(model, network_from_payload(load_model(model)), q, meta["encoding_seed"])
 
 
 def circuit_inputs(network: QSNN, encoding_seed: int) -> torch.Tensor:
