@@ -1,8 +1,9 @@
 """Training speed per agent on one core: ms per DQN update (batch 128), ms per action, env steps/s.
 
-Run: python benchmarks/bench_train.py [--repeats N] [--episodes N]
+Run: python benchmarks/bench_train.py [--repeats N] [--rounds N] [--episodes N]
 For QMLP and QSNN (T = 20) the same figures with ``quantum_backend: pennylane`` are measured in
-the same run and printed as a ratio (issue target: a QSNN training step ≥ 10× faster with torch).
+the same run, in alternating rounds, and printed as a ratio (issue target: a QSNN training step
+≥ 10× faster with torch).
 """
 
 import argparse
@@ -37,17 +38,36 @@ def median_ms(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def step_costs(agent: str, hparams: dict, repeats: int) -> tuple[float, float]:
-    """(ms per update, ms per greedy action) on a filled replay buffer."""
+def ready_learner(agent: str, hparams: dict) -> DQNLearner:
+    """A learner with a replay buffer of 1000 random transitions, one update already done (warm-up)."""
     learner = DQNLearner(agent, hparams, TrainConfig(learning_starts=0), seed=1)
     rng = np.random.default_rng(0)
     for _ in range(1000):
         learner.buffer.add(int(rng.integers(2560)), int(rng.integers(5)), 1.0, int(rng.integers(2560)), False)
-    states = rng.integers(2560, size=repeats + 3).tolist()
     learner._update()
+    return learner
+
+
+def step_costs(learner: DQNLearner, repeats: int, seed: int = 0) -> tuple[float, float]:
+    """(ms per update, ms per greedy action), medians over ``repeats`` calls each."""
+    states = np.random.default_rng(seed).integers(2560, size=repeats).tolist()
     update = median_ms(learner._update, repeats)
     action = median_ms(lambda: learner.q_values(states.pop()), repeats)
     return update, action
+
+
+def interleaved_costs(learners: dict[str, DQNLearner], repeats: int, rounds: int) -> dict[str, tuple[float, float]]:
+    """Per learner the median over ``rounds`` of :func:`step_costs`, the learners taking turns in
+    every round: this machine's speed drifts by tens of percent over minutes, and taking turns lets
+    a torch figure and its PennyLane counterpart share the drift."""
+    samples: dict[str, list[tuple[float, float]]] = {name: [] for name in learners}
+    for round_ in range(rounds):
+        for name, learner in learners.items():
+            samples[name].append(step_costs(learner, repeats if "pennylane" not in name else 3, seed=round_))
+    return {
+        name: (statistics.median(u for u, _ in rows), statistics.median(a for _, a in rows))
+        for name, rows in samples.items()
+    }
 
 
 def training_rate(agent: str, hparams: dict, episodes: int, out: str) -> float:
@@ -61,20 +81,21 @@ def training_rate(agent: str, hparams: dict, episodes: int, out: str) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--out", default="/tmp/qspirl-bench")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    figures = {}
+    learners = {name: ready_learner(name.split("/")[0], hparams) for name, hparams in CASES.items()}
+    costs = interleaved_costs(learners, args.repeats, args.rounds)
     print(f"{'agent':16s} {'update ms':>10s} {'action ms':>10s} {'step ms':>9s} {'train steps/s':>14s}")
     for name, hparams in CASES.items():
+        update, action = costs[name]
         agent = name.split("/")[0]
-        update, action = step_costs(agent, hparams, args.repeats if "pennylane" not in name else 5)
         rate = float("nan") if "pennylane" in name else training_rate(agent, hparams, args.episodes, f"{args.out}/{name}")
-        figures[name] = update + action
         print(f"{name:16s} {update:10.2f} {action:10.2f} {update + action:9.2f} {rate:14.0f}")
     for agent in ("qmlp", "qsnn"):
-        ratio = figures[f"{agent}/pennylane"] / figures[agent]
+        ratio = sum(costs[f"{agent}/pennylane"]) / sum(costs[agent])
         print(f"{agent}: training step (action + update) torch vs pennylane: {ratio:.1f}× faster (target ≥ 10×)")
 
 

@@ -8,7 +8,7 @@ import argparse
 
 import torch
 
-from bench_train import SPIKING, step_costs
+from bench_train import SPIKING, ready_learner, step_costs
 
 
 def main() -> None:
@@ -19,7 +19,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     hparams = {**SPIKING, "num_steps": args.num_steps} if "snn" in args.agent else {"activation": "relu"}
-    update, action = step_costs(args.agent, hparams, args.repeats)
+    update, action = step_costs(ready_learner(args.agent, hparams), args.repeats)
     print(f"{args.agent}: update {update:.2f} ms, action {action:.2f} ms")
 
 

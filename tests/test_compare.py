@@ -222,6 +222,14 @@ def test_claim_d_sr_within_the_tolerance():
     assert holds(paper_claims(ours), "d", 30)
 
 
+def test_claim_d_says_so_when_the_qtable_never_succeeds():
+    ours = set_values(ours_from_paper(), 30, "qtable", sr=0.0, pl=math.nan)
+    claims = paper_claims(ours)
+    detail = claims[(claims["claim"] == "d") & (claims["env"] == 30)]["detail"].iloc[0]
+    assert not holds(claims, "d", 30)
+    assert "PL undefined (no successful episode)" in detail and "nan" not in detail
+
+
 def test_claims_without_the_agents_they_need_are_not_checkable():
     ours = ours_from_paper()
     claims = paper_claims(ours[ours["agent"].isin(["mlp", "qmlp"])])

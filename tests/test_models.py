@@ -243,9 +243,14 @@ def test_spike_rates(agent, widths):
     assert torch.equal(net(x, gen(4)), net.readout(rates[-1]))
 
 
+CASES_SYNAPTIC = [(0.0, 0.0, 3), (0.3, 0.6, 12), (math.exp(-0.5), math.exp(-0.25), 30), (math.exp(-10), 0.08, 20)]
+
+
 def test_run_synaptic_equals_snntorch_synaptic_forward():
+    """Same spikes as stepping the snnTorch module (which computes in float32); gradients equal up
+    to float32 rounding, which the surrogate's slope amplifies near the threshold."""
     torch.manual_seed(0)
-    for alpha, beta, steps in [(0.0, 0.0, 3), (0.3, 0.6, 12), (math.exp(-0.5), math.exp(-0.25), 30)]:
+    for alpha, beta, steps in CASES_SYNAPTIC:
         neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
         current = (torch.randn(steps, 7, 5) * 0.8 + 0.6).requires_grad_()
         weights = torch.randn(steps, 7, 5)
@@ -259,8 +264,41 @@ def test_run_synaptic_equals_snntorch_synaptic_forward():
         (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
         assert torch.equal(ours, reference)
         assert 0 < ours.mean() < 1
-        assert torch.allclose(grad_ours, grad_reference, atol=1e-6)
+        torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-4)
         assert grad_ours.abs().max() > 0
+
+
+def test_run_synaptic_gradient_equals_autograd_through_the_recursion_in_float64():
+    """The matmul form against autograd through the recursion as written, where the spike is
+    H(u) with the fast-sigmoid gradient 1/(1 + k|u|)² (from its antiderivative u/(1 + k|u|))."""
+    torch.manual_seed(1)
+    k = models.SURROGATE_SLOPE
+    for alpha, beta, steps in CASES_SYNAPTIC:
+        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
+        current = (torch.randn(steps, 7, 5, dtype=torch.float64) * 0.8 + 0.6).requires_grad_()
+        weights = torch.randn(steps, 7, 5, dtype=torch.float64)
+        a, b = float(neuron.alpha), float(neuron.beta)
+        syn = mem = spike = torch.zeros(7, 5, dtype=torch.float64)
+        reference = []
+        for step in current:
+            syn = a * syn + step
+            mem = b * mem + syn - spike.detach()
+            smooth = (mem - 1) / (1 + k * (mem - 1).abs())
+            spike = (mem > 1).double() + (smooth - smooth.detach())
+            reference.append(spike)
+        reference = torch.stack(reference)
+        (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
+        ours = models.run_synaptic(neuron, current)
+        (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
+        assert ours.dtype == torch.float64 and torch.equal(ours, reference.detach())
+        torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-12)
+
+
+def test_decay_matrix_by_hand():
+    d = models._decay_matrix(0.5, 3, torch.float64)
+    assert d.tolist() == [[1.0, 0.0, 0.0], [0.5, 1.0, 0.0], [0.25, 0.5, 1.0]]
+    tiny = models._decay_matrix(math.exp(-10), 12, torch.float32)
+    assert tiny[8, 0] > 0 and tiny[9, 0] == 0  # e^{-90} is subnormal in float32: dropped
 
 
 def test_synaptic_gain_by_hand():

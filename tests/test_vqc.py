@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from qiskit import QuantumCircuit
 from qiskit.quantum_info import Operator, SparsePauliOp, Statevector
 
+from qspirl import vqc
 from qspirl.errors import ConfigError
 from qspirl.vqc import (
     BACKENDS,
@@ -257,3 +258,14 @@ def test_unknown_backend_is_a_config_error_naming_the_choices():
     with pytest.raises(ConfigError, match="torch, pennylane"):
         VQC(backend="qiskit")
     assert BACKENDS == ("torch", "pennylane")
+
+
+def test_a_first_call_in_inference_mode_does_not_break_training():
+    """The simulator caches its Z-sign table; one built under inference_mode must still serve autograd."""
+    x, scaling, weights = random_case(3, 11)
+    vqc._z_signs.cache_clear()
+    with torch.inference_mode():
+        expval_z(x, scaling, weights)
+    leaf = weights.clone().requires_grad_()
+    expval_z(x, scaling, leaf).sum().backward()
+    assert leaf.grad is not None and bool(leaf.grad.abs().sum() > 0)

@@ -216,6 +216,11 @@ def _quantum_spiking(env: int, block: pd.DataFrame) -> dict[str, object]:
     return _claim("c", env, holds, f"In {_size(env)}, QSNN against SNN: " + "; ".join(parts) + ".")
 
 
+def _number(value: float, spec: str) -> str:
+    """``value`` formatted, or a plain-words note where it is undefined (a PL without any success)."""
+    return "undefined (no successful episode)" if math.isnan(value) else format(value, spec)
+
+
 def _qtable(env: int, block: pd.DataFrame) -> dict[str, object]:
     """Claim (d) in one env."""
     if "qtable" not in block.index or len(block) < 2:
@@ -230,7 +235,7 @@ def _qtable(env: int, block: pd.DataFrame) -> dict[str, object]:
     return _claim(
         "d", env, all(checks),
         f"In {_size(env)}: SR {sr:.3f} against the best {best_sr:.3f}, within {SR_TOLERANCE:g}: {competitive}; "
-        f"PL {pl:.2f} above the others' median {median_pl:.2f}: {longer}; "
+        f"PL {_number(pl, '.2f')} above the others' median {_number(median_pl, '.2f')}: {longer}; "
         f"TR {tr:.4f} above the others' highest {max_tr:.4f}: {oscillatory}.",
     )  # fmt: skip
 

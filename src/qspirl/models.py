@@ -15,6 +15,7 @@ config of the paper's grid (see the comment above :func:`init_spiking_linear`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
@@ -375,46 +376,61 @@ def run_synaptic(neuron: snn.Synaptic, current: torch.Tensor) -> torch.Tensor:
     return _SynapticBPTT.apply(current, alpha, beta, neuron.threshold, SURROGATE_SLOPE)
 
 
+def _decay_matrix(rate: float, steps: int, dtype: torch.dtype) -> torch.Tensor:
+    """(T, T) lower-triangular D with D[t, τ] = rate^(t−τ) for τ ≤ t: y_t = rate·y_{t−1} + u_t is y = D u.
+
+    Powers below the dtype's smallest normal number are set to 0: they change no sum by more than
+    that, and subnormal operands make a CPU matmul many times slower (e.g. α = e^{-10} from
+    Δt = 0.1, τ_syn = 0.01 reaches them at lag 9 in float32).
+    """
+    lag = torch.arange(steps)[:, None] - torch.arange(steps)[None, :]
+    powers = torch.tensor(rate, dtype=dtype) ** lag.clamp(min=0).to(dtype)
+    return torch.where((lag >= 0) & (powers >= torch.finfo(dtype).tiny), powers, 0.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _synaptic_kernel(alpha: float, beta: float, steps: int, dtype: torch.dtype) -> torch.Tensor:
+    """D_β D_α: the membrane without resets is w = D_β D_α I. Cached: a network asks for the same
+    one at every call, and building it costs about as much as a small layer's whole loop."""
+    with torch.inference_mode(False):  # the cached tensor also serves recorded forward passes
+        kernel = _decay_matrix(beta, steps, dtype) @ _decay_matrix(alpha, steps, dtype)
+        return torch.where(kernel >= torch.finfo(dtype).tiny, kernel, 0.0)  # no subnormals
+
+
 class _SynapticBPTT(torch.autograd.Function):
     """The Synaptic recursion with a hand-written backpropagation through time.
 
-    Forward: syn_t = α·syn_{t−1} + I_t, mem_t = β·mem_{t−1} + syn_t − θ·s_{t−1}, s_t = H(mem_t − θ).
-    Backward, with the surrogate σ'(u) = 1/(1 + k|u|)² and no gradient through the reset:
-    g_mem_t = g_s_t·σ'(mem_t − θ) + β·g_mem_{t+1}, g_I_t = g_syn_t = g_mem_t + α·g_syn_{t+1}.
-    Autograd recording every step keeps ~10 tensors a step and launches ~3× the kernels; this
-    keeps only the membrane and made a T = 20 training step about 2× faster.
+    Recursion: syn_t = α·syn_{t−1} + I_t, mem_t = β·mem_{t−1} + syn_t − θ·s_{t−1}, s_t = H(mem_t − θ).
+    Its linear part is one matmul: mem_t = w_t − θ·r_t with w = D_β D_α I (the membrane without
+    resets) and r_t = β·r_{t−1} + s_{t−1}, so the loop over T carries only the resets, in units of
+    θ: r_t = s_{t−1} + β·r_{t−1} and s_t = [w_t/θ − 1 > r_t], two small kernels a step (the
+    recursion as written takes ten).
+    Backward, with the surrogate σ'(u) = 1/(1 + k|u|)² and no gradient through the reset (as
+    snnTorch): g_I = (D_β D_α)ᵀ (g_s·σ'(mem − θ)), again one matmul. Autograd recording every step
+    keeps ~10 tensors a step and launches ~3× the kernels of the stepwise loop this replaced, which
+    was itself ~1.4× slower per T = 20 SNN update than this.
     """
 
     @staticmethod
     def forward(ctx, current, alpha, beta, threshold, slope):
-        syn = torch.zeros_like(current[0])
-        mem = torch.zeros_like(current[0])
-        spike = torch.zeros_like(current[0])
-        shifted = torch.empty_like(current)
+        kernel = _synaptic_kernel(float(alpha), float(beta), current.shape[0], current.dtype)
+        drive = (kernel @ current.flatten(1)).view_as(current).div_(threshold).sub_(1)  # w_t/θ − 1
+        resets = torch.zeros_like(current)  # r_t
         spikes = torch.empty_like(current)
-        for t, step_current in enumerate(current.unbind(0)):
-            syn = alpha * syn + step_current
-            mem = beta * mem + syn - spike * threshold
-            torch.sub(mem, threshold, out=shifted[t])
-            spike = (shifted[t] > 0).to(current.dtype)
-            spikes[t] = spike
-        ctx.save_for_backward(shifted, alpha, beta)
+        torch.gt(drive[0], 0, out=spikes[0])
+        for t in range(1, current.shape[0]):
+            torch.addcmul(spikes[t - 1], resets[t - 1], beta, out=resets[t])
+            torch.gt(drive[t], resets[t], out=spikes[t])
+        ctx.save_for_backward(drive.sub_(resets).mul_(threshold), kernel)  # mem_t − θ
         ctx.slope = slope
         return spikes
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_spikes):
-        shifted, alpha, beta = ctx.saved_tensors
-        grad_mem_from_spike = grad_spikes / (ctx.slope * shifted.abs() + 1.0) ** 2
-        grad_current = torch.empty_like(grad_spikes)
-        grad_mem = torch.zeros_like(grad_spikes[0])
-        grad_syn = torch.zeros_like(grad_spikes[0])
-        for t in range(grad_spikes.shape[0] - 1, -1, -1):
-            grad_mem = grad_mem_from_spike[t] + beta * grad_mem
-            grad_syn = grad_mem + alpha * grad_syn
-            grad_current[t] = grad_syn
-        return grad_current, None, None, None, None
+        shifted, kernel = ctx.saved_tensors
+        grad_drive = grad_spikes / (ctx.slope * shifted.abs() + 1.0) ** 2
+        return (kernel.T @ grad_drive.flatten(1)).view_as(grad_spikes), None, None, None, None
 
 
 class SpikingNetwork(QNetwork):

@@ -209,7 +209,7 @@ class DQNLearner:
         return network(x, generator=self.spikes)
 
     def q_values(self, state_index: int) -> np.ndarray:
-        with torch.no_grad():
+        with torch.inference_mode():  # lighter than no_grad for the many small ops of one state
             return self._forward(self.online, np.array([state_index]))[0].numpy()
 
     def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> float | None:
@@ -225,9 +225,10 @@ class DQNLearner:
     def _update(self) -> float:
         """One gradient step on a uniform replay batch: Huber(Q(s,a), r + γ(1−d)·max Q_target(s'))."""
         states, actions, rewards, next_states, dones = self.buffer.sample(self.config.batch_size, self.sampler)
-        with torch.no_grad():
+        with torch.inference_mode():
             next_q = self._forward(self.target, next_states).max(dim=1).values
             targets = torch.from_numpy(rewards) + self.config.gamma * (1 - torch.from_numpy(dones)) * next_q
+        targets = targets.clone()  # a normal tensor, which the loss may save for backward
         q = self._forward(self.online, states).gather(1, torch.from_numpy(actions)[:, None])[:, 0]
         loss = F.smooth_l1_loss(q, targets)
         self.optimizer.zero_grad(set_to_none=True)

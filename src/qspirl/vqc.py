@@ -9,8 +9,8 @@ outputs ⟨Z_i⟩ for i = 0 … q−1.
 - :func:`pennylane_qnode` is the reference definition (PennyLane ``default.qubit``).
 - :func:`expval_z` is a batched PyTorch state-vector simulator used in training. We wrote our own
   because PennyLane is much slower: ``benchmarks/bench_vqc.py`` (one CPU thread, median CPU time)
-  measured forward+backward of a batch of 128 at 12 ms against 87 ms for PennyLane's broadcasting
-  (7×), and a single-state forward at 0.5 ms against 20 ms (40×); training takes one such
+  measured forward+backward of a batch of 128 at 6.7 ms against 70 ms for PennyLane's broadcasting
+  (10×), and a single-state forward at 0.5 ms against 17 ms (34×); training takes one such
   gradient step per environment step, and the Q-table conversion 2560 forwards.
 - :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (SPEC §7).
 
@@ -40,8 +40,6 @@ N_LAYERS: int = 3
 #: Angles per CRot gate: (phi, theta, omega).
 N_ANGLES: int = 3
 BACKENDS: tuple[str, ...] = ("torch", "pennylane")
-#: The simulator's real dtype; its state is complex128 (see the layout note below).
-_REAL = torch.float64
 
 
 def ring(n_qubits: int) -> list[tuple[int, int]]:
@@ -116,25 +114,38 @@ def pennylane_expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Te
 # ----------------------------------------------------------------------------------------------
 
 
-# Layout: the state is a contiguous (B, 2^q) complex128 tensor, wire 0 the most significant bit,
-# changed in place; a CRot on (c, t) updates the two views "control 1, target 0/1" with per-sample
-# 2×2 entries broadcast over the batch, and the Hadamards are one butterfly per wire, unnormalised
-# (√2·H), their 2^{-q/2} per layer folded into the initial amplitude. Gradients use the adjoint
-# method in a custom autograd Function: backward walks the gates in reverse, un-applying each gate
-# (they are unitary) to recover the state it saw, so only the final state is stored. Recording
-# every gate with autograd instead was ~2× slower (21 ms against 11 ms CPU time at batch 128,
-# fwd+bwd), from keeping and re-reading ~40 copies of the state; a first version built on
-# einsum over batched 2×2 matrices (tiny bmm calls) took 35-70 ms. complex128 rather than complex64:
-# the agreement with PennyLane is ~1e-14 instead of ~3e-6, and complex64 was not measurably
-# faster with the adjoint method (the kernels are small enough to be overhead-bound).
+# Layout: the state is a contiguous (2^q, B) complex tensor, wire 0 the most significant bit and the
+# batch last, changed in place; a CRot on (c, t) updates the two views "control 1, target 0/1" with
+# per-sample 2×2 entries of shape (B,) broadcast along the contiguous batch axis. The Hadamard
+# layers are unnormalised, (√2·H)^{⊗q}, their 2^{-q/2} per layer folded into the initial amplitude,
+# and applied as two small real GEMMs (see _hadamards_). Gradients use the adjoint method in a
+# custom autograd Function: backward walks the gates in reverse, un-applying each gate (they are
+# unitary) to recover the state it saw, so only the final state is stored, and turns each gate's
+# products into the three angle gradients in closed form. Recording every gate with autograd
+# instead was ~2× slower, from keeping and re-reading ~40 copies of the state; a first version
+# built on einsum over batched 2×2 matrices (tiny bmm calls) took 35-70 ms at batch 128.
+# Precision follows the inputs: float32 tensors (training) run in complex64, float64 (the tests
+# against PennyLane, ~1e-14) in complex128. The kernels stream the state through the cache, so
+# the time is memory traffic and kernel count: batch-last keeps each gate's inner loop a
+# contiguous run of B amplitudes, and with it complex64 halves the time (fwd+bwd at batch 128:
+# 10.7 ms in complex128 with the batch first, 5.8 ms in complex64 with the batch last; complex64
+# with the batch first was no faster, its inner loops being as short as one amplitude for gates on
+# the last wires). Tried and dropped: updating ψ and μ with one set of kernels on a stacked pair,
+# and growing layer 0's state one wire at a time (its gates act on product states): neither
+# changed the time measurably.
 
 
 @functools.lru_cache(maxsize=None)
-def _z_signs(n_qubits: int, device: torch.device) -> torch.Tensor:
-    """(2^q, q) table of the eigenvalue ±1 of Z_i on each basis state, wire 0 the most significant bit."""
-    basis = torch.arange(2**n_qubits)
-    bits = torch.stack([(basis >> (n_qubits - 1 - i)) & 1 for i in range(n_qubits)], dim=1)
-    return (1 - 2 * bits).to(dtype=_REAL, device=device)
+def _z_signs(n_qubits: int, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+    """(2^q, q) table of the eigenvalue ±1 of Z_i on each basis state, wire 0 the most significant bit.
+
+    Built outside inference mode even when first asked for inside it: the cached table is also
+    used by forward passes that autograd records.
+    """
+    with torch.inference_mode(False):
+        basis = torch.arange(2**n_qubits)
+        bits = torch.stack([(basis >> (n_qubits - 1 - i)) & 1 for i in range(n_qubits)], dim=1)
+        return (1 - 2 * bits).to(dtype=dtype, device=device)
 
 
 def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> torch.Tensor:
@@ -149,10 +160,10 @@ def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) ->
 
 
 def _target_halves(state: torch.Tensor, n_qubits: int, control: int, target: int) -> tuple[torch.Tensor, ...]:
-    """Views of the control-1 half of a (B, 2^q) state with the target wire at 0 and at 1, each (B, A, M, R)."""
+    """Views of the control-1 half of a (2^q, B) state with the target wire at 0 and at 1, each (A, M, R, B)."""
     low, high = min(control, target), max(control, target)
-    grid = state.view(state.shape[0], 2**low, 2, 2 ** (high - low - 1), 2, 2 ** (n_qubits - high - 1))
-    control_axis, target_axis = (2, 4) if control < target else (4, 2)
+    grid = state.view(2**low, 2, 2 ** (high - low - 1), 2, 2 ** (n_qubits - high - 1), state.shape[-1])
+    control_axis, target_axis = (1, 3) if control < target else (3, 1)
     active = grid.select(control_axis, 1)
     return active.unbind(target_axis - (target_axis > control_axis))
 
@@ -163,44 +174,55 @@ def _ring_views(state: torch.Tensor, n_qubits: int) -> list[tuple[torch.Tensor, 
 
 
 def _gate_entries(matrices: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
-    """Per gate g, the entries (u00, u01, u10, u11) of matrices (2, 2, G, B), each viewed (B, 1, 1, 1)."""
-    n_gates, batch = matrices.shape[2:]
-    return [entry.unbind(0) for entry in matrices.reshape(4, n_gates, batch, 1, 1, 1).unbind(1)]
+    """Per gate g, the entries (u00, u01, u10, u11) of matrices (2, 2, G, B), each of shape (B,)."""
+    n_gates = matrices.shape[2]
+    flat = matrices.reshape(4 * n_gates, -1).unbind(0)  # one unbind: cheaper than one per gate
+    return [flat[gate::n_gates] for gate in range(n_gates)]
 
 
 def _apply_2x2_(a0: torch.Tensor, a1: torch.Tensor, u00, u01, u10, u11) -> None:
-    """In place (a0, a1) <- (u00 a0 + u01 a1, u10 a0 + u11 a1), entries of shape (B, 1, 1, 1)."""
+    """In place (a0, a1) <- (u00 a0 + u01 a1, u10 a0 + u11 a1), entries of shape (B,) on the last axis."""
     new0 = torch.addcmul(a0 * u00, a1, u01)
     a1.mul_(u11).addcmul_(a0, u10)
     a0.copy_(new0)
 
 
-def _hadamard_views(state: torch.Tensor, n_qubits: int) -> list[tuple[torch.Tensor, ...]]:
-    """For each wire, the views of a (B, 2^q) state with that wire at 0 and at 1."""
-    batch = state.shape[0]
-    return [state.view(batch, 2**wire, 2, 2 ** (n_qubits - wire - 1)).unbind(2) for wire in range(n_qubits)]
+@functools.lru_cache(maxsize=None)
+def _walsh(n_wires: int, dtype: torch.dtype, device: torch.device, scale: float = 1.0) -> torch.Tensor:
+    """scale·(√2·H)^{⊗k}, the (2^k, 2^k) matrix of ±scale, wire 0 the most significant bit.
+
+    Built outside inference mode for the reason given at :func:`_z_signs`.
+    """
+    with torch.inference_mode(False):
+        matrix = torch.full((1, 1), scale, dtype=dtype, device=device)
+        for _ in range(n_wires):
+            matrix = torch.kron(matrix, torch.tensor([[1.0, 1.0], [1.0, -1.0]], dtype=dtype, device=device))
+        return matrix
 
 
-def _hadamards_(views: list[tuple[torch.Tensor, ...]]) -> None:
-    """In place √2·H on every wire: (a, b) <- (a + b, a − b)."""
-    for zero, one in views:
-        zero.add_(one)
-        one.mul_(-2).add_(zero)
+def _hadamards_(state: torch.Tensor, n_qubits: int, scale: float = 1.0) -> None:
+    """In place scale·(√2·H) on every wire of a (2^q, B) state, as two real matmuls.
+
+    The state's real view is a (2^k, 2^{q−k}, 2B) array, so (√2·H)^{⊗k} on the first k wires and
+    (√2·H)^{⊗(q−k)} on the rest are each one small GEMM: about 3× faster here than eight
+    butterflies of three elementwise kernels each.
+    """
+    real = torch.view_as_real(state)
+    high = n_qubits // 2
+    first = _walsh(high, real.dtype, real.device) @ real.view(2**high, -1)
+    second = _walsh(n_qubits - high, real.dtype, real.device, scale) @ first.view(2**high, 2 ** (n_qubits - high), -1)
+    real.copy_(second.view_as(real))
 
 
 def _run_circuit(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-    """Final state (B, 2^q) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire."""
+    """Final state (2^q, B) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire."""
     batch = matrices.shape[-1]
     amplitude = 2.0 ** (-n_qubits * n_layers / 2)  # H^{⊗q}|0…0⟩ and the later layers' normalisation
-    state = torch.full((batch, 2**n_qubits), amplitude, dtype=matrices.dtype, device=matrices.device)
-    entries, gates, hadamards = (
-        _gate_entries(matrices),
-        _ring_views(state, n_qubits),
-        _hadamard_views(state, n_qubits),
-    )
+    state = torch.full((2**n_qubits, batch), amplitude, dtype=matrices.dtype, device=matrices.device)
+    entries, gates = _gate_entries(matrices), _ring_views(state, n_qubits)
     for layer in range(n_layers):
         if layer > 0:
-            _hadamards_(hadamards)
+            _hadamards_(state, n_qubits)
         for wire, (a0, a1) in enumerate(gates):
             _apply_2x2_(a0, a1, *entries[layer * n_qubits + wire])
     return state
@@ -210,22 +232,47 @@ def _gate_products(
     mu0: torch.Tensor, mu1: torch.Tensor, psi0: torch.Tensor, psi1: torch.Tensor
 ) -> list[torch.Tensor]:
     """Σ μ_i ψ_j over a gate's control-1 half, for ij = 00, 01, 10, 11, each (B,)."""
-    return [(mu * psi).sum(dim=(1, 2, 3)) for mu in (mu0, mu1) for psi in (psi0, psi1)]
+    return [(mu * psi).sum(dim=(0, 1, 2)) for mu in (mu0, mu1) for psi in (psi0, psi1)]
+
+
+def _angle_gradients(products: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
+    """∂L/∂(φ, θ, ω) of shape (3, G, B) from the gate products P_ij = Σ μ_i ψ_j (2, 2, G, B).
+
+    With g = conj(P) = a + ib the gradient of L with respect to U (∂L/∂Re U + i ∂L/∂Im U) and
+    U = [[c e^{-ip}, −s e^{im}], [s e^{-im}, c e^{ip}]] (c, s = cos, sin θ/2; p, m = (φ ± ω)/2):
+    ∂L/∂p = c[(b11 − b00) cos p − (a00 + a11) sin p], ∂L/∂m = −s[(b01 + b10) cos m + (a10 − a01) sin m],
+    ∂L/∂θ = ½(−s[(a00 + a11) cos p + (b11 − b00) sin p] + c[(a10 − a01) cos m − (b01 + b10) sin m]).
+    Written out because autograd through :func:`rot_matrices`' complex assembly cost ~0.6 ms a
+    batch-128 backward, more than this whole function.
+    """
+    phi, theta, omega = angles
+    c, s = torch.cos(theta / 2), torch.sin(theta / 2)
+    plus, minus = (phi + omega) / 2, (phi - omega) / 2
+    cos_p, sin_p, cos_m, sin_m = torch.cos(plus), torch.sin(plus), torch.cos(minus), torch.sin(minus)
+    a, b = products.real, -products.imag
+    diag_a, diag_b = a[0, 0] + a[1, 1], b[1, 1] - b[0, 0]
+    off_a, off_b = a[1, 0] - a[0, 1], b[0, 1] + b[1, 0]
+    d_plus = c * (diag_b * cos_p - diag_a * sin_p)
+    d_minus = -s * (off_b * cos_m + off_a * sin_m)
+    d_theta = (c * (off_a * cos_m - off_b * sin_m) - s * (diag_a * cos_p + diag_b * sin_p)) / 2
+    return torch.stack([(d_plus + d_minus) / 2, d_theta, (d_plus - d_minus) / 2])
 
 
 class _AdjointCircuit(torch.autograd.Function):
-    """Basis-state probabilities (B, 2^q) from the CRot matrices (2, 2, L·q, B), adjoint-method gradients.
+    """Basis-state probabilities (2^q, B) from the CRot angles (3, L·q, B), adjoint-method gradients.
 
     Backward carries ψ (un-applied gate by gate) and μ = conj(λ), where λ = ∂L/∂ψ* is the usual
     adjoint state: λ <- U^H λ becomes μ <- Uᵀ μ and the gate gradient λ ψ^H becomes conj(μ ψᵀ),
-    all plain products (torch's mixed-conjugate kernels are several times slower).
+    all plain products (torch's mixed-conjugate kernels are several times slower); the angles'
+    gradients follow from those products in closed form (:func:`_angle_gradients`).
     """
 
     @staticmethod
-    def forward(ctx, matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-        """Simulate; keep only the matrices and the final state."""
+    def forward(ctx, angles: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
+        """Simulate; keep only the angles, the matrices and the final state."""
+        matrices = rot_matrices(*angles)
         state = _run_circuit(matrices, n_qubits, n_layers)
-        ctx.save_for_backward(matrices, state)
+        ctx.save_for_backward(angles, matrices, state)
         ctx.sizes = (n_qubits, n_layers)
         return state.real.square() + state.imag.square()
 
@@ -233,14 +280,13 @@ class _AdjointCircuit(torch.autograd.Function):
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_probs: torch.Tensor):
         """Per gate, last first: ψ <- U^H ψ, record Σ μ_i ψ_j, μ <- Uᵀ μ; Hadamard layers likewise."""
-        matrices, final = ctx.saved_tensors
+        angles, matrices, final = ctx.saved_tensors
         n_qubits, n_layers = ctx.sizes
         psi = final.clone()
         mu = (2 * final.conj() * grad_probs).contiguous()  # conj(∂L/∂ψ*), as L depends on |ψ|²
         adjoints = _gate_entries(matrices.conj().transpose(0, 1).resolve_conj())
         transposes = _gate_entries(matrices.transpose(0, 1))
         psi_gates, mu_gates = _ring_views(psi, n_qubits), _ring_views(mu, n_qubits)
-        psi_hadamards, mu_hadamards = _hadamard_views(psi, n_qubits), _hadamard_views(mu, n_qubits)
         products: list[list[torch.Tensor]] = [[] for _ in range(n_layers * n_qubits)]
         for layer in reversed(range(n_layers)):
             for wire in reversed(range(n_qubits)):
@@ -249,23 +295,28 @@ class _AdjointCircuit(torch.autograd.Function):
                 products[gate] = _gate_products(*mu_gates[wire], *psi_gates[wire])
                 _apply_2x2_(*mu_gates[wire], *transposes[gate])
             if layer > 0:
-                _hadamards_(psi_hadamards)
-                psi.mul_(2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
-                _hadamards_(mu_hadamards)  # (√2·H)ᵀ = √2·H
+                _hadamards_(psi, n_qubits, 2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
+                _hadamards_(mu, n_qubits)  # (√2·H)ᵀ = √2·H
         stacked = torch.stack([entry for gate in products for entry in gate]).view(
             matrices.shape[2], 2, 2, -1
         )
-        return stacked.permute(1, 2, 0, 3).conj().resolve_conj(), None, None
+        return _angle_gradients(stacked.permute(1, 2, 0, 3), angles), None, None
+
+
+def _real_dtype(*tensors: torch.Tensor) -> torch.dtype:
+    """float64 if any input is double, else float32: the simulator's real precision (state complex64/128)."""
+    return torch.float64 if any(t.dtype == torch.float64 for t in tensors) else torch.float32
 
 
 def expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
     """⟨Z_i⟩ of shape (B, q) for inputs x (B, q), simulated for the whole batch at once, in x's dtype."""
     _check_shapes(x, scaling, weights)
     n_layers, n_qubits, _ = scaling.shape
-    angles = scaling.to(_REAL) * x.to(_REAL)[:, None, :, None] + weights.to(_REAL)  # (B, L, q, 3)
+    real = _real_dtype(x, scaling, weights)
+    angles = scaling.to(real) * x.to(real)[:, None, :, None] + weights.to(real)  # (B, L, q, 3)
     angles = angles.permute(3, 1, 2, 0).reshape(3, n_layers * n_qubits, x.shape[0])  # (3, L·q, B)
-    probs = _AdjointCircuit.apply(rot_matrices(*angles), n_qubits, n_layers)
-    return (probs @ _z_signs(n_qubits, probs.device)).to(x.dtype)
+    probs = _AdjointCircuit.apply(angles, n_qubits, n_layers)
+    return (_z_signs(n_qubits, real, probs.device).T @ probs).T.to(x.dtype)
 
 
 # ----------------------------------------------------------------------------------------------
