@@ -204,8 +204,8 @@ def _hadamards_(state: torch.Tensor, n_qubits: int, scale: float = 1.0) -> None:
     """In place scale·(√2·H) on every wire of a (2^q, B) state, as two real matmuls.
 
     The state's real view is a (2^k, 2^{q−k}, 2B) array, so (√2·H)^{⊗k} on the first k wires and
-    (√2·H)^{⊗(q−k)} on the rest are each one small GEMM: about 3× faster here than eight
-    butterflies of three elementwise kernels each.
+    (√2·H)^{⊗(q−k)} on the rest are each one small GEMM: 2–3× faster here than eight butterflies
+    of three elementwise kernels each (batch-128 forward + backward 5.7 → 5.1 ms, same process).
     """
     real = torch.view_as_real(state)
     high = n_qubits // 2
@@ -242,8 +242,8 @@ def _angle_gradients(products: torch.Tensor, angles: torch.Tensor) -> torch.Tens
     U = [[c e^{-ip}, −s e^{im}], [s e^{-im}, c e^{ip}]] (c, s = cos, sin θ/2; p, m = (φ ± ω)/2):
     ∂L/∂p = c[(b11 − b00) cos p − (a00 + a11) sin p], ∂L/∂m = −s[(b01 + b10) cos m + (a10 − a01) sin m],
     ∂L/∂θ = ½(−s[(a00 + a11) cos p + (b11 − b00) sin p] + c[(a10 − a01) cos m − (b01 + b10) sin m]).
-    Written out because autograd through :func:`rot_matrices`' complex assembly cost ~0.6 ms a
-    batch-128 backward, more than this whole function.
+    Written out rather than left to autograd through :func:`rot_matrices`' complex assembly, which
+    took ~0.1 ms more of a batch-128 forward + backward (5.48 against 5.36 ms, same process).
     """
     phi, theta, omega = angles
     c, s = torch.cos(theta / 2), torch.sin(theta / 2)
