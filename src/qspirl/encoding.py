@@ -2,8 +2,8 @@
 
 Channel j spikes independently at each of the T steps with probability
 p_j = 1 − exp(−f_max · x_j · Δt), so an inactive channel (x_j = 0) never spikes, and uniforms are
-drawn for the active channels only (in row-major order of (batch, channel), T at a time): a fifth
-of the draws for a one-hot state, the same distribution. Sampling always
+drawn for the active channels only (in row-major order of (batch, channel), T at a time): 4 of
+the 29 channels of a one-hot state, the same distribution. Sampling always
 uses an explicit ``torch.Generator``: the Q-table conversion (SPEC §5) draws one recorded
 realisation per state, which is only reproducible if no hidden global RNG is involved.
 """
@@ -43,7 +43,7 @@ def poisson_encode(
         raise ValueError("x must be non-negative: it is a rate fraction in [0, 1] (a one-hot state)")
     p = spike_probability(x, f_max, dt)
     spikes = torch.zeros((num_steps, *x.shape), dtype=x.dtype, device=x.device)
-    active = p > 0  # inactive channels never spike: draw only for the others (~5 of 29 in a state)
+    active = p > 0  # inactive channels never spike: draw only for the others (4 of 29 in a state)
     n_active = int(active.sum())
     if n_active:
         uniform = torch.rand((num_steps, n_active), generator=generator, dtype=x.dtype, device=x.device)

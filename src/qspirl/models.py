@@ -385,7 +385,12 @@ def _decay_matrix(rate: float, steps: int, dtype: torch.dtype) -> torch.Tensor:
     """
     lag = torch.arange(steps)[:, None] - torch.arange(steps)[None, :]
     powers = torch.tensor(rate, dtype=dtype) ** lag.clamp(min=0).to(dtype)
-    return torch.where((lag >= 0) & (powers >= torch.finfo(dtype).tiny), powers, 0.0)
+    return _without_subnormals(torch.where(lag >= 0, powers, 0.0))
+
+
+def _without_subnormals(matrix: torch.Tensor) -> torch.Tensor:
+    """``matrix`` with entries below its dtype's smallest normal number set to 0 (entries are ≥ 0)."""
+    return torch.where(matrix >= torch.finfo(matrix.dtype).tiny, matrix, 0.0)
 
 
 @functools.lru_cache(maxsize=64)
@@ -393,8 +398,7 @@ def _synaptic_kernel(alpha: float, beta: float, steps: int, dtype: torch.dtype) 
     """D_β D_α: the membrane without resets is w = D_β D_α I. Cached: a network asks for the same
     one at every call, and building it costs about as much as a small layer's whole loop."""
     with torch.inference_mode(False):  # the cached tensor also serves recorded forward passes
-        kernel = _decay_matrix(beta, steps, dtype) @ _decay_matrix(alpha, steps, dtype)
-        return torch.where(kernel >= torch.finfo(dtype).tiny, kernel, 0.0)  # no subnormals
+        return _without_subnormals(_decay_matrix(beta, steps, dtype) @ _decay_matrix(alpha, steps, dtype))
 
 
 class _SynapticBPTT(torch.autograd.Function):
