@@ -50,6 +50,7 @@ localrules:
     paper_claims,
     numbers,
     report_source,
+    ledger,
 
 
 include: "workflow/rules/train.smk"
@@ -61,6 +62,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/render.smk"
 include: "workflow/rules/compare.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/ablation.smk"
 
 
 if HARDWARE_RULES.exists():

@@ -6,25 +6,36 @@
 envs: [20, 30, 40]
 agents: [qtable, mlp, snn, qmlp, qsnn]
 
-# Environment constants for every size (qspirl.env.EnvConfig fields); empty: the SPEC's values.
+# Environment constants for every size (qspirl.env.EnvConfig fields); empty: the paper's values and,
+# where it is silent, the authors' code's: layout paper (seeds 2000-2099 are the paper's test layouts),
+# obstacle_distance after_move, goal_step_penalty false, cell_size_m 24.6/(28·√2) (PL in metres).
 env: {}
 # Constants for one size only, e.g. a size without default obstacle counts:
 #   env_by_size: {25: {n_static: 8, n_dynamic: 2}}
 env_by_size: {}
 
-# Training hyperparameters (qspirl.train.TrainConfig fields); unset ones keep the SPEC's values.
+# Training hyperparameters (qspirl.train.TrainConfig fields); unset ones keep the paper's values and,
+# where it is silent, the authors' code's: tau_schedule per_step, explore_valid_only true,
+# tabular_lr 0.005, episode_seeds shared, spike_replay stored (README: "Choices and switches").
 train:
   episodes: 800
 
 seeds:
-  # Run seeds r: training episode k of run r uses environment seed 100000·r + k.
+  # Run seeds r: they set the network's initialisation and the exploration draws; training episode k
+  # uses environment seed k (train.episode_seeds: shared; per_run: seed_stride·r + k).
   train: [1]
   validation: {first: 1000, count: 100}
   test: {first: 2000, count: 100}
 
 selection:
-  # Keep candidates with validation SR ≥ threshold, then the smallest path length (SPEC §4).
+  # Keep candidates with validation SR ≥ threshold, then the smallest path length (paper §III-C).
   threshold: 0.95
+  # What competes with several training seeds: config (seeds pooled) or run (the best single run).
+  unit: config
+
+evaluate:
+  # Greedy over the valid actions only (the authors' evaluation); false: argmax over all five.
+  mask_invalid: true
 
 qtable:
   # Seed of the single Poisson realisation a spiking network's Q-table is built from (chosen).
@@ -73,6 +84,10 @@ statistics:
 # latexmk, else tectonic, when on PATH as the workflow is planned; none writes the LaTeX only.
 report:
   engine: auto
+
+# The reproduction ledger: one variant per flipped switch (see config/ablation.yaml); none here.
+ablation:
+  variants: []
 
 # The hardware episode (workflow/rules/hardware.smk): the selected 20×20 QSNN on one test seed.
 # backend: fake_fez is the local fake ibm_fez with its noise model (simulated by Aer, no account);

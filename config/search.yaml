@@ -19,6 +19,13 @@ seeds:
 
 selection:
   threshold: 0.95
+  unit: config
+
+evaluate:
+  mask_invalid: true
+
+ablation:
+  variants: []
 
 qtable:
   encoding_seed: 0

@@ -23,6 +23,26 @@ seeds:
 
 selection:
   threshold: 0.95
+  unit: config
+
+evaluate:
+  mask_invalid: true
+
+# Every switch of the ledger flipped once, on the cheapest agent it applies to.
+ablation:
+  variants:
+    - {switch: env.layout, value: uniform, agents: [qtable]}
+    - {switch: env.obstacle_distance, value: before_move, agents: [qtable]}
+    - {switch: env.goal_step_penalty, value: true, agents: [qtable]}
+    - {switch: train.episode_seeds, value: per_run, agents: [qtable]}
+    - {switch: train.tau_schedule, value: per_episode, agents: [qtable]}
+    - {switch: train.explore_valid_only, value: false, agents: [qtable]}
+    - {switch: train.tabular_lr, value: 0.1, agents: [qtable]}
+    - {switch: train.spike_replay, value: fresh, agents: [snn]}
+    - {switch: hparams.neuron, value: exact, agents: [snn]}
+    - {switch: hparams.init, value: torch, agents: [snn]}
+    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: selection.unit, value: run, agents: [qtable, mlp]}
 
 qtable:
   encoding_seed: 0

@@ -199,9 +199,28 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
         ),
         (
             {"seeds.train": [0], "train.episodes": 1500},
-            r"seeds.validation and seeds.train run 0 \(environment seeds 0..1499\) overlap",
+            r"seeds.validation and seeds.train run\(s\) \[0\] \(environment seeds 0..1499\) overlap",
         ),
-        ({"seeds.train": [5, 6], "train.seed_stride": 700}, r"seeds.train run 5 .*3500..4299.* and seeds.train run 6"),
+        (
+            {"seeds.train": [5, 6], "train.seed_stride": 700, "train.episode_seeds": "per_run"},
+            r"seeds.train run\(s\) \[5\] .*3500..4299.* and seeds.train run\(s\) \[6\]",
+        ),
+        (
+            {"ablation.variants": [{"switch": "train.tau_schedule", "value": "per_step"}]},
+            r"ablation.variants\[0\]: train.tau_schedule='per_step' cannot be applied \(it is the default already",
+        ),
+        (
+            {"ablation.variants": [{"switch": "hparams.neuron", "value": "exact", "agents": ["qtable"]}]},
+            r"ablation.variants\[0\]: .*agent qtable has no hyperparameter 'neuron'",
+        ),
+        (
+            {"ablation.variants": [{"switch": "env.layout", "value": "grid"}]},
+            r"ablation.variants\[0\]: env.layout='grid' cannot be applied .*'paper', 'uniform'",
+        ),
+        (
+            {"ablation.variants": [{"switch": "selection.threshold", "value": 0.5}]},
+            r"protocol switches are evaluate.mask_invalid, selection.unit",
+        ),
         (
             {"seeds.train": [0], "train.episodes": 1500, "seeds.validation": {"first": 5000, "count": 100}},
             r"seeds.train: training seed 0 uses environment seeds 0..1499, which overlap the reserved seeds 1000..1099",
@@ -264,11 +283,13 @@ def test_schema_rejects(default, changes, message):
 
 def test_schema_fills_defaults():
     config = yaml.safe_load((CONFIG / "config.yaml").read_text())
-    for section in ("selection", "qtable", "figures", "env", "env_by_size", "statistics", "report"):
+    for section in ("selection", "evaluate", "qtable", "figures", "env", "env_by_size", "statistics", "report",
+                    "ablation"):  # fmt: skip
         del config[section]
     del config["hardware"]["shots"]
     apply_schema(config, SCHEMA)
-    assert config["selection"] == {"threshold": 0.95} and config["qtable"] == {"encoding_seed": 0}
+    assert config["selection"] == {"threshold": 0.95, "unit": "config"} and config["qtable"] == {"encoding_seed": 0}
+    assert config["evaluate"] == {"mask_invalid": True} and config["ablation"] == {"variants": []}
     assert config["statistics"] == {"n_resamples": 10000, "seed": 0} and config["report"] == {"engine": "auto"}
     assert config["figures"] == {"trajectory_agent": "qsnn", "rolling_window": 50}
     assert config["hardware"]["shots"] == 1024 and config["env"] == {}

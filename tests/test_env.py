@@ -9,9 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from qspirl.env import (
+    LAYOUTS,
     EnvConfig,
     GridNavEnv,
     angle_bin,
+    paper_layout,
     sector_code,
 )
 from qspirl.errors import ConfigError
@@ -23,13 +25,15 @@ def make_env(size=20, training=False, **overrides):
     return GridNavEnv(EnvConfig.for_size(size, **overrides), training=training)
 
 
-def test_passes_gymnasium_env_checker():
-    check_env(make_env(20), skip_render_check=True)
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_passes_gymnasium_env_checker(layout):
+    check_env(make_env(20, layout=layout), skip_render_check=True)
 
 
+@pytest.mark.parametrize("layout", LAYOUTS)
 @pytest.mark.parametrize("size,n_static,n_dynamic", [(20, 6, 1), (30, 9, 1), (40, 12, 3)])
-def test_obstacle_counts_per_size(size, n_static, n_dynamic):
-    env = make_env(size)
+def test_obstacle_counts_per_size(size, n_static, n_dynamic, layout):
+    env = make_env(size, layout=layout)
     env.reset(seed=2000)
     assert len(env.static_obstacles) == n_static
     assert len(env.dynamic_positions) == n_dynamic
@@ -45,6 +49,36 @@ def test_unknown_size_needs_counts():
 def test_unknown_env_key_is_named():
     with pytest.raises(ConfigError, match="sensor_range"):
         EnvConfig.from_dict({"size": 20, "sensor_range": 4})
+
+
+def test_authors_defaults_and_their_switches():
+    cfg = EnvConfig()
+    assert (cfg.layout, cfg.obstacle_distance, cfg.goal_step_penalty) == ("paper", "after_move", False)
+    assert cfg.cell_size_m == 24.6 / (28 * math.sqrt(2)) and cfg.cell_size_m == pytest.approx(0.6213, abs=1e-4)
+
+
+@pytest.mark.parametrize(
+    "key,value,match",
+    [
+        ("layout", "grid", r"env.layout='grid'.*\['paper', 'uniform'\]"),
+        ("obstacle_distance", "now", r"\['after_move', 'before_move'\]"),
+        ("goal_step_penalty", "yes", "true or false"),
+        ("cell_size_m", 0.0, "positive"),
+        ("cell_size_m", -1.0, "positive"),
+        ("cell_size_m", math.inf, "positive"),
+    ],
+)
+def test_new_env_choices_are_validated(key, value, match):
+    with pytest.raises(ConfigError, match=match):
+        EnvConfig.from_dict({"size": 20, key: value})
+
+
+def test_config_round_trips_through_a_mapping():
+    new = {"layout": "uniform", "obstacle_distance": "before_move", "goal_step_penalty": True, "cell_size_m": 1.5}
+    cfg = EnvConfig.for_size(30, **new)
+    data = cfg.to_dict()
+    assert {k: data[k] for k in new} == new
+    assert EnvConfig.from_dict(data) == cfg
 
 
 # Hand-listed: heading index h is the angle h·45° counter-clockwise from +x.
@@ -101,13 +135,91 @@ def test_ordinary_step_reward_by_hand():
     assert (terminated, truncated, info["outcome"]) == (False, False, None)
 
 
-def test_goal_reward_by_hand():
-    env = make_env()
+@pytest.mark.parametrize("goal_step_penalty,penalty", [(False, 0.0), (True, 0.1)])
+def test_goal_reward_by_hand(goal_step_penalty, penalty):
+    env = make_env(goal_step_penalty=goal_step_penalty)
     env.reset_to_layout([(5, 5)], agent_pos=(18, 18), heading_index=1)
     _, reward, terminated, truncated, info = env.step(FORWARD)
-    expected = math.sqrt(2) + math.exp(-0.5 * (13 * math.sqrt(2) - 14 * math.sqrt(2))) + 0.0 - 0.1 + 100
+    # the authors' env (False) leaves the −0.1 step penalty off the step that reaches the goal
+    expected = math.sqrt(2) + math.exp(-0.5 * (13 * math.sqrt(2) - 14 * math.sqrt(2))) + 0.0 - penalty + 100
     assert reward == pytest.approx(expected)
     assert (terminated, truncated, info["outcome"]) == (True, False, "goal")
+
+
+@pytest.mark.parametrize("goal_step_penalty", [False, True])
+def test_steps_before_the_goal_keep_the_step_penalty(goal_step_penalty):
+    env = make_env(goal_step_penalty=goal_step_penalty)
+    env.reset_to_layout([(5, 5)], agent_pos=(17, 17), heading_index=1)
+    _, reward, terminated, _, _ = env.step(FORWARD)  # (17,17) → (18,18); obstacle 12√2 → 13√2 away
+    assert not terminated
+    assert reward == pytest.approx(math.sqrt(2) + math.exp(-0.5 * -math.sqrt(2)) - 0.1)
+
+
+def test_obstacle_distance_after_the_move_by_hand():
+    """d°_{t−1} from the previous cell to the obstacles where they are after this step's move."""
+    rewards = {}
+    for mode in ("after_move", "before_move"):
+        env = make_env(obstacle_distance=mode)
+        env.reset_to_layout([(15, 15)], [(4, 3)], [3], agent_pos=(1, 2), heading_index=2)
+        first = env.step(FORWARD)[1]  # (1,2) → (1,3); the obstacle waits (odd step)
+        second = env.step(FORWARD)[1]  # (1,3) → (1,4); the obstacle moves −x: (4,3) → (3,3)
+        assert env.dynamic_positions == [(3, 3)] and env.agent_pos == (1, 4)
+        rewards[mode] = (first, second)
+    assert rewards["after_move"][0] == rewards["before_move"][0]  # nothing moved on step 1
+    progress = math.hypot(18, 16) - math.hypot(18, 15)
+    sin_alpha = 48 / (math.hypot(18, 15) * math.sqrt(5))  # |(18,15) × (2,−1)| / (|a||b|)
+    d_now = math.sqrt(5)  # (1,4) to (3,3)
+    after = progress + math.exp(-0.5 * (2 - d_now)) + 0.3 * sin_alpha - 0.1  # (1,3) to (3,3): 2
+    before = progress + math.exp(-0.5 * (3 - d_now)) + 0.3 * sin_alpha - 0.1  # (1,3) to (4,3): 3
+    assert rewards["after_move"][1] == pytest.approx(after)
+    assert rewards["before_move"][1] == pytest.approx(before)
+
+
+def test_obstacle_distance_after_the_move_keeps_a_nearer_static_obstacle():
+    rewards = []
+    for mode in ("after_move", "before_move"):
+        env = make_env(obstacle_distance=mode)
+        env.reset_to_layout([(2, 3)], [(6, 3)], [3], agent_pos=(1, 2), heading_index=2)
+        env.step(FORWARD)
+        rewards.append(env.step(FORWARD)[1])  # the dynamic one moves to (5,3), still behind (2,3)
+        assert env.dynamic_positions == [(5, 3)]
+    assert rewards[0] == rewards[1]
+
+
+def nearest(cell, obstacles):
+    return min((math.dist(cell, o) for o in obstacles), default=0.0)
+
+
+def lockstep_episode(seed):
+    """Yield, per non-collision step of two 40×40 training envs that differ only in
+    ``obstacle_distance``: the reward difference, the previous cell and the dynamic obstacles
+    before the step, and the env after it."""
+    after = GridNavEnv(EnvConfig.for_size(40, obstacle_distance="after_move"), training=True)
+    before = GridNavEnv(EnvConfig.for_size(40, obstacle_distance="before_move"), training=True)
+    after.reset(seed=seed)
+    before.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    while after.outcome is None:
+        action = int(rng.choice(np.flatnonzero(after.valid_action_mask())))
+        previous, old_dynamic = after.agent_pos, list(after.dynamic_positions)
+        difference = after.step_fast(action)[0] - before.step_fast(action)[0]
+        if after.outcome not in {"static", "dynamic"}:
+            yield difference, previous, old_dynamic, after
+
+
+def test_obstacle_distance_modes_against_brute_force():
+    """The two modes' rewards differ exactly by their exp terms, brute-forced over all obstacles."""
+    moved_steps = 0
+    for seed in range(20):
+        for difference, previous, old_dynamic, env in lockstep_episode(seed):
+            static, dynamic = env.static_obstacles, env.dynamic_positions
+            d_now = nearest(env.agent_pos, [*static, *dynamic])
+            d_after = nearest(previous, [*static, *dynamic])
+            d_before = nearest(previous, [*static, *old_dynamic])
+            moved_steps += old_dynamic != dynamic
+            expected = math.exp(-0.5 * (d_after - d_now)) - math.exp(-0.5 * (d_before - d_now))
+            assert difference == pytest.approx(expected, abs=1e-9)
+    assert moved_steps >= 20
 
 
 @pytest.mark.parametrize(
@@ -253,10 +365,11 @@ def test_state_of_a_hand_drawn_layout():
     assert info["state_index"] == env.state_index
 
 
-def test_training_only_diagonal_obstacle():
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_training_only_diagonal_obstacle(layout):
     seeds_with_diagonal = 0
     for seed in range(40):
-        train_env, test_env = make_env(training=True), make_env(training=False)
+        train_env, test_env = make_env(training=True, layout=layout), make_env(training=False, layout=layout)
         train_env.reset(seed=seed)
         test_env.reset(seed=seed)
         assert test_env.diagonal_obstacle is None
@@ -265,13 +378,192 @@ def test_training_only_diagonal_obstacle():
             seeds_with_diagonal += 1
             x, y = diagonal
             assert x == y and 2 <= x <= 18
-            assert set(train_env.static_obstacles) == set(test_env.static_obstacles) | {diagonal}
+            assert train_env.static_obstacles == (*test_env.static_obstacles, diagonal)
         else:
             assert train_env.static_obstacles == test_env.static_obstacles
-        assert train_env.dynamic_positions == test_env.dynamic_positions
+        if diagonal not in test_env.dynamic_positions:
+            assert train_env.dynamic_positions == test_env.dynamic_positions
+            assert train_env.dynamic_directions == test_env.dynamic_directions
     assert 28 <= seeds_with_diagonal <= 40  # placed with probability 0.9 when the cell is free
 
 
+def test_paper_layout_of_seed_2000_by_hand():
+    rng = np.random.default_rng(2000)
+    static = []
+    for _ in range(6):
+        x = int(rng.integers(0, 20))
+        y = int(rng.integers(0, 20))
+        static.append((x, y))
+    assert static == [(4, 11), (4, 13), (3, 0), (9, 10), (9, 12), (10, 5)]  # none rejected
+    n = int(rng.integers(1, 18))
+    assert n == 8  # diagonal cell (9, 9): free, so u is drawn
+    assert rng.random() < 0.9
+    x = int(rng.integers(0, 20))
+    y = int(rng.integers(0, 20))
+    assert (x, y) == (19, 3)
+    assert rng.integers(0, 4, size=1).tolist() == [2]  # −y
+    for training in (True, False):
+        env = make_env(training=training)
+        env.reset(seed=2000)
+        diagonal = (9, 9) if training else None
+        assert env.static_obstacles == tuple(static) + ((diagonal,) if training else ())
+        assert env.diagonal_obstacle == diagonal
+        assert (env.dynamic_positions, env.dynamic_directions) == ([(19, 3)], [2])
+
+
+@pytest.mark.parametrize(
+    "seed,training,static,diagonal,dynamic,directions",
+    [
+        (0, True, [(17, 12), (10, 5), (6, 0), (1, 0), (3, 16), (12, 18), (10, 10)], (10, 10), [(12, 12)], [2]),
+        (0, False, [(17, 12), (10, 5), (6, 0), (1, 0), (3, 16), (12, 18)], None, [(12, 12)], [2]),
+        # diagonal cell (11, 11) is a static obstacle: no u is drawn in either mode
+        (24, True, [(7, 6), (15, 8), (15, 11), (2, 10), (8, 11), (11, 11)], None, [(17, 6)], [0]),
+        (24, False, [(7, 6), (15, 8), (15, 11), (2, 10), (8, 11), (11, 11)], None, [(17, 6)], [0]),
+        # the first dynamic draw is the diagonal cell (4, 4): rejected in training, kept in test
+        (322, True, [(1, 6), (5, 9), (3, 5), (6, 5), (16, 11), (12, 3), (4, 4)], (4, 4), [(13, 1)], [3]),
+        (322, False, [(1, 6), (5, 9), (3, 5), (6, 5), (16, 11), (12, 3)], None, [(4, 4)], [2]),
+    ],
+)  # fmt: skip
+def test_paper_layouts_followed_by_hand(seed, training, static, diagonal, dynamic, directions):
+    env = make_env(training=training)
+    env.reset(seed=seed)
+    assert env.static_obstacles == tuple(static) and env.diagonal_obstacle == diagonal
+    assert (env.dynamic_positions, env.dynamic_directions) == (dynamic, directions)
+
+
+def test_no_u_is_drawn_when_the_diagonal_cell_is_taken():
+    """Seed 24: the diagonal cell (11, 11) is the 6th static obstacle, so the dynamic cell is the
+    very next draw; drawing a u there would have given another dynamic obstacle."""
+    rng, with_u = np.random.default_rng(24), np.random.default_rng(24)
+    static = [(int(rng.integers(0, 20)), int(rng.integers(0, 20))) for _ in range(6)]
+    n = int(rng.integers(1, 18))
+    assert static[-1] == (1 + n, 1 + n) == (11, 11)
+    for _ in range(13):  # the same 6 pairs and n, then a u
+        with_u.integers(0, 20)
+    with_u.random()
+    drawn = (int(rng.integers(0, 20)), int(rng.integers(0, 20)))
+    assert drawn == (17, 6) != (int(with_u.integers(0, 20)), int(with_u.integers(0, 20)))
+    env = make_env(training=True)
+    env.reset(seed=24)
+    assert env.dynamic_positions == [drawn] and env.diagonal_obstacle is None
+
+
+class ScriptedRng:
+    """A stand-in generator that returns scripted numbers and records every call."""
+
+    def __init__(self, integers, randoms=()):
+        self.integers_left, self.randoms_left, self.calls = list(integers), list(randoms), []
+
+    def integers(self, low, high=None, size=None):
+        self.calls.append(("integers", low, high, size))
+        if size is None:
+            return np.int64(self.integers_left.pop(0))
+        return np.array([self.integers_left.pop(0) for _ in range(size)])
+
+    def random(self):
+        self.calls.append(("random",))
+        return self.randoms_left.pop(0)
+
+
+def test_paper_sampler_rejects_start_goal_and_repeats_and_skips_u_on_a_taken_diagonal():
+    cfg = EnvConfig.for_size(20, n_static=2, n_dynamic=1)
+    # static: start, goal, (3,3), (3,3) again, (5,5); n = 4 → (5,5) is static; dynamic: (3,3), (6,6)
+    script = [1, 1, 19, 19, 3, 3, 3, 3, 5, 5, 4, 3, 3, 6, 6, 1]
+    for training in (True, False):
+        rng = ScriptedRng(script)
+        layout = paper_layout(cfg, rng, training)
+        assert layout == ([(3, 3), (5, 5)], None, [(6, 6)], [1])
+        assert ("random",) not in rng.calls and not rng.integers_left
+        assert rng.calls.count(("integers", 1, 18, None)) == 1 and rng.calls[-1] == ("integers", 0, 4, 1)
+
+
+def test_paper_sampler_diagonal_is_placed_in_training_only_and_is_forbidden_then():
+    cfg = EnvConfig.for_size(20, n_static=2, n_dynamic=1)
+    script = [3, 3, 5, 5, 6, 7, 7, 6, 6, 0]  # n = 6 → diagonal (7,7); dynamic draws (7,7), (6,6)
+    rng = ScriptedRng(script, randoms=[0.5])
+    assert paper_layout(cfg, rng, training=True) == ([(3, 3), (5, 5), (7, 7)], (7, 7), [(6, 6)], [0])
+    rng = ScriptedRng(script, randoms=[0.5])
+    assert paper_layout(cfg, rng, training=False) == ([(3, 3), (5, 5)], None, [(7, 7)], [6])
+    rng = ScriptedRng(script, randoms=[0.95])  # u ≥ 0.9: not placed even in training
+    assert paper_layout(cfg, rng, training=True) == ([(3, 3), (5, 5)], None, [(7, 7)], [6])
+
+
+def test_paper_sampler_without_static_obstacles_draws_no_diagonal():
+    rng = ScriptedRng([4, 5, 2])
+    layout = paper_layout(EnvConfig.for_size(20, n_static=0, n_dynamic=1), rng, training=True)
+    assert layout == ([], None, [(4, 5)], [2]) and not rng.integers_left
+    assert ("random",) not in rng.calls and ("integers", 1, 18, None) not in rng.calls
+
+
+def test_paper_sampler_gives_up_with_a_clear_error():
+    class StuckOnStart(ScriptedRng):
+        def integers(self, low, high=None, size=None):
+            self.calls.append(("integers", low, high, size))
+            return np.ones(size, dtype=np.int64)
+
+    rng = StuckOnStart([])
+    with pytest.raises(ConfigError, match="placed only 0 of 6 static obstacles after 40000 random draws"):
+        paper_layout(EnvConfig(), rng, training=True)
+    assert sum(size for _, _, _, size in rng.calls) == 2 * 40000  # x and y of 40000 cells
+
+
+def paper_layout_one_draw_at_a_time(seed, training, cfg):
+    """The authors' procedure written out plainly, one scalar draw at a time."""
+    rng, g, reserved = np.random.default_rng(seed), cfg.size, {cfg.start, cfg.goal}
+
+    def cells(count, forbidden):
+        kept = []
+        while len(kept) < count:
+            x = int(rng.integers(0, g))
+            y = int(rng.integers(0, g))
+            if (x, y) not in forbidden and (x, y) not in kept:
+                kept.append((x, y))
+        return kept
+
+    static = cells(cfg.n_static, reserved)
+    diagonal = None
+    if cfg.n_static > 0:
+        n = int(rng.integers(1, g - 2))
+        cell = (cfg.start[0] + n, cfg.start[1] + n)
+        if cell not in reserved and cell not in static and rng.random() < cfg.diagonal_prob and training:
+            diagonal = cell
+    static += [diagonal] if diagonal else []
+    dynamic = cells(cfg.n_dynamic, reserved | set(static))
+    return static, diagonal, dynamic, rng.integers(0, 4, size=cfg.n_dynamic).tolist()
+
+
+@pytest.mark.parametrize("size", [20, 30, 40])
+def test_paper_layouts_match_one_draw_at_a_time(size):
+    cfg = EnvConfig.for_size(size)
+    for training in (True, False):
+        env = GridNavEnv(cfg, training=training)
+        for seed in range(200):
+            env.reset(seed=seed)
+            got = (list(env.static_obstacles), env.diagonal_obstacle, env.dynamic_positions, env.dynamic_directions)
+            assert got == paper_layout_one_draw_at_a_time(seed, training, cfg)
+
+
+@pytest.mark.parametrize("size", [20, 30, 40])
+def test_paper_layouts_keep_every_obstacle_off_forbidden_cells(size):
+    cfg = EnvConfig.for_size(size)
+    for seed in range(150):
+        train_env, test_env = GridNavEnv(cfg, training=True), GridNavEnv(cfg, training=False)
+        train_env.reset(seed=seed)
+        test_env.reset(seed=seed)
+        for env in (train_env, test_env):
+            static = env.static_obstacles
+            assert len(set(static)) == len(static) == cfg.n_static + (env.diagonal_obstacle is not None)
+            assert cfg.start not in static and cfg.goal not in static
+            assert all(0 <= x < size and 0 <= y < size for x, y in (*static, *env.dynamic_positions))
+            forbidden = {cfg.start, cfg.goal, *static}  # static includes the placed diagonal
+            assert len(set(env.dynamic_positions)) == cfg.n_dynamic
+            assert not forbidden & set(env.dynamic_positions)
+            assert all(d in range(4) for d in env.dynamic_directions)
+        diagonal = train_env.diagonal_obstacle
+        if diagonal is not None:
+            assert diagonal == train_env.static_obstacles[-1]
+            assert diagonal[0] == diagonal[1] and 2 <= diagonal[0] <= size - 2
+        assert train_env.static_obstacles[: cfg.n_static] == test_env.static_obstacles
 def test_valid_action_mask_at_a_corner():
     env = make_env()
     env.reset_to_layout([], agent_pos=(0, 0), heading_index=0)
@@ -279,8 +571,23 @@ def test_valid_action_mask_at_a_corner():
     assert env.valid_action_mask().tolist() == [False, False, True, True, True]
 
 
+@pytest.mark.parametrize(
+    "seed,training,static,diagonal,dynamic,directions",
+    [
+        (2000, True, [(0, 10), (3, 11), (4, 0), (4, 13), (11, 7), (13, 0)], None, [(17, 19)], [1]),
+        (0, True, [(0, 16), (5, 7), (6, 3), (10, 2), (12, 11), (16, 15), (17, 17)], (17, 17), [(19, 7)], [2]),
+        (0, False, [(0, 16), (5, 7), (6, 3), (10, 2), (12, 11), (16, 15)], None, [(19, 7)], [2]),
+    ],
+)  # fmt: skip
+def test_uniform_layouts_are_unchanged(seed, training, static, diagonal, dynamic, directions):
+    env = make_env(training=training, layout="uniform")
+    env.reset(seed=seed)
+    assert env.static_obstacles == tuple(static) and env.diagonal_obstacle == diagonal
+    assert (env.dynamic_positions, env.dynamic_directions) == (dynamic, directions)
+
+
 def test_layout_uses_default_rng_of_the_seed():
-    env = make_env()
+    env = make_env(layout="uniform")
     env.reset(seed=1234)
     rng = np.random.default_rng(1234)
     free = [(x, y) for x in range(20) for y in range(20) if (x, y) not in {(1, 1), (19, 19)}]
@@ -293,16 +600,20 @@ def test_layout_uses_default_rng_of_the_seed():
     size=st.sampled_from([20, 30, 40]),
     seed=st.integers(0, 2**31 - 1),
     training=st.booleans(),
+    layout=st.sampled_from(LAYOUTS),
     actions=st.lists(st.integers(0, 4), min_size=1, max_size=60),
 )
-def test_properties_of_random_episodes(size, seed, training, actions):
-    env = make_env(size, training=training)
+def test_properties_of_random_episodes(size, seed, training, layout, actions):
+    env = make_env(size, training=training, layout=layout)
     obs, _ = env.reset(seed=seed)
     cfg = env.config
     obstacles = set(env.static_obstacles) | set(env.dynamic_positions)
     assert cfg.start not in obstacles and cfg.goal not in obstacles
     assert len(obstacles) == len(env.static_obstacles) + len(env.dynamic_positions)
-    layout = (env.static_obstacles, list(env.dynamic_positions), list(env.dynamic_directions))
+    assert len(env.static_obstacles) == cfg.n_static + (env.diagonal_obstacle is not None)
+    assert len(env.dynamic_positions) == cfg.n_dynamic
+    assert training or env.diagonal_obstacle is None
+    sampled = (env.static_obstacles, list(env.dynamic_positions), list(env.dynamic_directions))
     trajectory = [obs.tolist()]
     for action in actions:
         assert env.observation_space.contains(obs)
@@ -314,9 +625,9 @@ def test_properties_of_random_episodes(size, seed, training, actions):
             assert info["outcome"] in {"goal", "static", "dynamic", "out_of_bounds", "timeout"}
             break
     assert env.observation_space.contains(obs)
-    again = make_env(size, training=training)
+    again = make_env(size, training=training, layout=layout)
     replay = [again.reset(seed=seed)[0].tolist()]
-    assert (again.static_obstacles, again.dynamic_positions, again.dynamic_directions) == layout
+    assert (again.static_obstacles, again.dynamic_positions, again.dynamic_directions) == sampled
     for action in actions[: len(trajectory) - 1]:
         replay.append(again.step(action)[0].tolist())
     assert replay == trajectory

@@ -194,7 +194,7 @@ def test_noiseless_aer_agrees_with_the_exact_simulator_within_shot_noise(trained
 def test_noiseless_aer_episode_takes_the_qtables_actions(trained):
     network, table = trained
     run = run_hardware_episode(network, table, ENV20, HardwareConfig(backend="aer", shots=200_000, max_steps=20),
-                               ENCODING_SEED)  # fmt: skip
+                               ENCODING_SEED, mask_invalid=False)  # fmt: skip
     steps = run.steps
     greedy = greedy_policy(table)[steps["state_index"].to_numpy()]
     assert len(steps) == run.metrics["steps"] >= 1

@@ -1,5 +1,14 @@
 """Tests of the Q-networks (SPEC §2): parameter counts, config validation, spiking dynamics,
-the firing-at-initialisation guarantee over the paper's whole grid, determinism and gradients."""
+the firing-at-initialisation guarantee over the paper's whole grid, determinism and gradients.
+
+The ``norse`` neuron is checked against a float64 step-by-step reference of Norse 1.1.0's LIFCell
+with autograd (spikes and gradients). snnTorch reproduces its spikes when set to
+``Synaptic(alpha=1−b, beta=1−a, reset_mechanism="zero", reset_delay=False)`` and driven by a·I
+(with its default ``reset_delay=True`` it zeroes the whole membrane one step after a spike, so a
+neuron cannot spike twice in a row, whereas Norse's restarts from the new current a·j at once);
+its gradients differ even then, because its immediate reset passes gradient through the spike,
+which Norse detaches. So gradients are tested against the float64 reference only.
+"""
 
 import copy
 import itertools
@@ -9,8 +18,9 @@ import pickle
 import pytest
 import snntorch as snn
 import torch
+from snntorch import surrogate
 
-from qspirl import models
+from qspirl import models, spiking
 from qspirl.errors import ConfigError
 from qspirl.state import one_hot_table
 
@@ -116,7 +126,8 @@ def test_params_round_trip_and_coercion():
     params = models.build_params("qsnn", {"f_max": 20, "dt": 0.05, "num_steps": 5, "hidden": 12})
     assert params.f_max == 20.0 and isinstance(params.f_max, float)
     assert models.build_params("qsnn", params.to_dict()) == params
-    keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "quantum_backend", "n_qubits", "n_layers"}
+    keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "neuron", "init"}
+    keys |= {"quantum_backend", "n_qubits", "n_layers"}
     assert set(params.to_dict()) == keys
     with pytest.raises(AttributeError):
         params.f_max = 1.0  # frozen
@@ -131,12 +142,23 @@ def test_decay_factors_by_hand():
     assert models.build_params("snn", {"f_max": 20.0, "dt": 0.05}).spike_probability == pytest.approx(
         1 - math.exp(-1.0)
     )
-    net = models.build_network("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02})
+    net = models.build_network("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02, "neuron": "exact"})
     for neuron in net.stack.neurons:
         assert isinstance(neuron, snn.Synaptic)
         assert neuron.alpha.item() == pytest.approx(math.exp(-0.5))
         assert neuron.beta.item() == pytest.approx(math.exp(-0.25))
         assert neuron.threshold.item() == 1.0
+
+
+def test_norse_neuron_ignores_the_encoder_step():
+    """The default neuron integrates with Norse's 1 ms step whatever Δt: a = 1 ms/τ_mem, b = 1 ms/τ_syn."""
+    for dt in (0.01, 0.2):
+        net = models.build_network("qsnn", {"dt": dt, "tau_mem": 0.04, "tau_syn": 0.005})
+        assert net.hparams.neuron == "norse" and net.hparams.init == "firing"
+        for neuron in net.stack.neurons:
+            assert isinstance(neuron, spiking.NorseLIF)
+            assert (neuron.mem_rate, neuron.syn_rate) == pytest.approx((0.025, 0.2))
+            assert list(neuron.parameters()) == [] and list(neuron.buffers()) == []
 
 
 def test_unknown_agent():
@@ -165,7 +187,18 @@ def test_unknown_hyperparameter(agent, key):
 def test_unknown_hyperparameter_lists_the_allowed_keys():
     with pytest.raises(ConfigError) as info:
         models.build_params("snn", {"fmax": 100})
-    assert str(info.value).endswith("allowed: f_max, num_steps, dt, tau_mem, tau_syn, hidden")
+    assert str(info.value).endswith("allowed: f_max, num_steps, dt, tau_mem, tau_syn, hidden, neuron, init")
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_neuron_and_init_choices(agent):
+    with pytest.raises(ConfigError, match=f"neuron='bogus' is invalid for {agent}: choose one of norse, exact$"):
+        models.build_params(agent, {"neuron": "bogus"})
+    with pytest.raises(ConfigError, match=f"init='xavier' is invalid for {agent}: choose one of firing, torch$"):
+        models.build_params(agent, {"init": "xavier"})
+    for neuron, init in itertools.product(models.NEURONS, models.INITS):
+        net = models.build_network(agent, {"neuron": neuron, "init": init})
+        assert models.count_parameters(net) == {"snn": 1985, "qsnn": 1977}[agent]
 
 
 @pytest.mark.parametrize(
@@ -184,6 +217,8 @@ def test_unknown_hyperparameter_lists_the_allowed_keys():
         ("snn", "num_steps", 10.0, "integer >= 1"),
         ("mlp", "hidden", 0, "integer >= 1"),
         ("qsnn", "n_qubits", 1, "integer >= 2"),
+        ("snn", "neuron", "Norse", "choose one of norse, exact"),
+        ("qsnn", "init", None, "choose one of firing, torch"),
     ],
 )
 def test_invalid_values(agent, key, value, message):
@@ -243,6 +278,38 @@ def test_spike_rates(agent, widths):
     assert torch.equal(net(x, gen(4)), net.readout(rates[-1]))
 
 
+@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_forward_is_forward_spikes_of_encode(agent, neuron):
+    """forward(x, g) = forward_spikes(encode(x, g)), bit for bit, and both equal the stack run by hand
+    on poisson_encode's draw; stored spikes may be bool or uint8."""
+    torch.manual_seed(3)
+    net = models.build_network(agent, {"f_max": 20.0, "dt": 0.05, "neuron": neuron})
+    hp, x = net.hparams, states(16)
+    spikes = net.encode(x, gen(7))
+    assert torch.equal(spikes, models.poisson_encode(x, hp.f_max, hp.dt, hp.num_steps, gen(7)))
+    assert spikes.shape == (10, 16, 29) and spikes.dtype == torch.float32
+    by_hand = spikes
+    for linear, layer in zip(net.stack.linears, net.stack.neurons, strict=True):
+        by_hand = models.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
+    expected = net.readout(by_hand.mean(dim=0))
+    q = net.forward_spikes(spikes)
+    assert torch.equal(net(x, gen(7)), q) and torch.equal(q, expected)
+    for stored in (spikes.bool(), spikes.to(torch.uint8)):
+        assert torch.equal(net.forward_spikes(stored), q)
+    rates = net.spike_rates(x, gen(7))
+    assert torch.equal(rates[-1], by_hand.mean(dim=0))
+    if agent == "qsnn":
+        assert torch.equal(net.circuit_inputs(x, gen(7)), rates[-1])
+
+
+def test_forward_spikes_refuses_bad_shapes():
+    net = models.build_network("snn", {"num_steps": 4})
+    for bad in (torch.zeros(5, 2, 29), torch.zeros(4, 2, 28), torch.zeros(4, 29), [[0.0]]):
+        with pytest.raises(ValueError, match=r"shape \(4, batch, 29\)"):
+            net.forward_spikes(bad)
+
+
 CASES_SYNAPTIC = [(0.0, 0.0, 3), (0.3, 0.6, 12), (math.exp(-0.5), math.exp(-0.25), 30), (math.exp(-10), 0.08, 20)]
 
 
@@ -272,7 +339,7 @@ def test_run_synaptic_gradient_equals_autograd_through_the_recursion_in_float64(
     """The matmul form against autograd through the recursion as written, where the spike is
     H(u) with the fast-sigmoid gradient 1/(1 + k|u|)² (from its antiderivative u/(1 + k|u|))."""
     torch.manual_seed(1)
-    k = models.SURROGATE_SLOPE
+    k = spiking.SURROGATE_SLOPE
     for alpha, beta, steps in CASES_SYNAPTIC:
         neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
         current = (torch.randn(steps, 7, 5, dtype=torch.float64) * 0.8 + 0.6).requires_grad_()
@@ -294,10 +361,127 @@ def test_run_synaptic_gradient_equals_autograd_through_the_recursion_in_float64(
         torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-12)
 
 
+#: (τ_mem, τ_syn, T) from the paper's grid.
+CASES_NORSE = list(itertools.product([0.01, 0.02, 0.04], [0.005, 0.01, 0.02], [5, 10, 20, 30]))
+
+
+class SuperSpike(torch.autograd.Function):
+    """H(x) = [x > 0] with the SuperSpike gradient 1/(|x| + 1)², as Norse 1.1.0 computes it."""
+
+    @staticmethod
+    def forward(ctx, x):
+        ctx.save_for_backward(x)
+        return (x > 0).to(x.dtype)
+
+    @staticmethod
+    def backward(ctx, grad):
+        (x,) = ctx.saved_tensors
+        return grad / (x.abs() + 1.0) ** 2
+
+
+def norse_reference(current: torch.Tensor, tau_mem: float, tau_syn: float) -> torch.Tensor:
+    """Norse 1.1.0's LIFCell (dt = 1 ms, v_leak = v_reset = 0, θ = 1) step by step, with autograd."""
+    dt = 0.001
+    v = i = torch.zeros_like(current[0])
+    spikes = []
+    for step in current:
+        i = i + step
+        v = v + dt / tau_mem * ((0.0 - v) + i)
+        i = i - dt / tau_syn * i
+        z = SuperSpike.apply(v - 1.0)
+        v = (1 - z.detach()) * v
+        spikes.append(z)
+    return torch.stack(spikes)
+
+
+def norse_current(tau_mem: float, tau_syn: float, steps: int, seed: int) -> torch.Tensor:
+    """Random float64 currents (T, 7, 5) that bring the membrane near the threshold."""
+    generator = gen(seed)
+    noise = torch.randn(steps, 7, 5, generator=generator, dtype=torch.float64)
+    return (noise + 1.0) / spiking.norse_gain(tau_mem, tau_syn, steps)
+
+
+@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE)
+def test_norse_equals_the_float64_reference(tau_mem, tau_syn, steps):
+    """Spikes equal exactly; gradients to the current, and through a Linear to its weights, to 1e-10."""
+    neuron = spiking.NorseLIF(tau_mem, tau_syn)
+    current = norse_current(tau_mem, tau_syn, steps, seed=steps).requires_grad_()
+    weights = torch.randn(steps, 7, 5, generator=gen(1), dtype=torch.float64)
+    reference = norse_reference(current, tau_mem, tau_syn)
+    ours = neuron(current)
+    assert ours.dtype == torch.float64 and torch.equal(ours, reference.detach())
+    assert 0 < ours.mean() < 1 and ours[:-1].sum() > 0  # resets happen before the last step
+    (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
+    (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
+    torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-10)
+    assert grad_ours.abs().max() > 1e-3
+
+    linear = torch.nn.Linear(9, 5, dtype=torch.float64)
+    with torch.no_grad():
+        linear.weight.mul_(3.0 / spiking.norse_gain(tau_mem, tau_syn, steps))
+        linear.bias.fill_(0.5 / spiking.norse_gain(tau_mem, tau_syn, steps))
+    inputs = torch.bernoulli(torch.full((steps, 7, 9), 0.5, dtype=torch.float64), generator=gen(2))
+    grads = []
+    for run in (neuron, lambda c: norse_reference(c, tau_mem, tau_syn)):
+        out = run(linear(inputs))
+        grads.append(torch.autograd.grad((out * weights).sum(), (linear.weight, linear.bias)))
+    for ours_grad, reference_grad in zip(*grads, strict=True):
+        torch.testing.assert_close(ours_grad, reference_grad, rtol=0, atol=1e-10)
+        assert ours_grad.abs().max() > 1e-3
+
+
+def test_norse_float32_spikes_match_the_reference():
+    """In float32 (as in training) the matmul form rounds differently from the float64 recursion, so a
+    spike within rounding of the threshold may flip; measured: every spike of these cases agrees."""
+    agree = total = 0
+    for tau_mem, tau_syn, steps in CASES_NORSE:
+        current = norse_current(tau_mem, tau_syn, steps, seed=steps)
+        reference = norse_reference(current, tau_mem, tau_syn)
+        ours = spiking.NorseLIF(tau_mem, tau_syn)(current.float())
+        assert ours.dtype == torch.float32
+        agree += int((ours.double() == reference).sum())
+        total += reference.numel()
+    assert agree / total > 0.999
+
+
+@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE[::5])
+def test_norse_spikes_equal_snntorch_zero_reset_without_delay(tau_mem, tau_syn, steps):
+    """snnTorch's Synaptic with α = 1 − b, β = 1 − a, reset to zero *without* its one-step delay, fed
+    a·I, gives Norse's spikes: its syn is a·j and its membrane u, and its immediate reset multiplies
+    the membrane by 1 − z. Its gradients differ: that reset is not detached. snnTorch's default
+    ``reset_delay=True`` gives other spikes (see the module docstring)."""
+    a, b = 0.001 / tau_mem, 0.001 / tau_syn
+    current = norse_current(tau_mem, tau_syn, steps, seed=steps).requires_grad_()
+    weights = torch.randn(steps, 7, 5, generator=gen(1), dtype=torch.float64)
+    ours = spiking.NorseLIF(tau_mem, tau_syn)(current)
+    (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
+    for delay in (False, True):
+        neuron = snn.Synaptic(
+            alpha=torch.tensor(1 - b, dtype=torch.float64),
+            beta=torch.tensor(1 - a, dtype=torch.float64),
+            threshold=1.0,
+            spike_grad=surrogate.fast_sigmoid(slope=1.0),
+            reset_mechanism="zero",
+            reset_delay=delay,
+        )
+        syn = mem = torch.zeros(7, 5, dtype=torch.float64)
+        theirs = []
+        for step in current:
+            spike, syn, mem = neuron(a * step, syn, mem)
+            theirs.append(spike)
+        theirs = torch.stack(theirs).double()
+        if delay:
+            assert not torch.equal(theirs, ours)
+        else:
+            assert torch.equal(theirs, ours)
+            (grad_theirs,) = torch.autograd.grad((theirs * weights).sum(), current)
+            assert not torch.allclose(grad_theirs, grad_ours)
+
+
 def test_decay_matrix_by_hand():
-    d = models._decay_matrix(0.5, 3, torch.float64)
+    d = spiking._decay_matrix(0.5, 3, torch.float64)
     assert d.tolist() == [[1.0, 0.0, 0.0], [0.5, 1.0, 0.0], [0.25, 0.5, 1.0]]
-    tiny = models._decay_matrix(math.exp(-10), 12, torch.float32)
+    tiny = spiking._decay_matrix(math.exp(-10), 12, torch.float32)
     assert tiny[8, 0] > 0 and tiny[9, 0] == 0  # e^{-90} is subnormal in float32: dropped
 
 
@@ -306,6 +490,15 @@ def test_synaptic_gain_by_hand():
     assert models.synaptic_gain(0.5, 0.0, 2) == pytest.approx((1 + 1.5) / 2)  # syn 1, 1.5; mem = syn
     assert models.synaptic_gain(0.0, 0.5, 3) == pytest.approx((1 + 1.5 + 1.75) / 3)  # mem 1, 1.5, 1.75
     assert models.synaptic_gain(0.5, 0.5, 2000) == pytest.approx(1 / (0.5 * 0.5), rel=1e-2)  # steady state
+
+
+def test_norse_gain_by_hand():
+    # a = 1 ms / 10 ms = 0.1, b = 1 ms / 5 ms = 0.2. Step 1: i = 1, v = 0.1, i = 0.8.
+    # Step 2: i = 1.8, v = 0.1 + 0.1·(1.8 − 0.1) = 0.27, i = 1.44. Step 3: i = 2.44, v = 0.27 + 0.1·2.17 = 0.487.
+    assert models.norse_gain(0.01, 0.005, 1) == pytest.approx(0.1)
+    assert models.norse_gain(0.01, 0.005, 2) == pytest.approx((0.1 + 0.27) / 2)
+    assert models.norse_gain(0.01, 0.005, 3) == pytest.approx((0.1 + 0.27 + 0.487) / 3)
+    assert models.norse_gain(0.01, 0.005, 50000) == pytest.approx(5.0, rel=1e-3)  # steady state v = j = 1/b
 
 
 def test_init_centres_every_neuron_at_the_threshold():
@@ -324,7 +517,7 @@ def test_init_centres_every_neuron_at_the_threshold():
 def test_default_init_would_be_silent():
     """The motivation (SPEC §2): with PyTorch's default init the second spiking layer never fires."""
     torch.manual_seed(0)
-    net = models.build_network("qsnn", {})
+    net = models.build_network("qsnn", {"neuron": "exact"})
     for linear in net.stack.linears:
         linear.reset_parameters()
     with torch.no_grad():
@@ -332,18 +525,53 @@ def test_default_init_would_be_silent():
 
 
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
-def test_every_spiking_layer_fires_for_every_grid_config(agent, one_thread):
+def test_torch_init_is_pytorch_default(agent):
+    """``init: torch`` leaves the default nn.Linear draw; ``firing`` rescales that same draw."""
+    torch.manual_seed(4)
+    plain = models.build_network(agent, {"init": "torch"})
+    torch.manual_seed(4)
+    firing = models.build_network(agent, {})
+    torch.manual_seed(4)
+    for linear, other in zip(plain.stack.linears, firing.stack.linears, strict=True):
+        default = torch.nn.Linear(linear.in_features, linear.out_features)
+        assert torch.equal(linear.weight, default.weight) and torch.equal(linear.bias, default.bias)
+        centred = default.weight - default.weight.mean(dim=1, keepdim=True)
+        scale = other.weight.norm(dim=1, keepdim=True) / centred.norm(dim=1, keepdim=True)
+        torch.testing.assert_close(other.weight, centred * scale)  # a positive rescaling of each centred row
+
+
+def test_torch_init_under_norse_is_mostly_silent(one_thread):
+    """What the authors' setting (Norse neuron, PyTorch's default init) does at init, measured over the
+    540 configs: at Norse's 1 ms step a default Linear seldom drives the membrane to the threshold
+    within T ≤ 30 steps, so the second spiking layer of the QSNN is silent for every config with
+    T ≤ 10 and in 457 of the 540 configs, and no layer's mean rate exceeds 0.1 in any config."""
+    torch.manual_seed(0)
+    x = states(64, seed=1)
+    silent = {5: 0, 10: 0, 15: 0, 20: 0, 30: 0}
+    for config in GRID:
+        net = models.build_network("qsnn", {**dict(zip(KEYS, config)), "init": "torch"})
+        with torch.no_grad():
+            rates = net.spike_rates(x, gen(0))
+        assert all(r.mean() < 0.1 for r in rates), config
+        silent[config[1]] += bool(rates[-1].max() == 0)
+    assert silent[5] == silent[10] == 108  # all 108 configs with T = 5 and with T = 10
+    assert 420 < sum(silent.values()) < 500
+
+
+@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_every_spiking_layer_fires_for_every_grid_config(agent, neuron, one_thread):
     """All 540 configs: every layer and neuron fires at a moderate, state-dependent rate at init."""
     torch.manual_seed(123)
     x = states(64, seed=1)
     twice = torch.cat([x, x])  # two Poisson realisations of the same 64 states in one pass
     for config in GRID:
-        net = models.build_network(agent, dict(zip(KEYS, config)))
+        net = models.build_network(agent, {**dict(zip(KEYS, config)), "neuron": neuron})
         with torch.no_grad():
             rates = net.spike_rates(twice, gen(5))
             q = net.readout(rates[-1][:64])
         for layer, r in enumerate(rates):
-            where = f"{agent} {dict(zip(KEYS, config))} layer {layer}"
+            where = f"{agent} {neuron} {dict(zip(KEYS, config))} layer {layer}"
             assert 0.05 < r.mean() < 0.95, where
             per_neuron = r.mean(dim=0)
             assert torch.all((per_neuron > 0) & (per_neuron < 1)), where  # no dead or saturated neuron
@@ -381,10 +609,13 @@ def test_same_generator_seed_same_output(agent):
     assert torch.equal(torch.random.get_rng_state(), state)  # forward draws only from the generator
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
-def test_gradients_reach_every_parameter(agent):
+@pytest.mark.parametrize(
+    "agent, hparams",
+    [("mlp", {}), ("qmlp", {}), *((a, {"num_steps": 5, "neuron": n}) for a in ("snn", "qsnn") for n in models.NEURONS)],
+)
+def test_gradients_reach_every_parameter(agent, hparams):
     torch.manual_seed(0)
-    net = models.build_network(agent, {"num_steps": 5} if agent in ("snn", "qsnn") else {})
+    net = models.build_network(agent, hparams)
     q = net(states(64), gen(0))
     (q * torch.randn(64, 5)).sum().backward()
     for name, parameter in net.named_parameters():

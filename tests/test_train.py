@@ -1,6 +1,7 @@
 """Training, Q-table conversion and greedy evaluation, end to end on small budgets."""
 
 import json
+import math
 
 import numpy as np
 import pandas as pd
@@ -14,7 +15,7 @@ from qspirl.errors import ArtefactError, ConfigError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluate_with
 from qspirl.metrics import summarize
 from qspirl.qtable import build_qtable, greedy_policy, load_qtable, save_qtable
-from qspirl.train import ReplayBuffer, TrainConfig, boltzmann_action, train
+from qspirl.train import Observation, ReplayBuffer, TrainConfig, boltzmann_action, run_streams, train
 
 ENV20 = EnvConfig.for_size(20)
 SHORT = TrainConfig(episodes=6, learning_starts=20, batch_size=16, target_sync=25, checkpoint_every=2)
@@ -37,13 +38,34 @@ def test_default_train_config_matches_the_paper():
     assert (cfg.episodes, cfg.gamma, cfg.buffer_size, cfg.batch_size, cfg.target_sync) == (800, 0.9, 100_000, 128, 500)
     assert (cfg.lr, cfg.grad_clip, cfg.learning_starts) == (0.005, 1.0, 1000)
     assert (cfg.tau0, cfg.tau_decay, cfg.tau_min, cfg.epsilon) == (1.0, 0.999, 0.05, 0.01)
-    assert cfg.env_seed(3, 7) == 300_007
+    assert (cfg.tau_schedule, cfg.explore_valid_only, cfg.tabular_lr) == ("per_step", True, 0.005)
+    assert (cfg.episode_seeds, cfg.spike_replay) == ("shared", "stored")
+
+
+def test_episode_seeds_shared_by_default_per_run_as_a_switch():
+    assert [TrainConfig().env_seed(run, 7) for run in (1, 3)] == [7, 7]
+    assert TrainConfig(episode_seeds="per_run").env_seed(3, 7) == 300_007
+    with pytest.raises(ConfigError, match="train.episode_seeds='every' is unknown; choose one of shared, per_run"):
+        TrainConfig(episode_seeds="every")
+
+
+def test_temperature_decays_per_step_to_its_floor():
+    cfg = TrainConfig()
+    assert cfg.temperature(episode=0, step=1) == pytest.approx(0.999)
+    assert cfg.temperature(episode=0, step=1000) == pytest.approx(0.999**1000)
+    floor_step = math.ceil(math.log(0.05) / math.log(0.999))  # 2995: "about 3,000 steps"
+    assert cfg.temperature(0, floor_step - 1) > 0.05 and cfg.temperature(0, floor_step) == 0.05
+    per_episode = TrainConfig(tau_schedule="per_episode")
+    assert per_episode.temperature(episode=10, step=5000) == pytest.approx(0.999**10)
+    assert per_episode.temperature(episode=799, step=1) > 0.44  # never near its floor in 800 episodes
 
 
 def test_training_seeds_never_touch_validation_or_test_seeds():
     TrainConfig().check_seeds(1)
     with pytest.raises(ConfigError, match="overlap the reserved seeds 1000..1099"):
-        TrainConfig(episodes=1500).check_seeds(0)
+        TrainConfig(episodes=1500).check_seeds(1)
+    with pytest.raises(ConfigError, match="overlap the reserved seeds 1000..1099"):
+        TrainConfig(episodes=1500, episode_seeds="per_run").check_seeds(0)
 
 
 def test_bad_train_config_is_named():
@@ -69,14 +91,80 @@ def test_boltzmann_exploration():
     assert set(draws) == {3, 4}  # ε picks among valid actions only
 
 
+def test_boltzmann_samples_the_valid_actions_only():
+    rng = np.random.default_rng(0)
+    q = np.array([9.0, 0.0, 0.0, 0.0, 0.0])
+    valid = [False, True, True, True, True]
+    draws = [boltzmann_action(q, 1.0, 0.0, valid, rng) for _ in range(2000)]
+    assert 0 not in draws and np.bincount(draws, minlength=5)[1:].min() > 400  # uniform over the four
+    draws = [boltzmann_action(q, 1.0, 0.0, valid, rng, valid_only=False) for _ in range(200)]
+    assert np.mean(np.array(draws) == 0) > 0.9  # over all five the invalid best one dominates
+
+
+def test_boltzmann_probabilities_by_hand():
+    """softmax((1, 2)/0.5) over the two valid actions: P(second) = 1 / (1 + e^-2) = 0.8808."""
+    rng = np.random.default_rng(1)
+    q = np.array([5.0, 1.0, 2.0, 7.0, 7.0])
+    draws = [boltzmann_action(q, 0.5, 0.0, [False, True, True, False, False], rng) for _ in range(20_000)]
+    assert set(draws) == {1, 2}
+    assert np.mean(np.array(draws) == 2) == pytest.approx(1 / (1 + math.exp(-2)), abs=0.01)
+
+
+def test_run_streams_are_independent_and_seeded():
+    a, b = run_streams(1), run_streams(1)
+    assert [s.generate_state(2).tolist() for s in a.values()] == [s.generate_state(2).tolist() for s in b.values()]
+    states = [tuple(s.generate_state(2)) for s in run_streams(1).values()] + [tuple(run_streams(2)["explore"].generate_state(2))]
+    assert len(set(states)) == len(states)
+
+
 def test_replay_buffer_wraps_and_round_trips():
     buffer = ReplayBuffer(3)
     for i in range(5):
-        buffer.add(i, i % 5, float(i), i + 1, i == 4)
+        buffer.add(Observation(i), i % 5, float(i), Observation(i + 1), i == 4)
     assert buffer.size == 3 and buffer.states.tolist() == [3, 4, 2]
     copy = ReplayBuffer(3)
     copy.load_state_dict(buffer.state_dict())
     assert copy.states.tolist() == buffer.states.tolist() and copy.position == buffer.position
+
+
+def test_replay_buffer_stores_spike_trains_bit_exact():
+    rng = np.random.default_rng(0)
+    trains = rng.random((4, 10, 29)) < 0.3
+    buffer = ReplayBuffer(8, spike_steps=10)
+    for i in range(3):
+        buffer.add(Observation(i, trains[i]), 0, 0.0, Observation(i + 1, trains[i + 1]), False)
+    batch = buffer.sample(16, np.random.default_rng(1))
+    for index, spikes, following in zip(batch["states"], batch["spikes"], batch["next_spikes"], strict=True):
+        np.testing.assert_array_equal(spikes, trains[index])
+        np.testing.assert_array_equal(following, trains[index + 1])
+    copy = ReplayBuffer(8, spike_steps=10)
+    copy.load_state_dict(buffer.state_dict())
+    np.testing.assert_array_equal(copy.spikes, buffer.spikes)
+
+
+def test_spiking_agent_replays_the_spike_train_it_acted_on(monkeypatch):
+    """stored: one Poisson draw per visited state, used for the action and replayed by every update."""
+    learner = train_module.make_learner("snn", HPARAMS["snn"], TrainConfig(learning_starts=0, batch_size=4), 1)
+    drawn = []
+    real_encode = learner.online.encode
+
+    def recording_encode(x, generator):
+        spikes = real_encode(x, generator)
+        drawn.append(spikes[:, 0].numpy().astype(bool))
+        return spikes
+
+    monkeypatch.setattr(learner.online, "encode", recording_encode)
+    first, second = learner.observe(5), learner.observe(9)
+    np.testing.assert_array_equal(first.spikes, drawn[0])
+    np.testing.assert_array_equal(second.spikes, drawn[1])
+    learner.learn(first, 2, 1.0, second, False)
+    assert len(drawn) == 2  # learning drew no new spikes
+    batch = learner.buffer.sample(4, np.random.default_rng(0))
+    for spikes, following in zip(batch["spikes"], batch["next_spikes"], strict=True):
+        np.testing.assert_array_equal(spikes, drawn[0])
+        np.testing.assert_array_equal(following, drawn[1])
+    fresh = train_module.make_learner("snn", HPARAMS["snn"], TrainConfig(spike_replay="fresh"), 1)
+    assert fresh.observe(5).spikes is None and fresh.buffer.fields == ReplayBuffer.FIELDS
 
 
 @pytest.mark.parametrize("agent", list(HPARAMS))
@@ -84,7 +172,7 @@ def test_every_agent_trains_converts_and_evaluates(agent, tmp_path):
     model = train(agent, HPARAMS[agent], ENV20, SHORT, 1, tmp_path)
     log = pd.read_parquet(tmp_path / "train_log.parquet")
     assert list(log.columns) == list(train_module.LOG_COLUMNS) and len(log) == 6
-    assert log["env_seed"].tolist() == [100_000 + k for k in range(6)]
+    assert log["env_seed"].tolist() == list(range(6))
     assert log["outcome"].isin(["goal", "static", "dynamic", "out_of_bounds", "timeout"]).all()
     if agent != "qtable":
         assert log["mean_loss"].notna().any()  # the DQN update path ran
@@ -189,7 +277,7 @@ def test_tabular_agent_and_mlp_learn(tmp_path):
     """On 20×20 both clearly beat a random policy on the validation seeds (a random policy gets 0)."""
     validation = range(1000, 1100)
     rng = np.random.default_rng(0)
-    random_sr = summarize(evaluate_with(lambda s: int(rng.integers(5)), ENV20, validation))["sr"]
+    random_sr = summarize(evaluate_with(lambda s, valid: int(rng.integers(5)), ENV20, validation))["sr"]
     assert random_sr <= 0.05
     tabular = train("qtable", {}, ENV20, TrainConfig(), 1, tmp_path / "qtable")
     tabular_sr = summarize(evaluate_policy(build_qtable(tabular, 0), ENV20, validation))["sr"]

@@ -6,8 +6,8 @@ description: >
   buildable, hyperparameters known to the library) live in qspirl.config.validate_config.
 type: object
 propertyNames:
-  enum: [envs, agents, env, env_by_size, train, seeds, selection, qtable, candidates, figures, resources, hardware,
-         statistics, report]
+  enum: [envs, agents, env, env_by_size, train, seeds, selection, evaluate, qtable, candidates, figures, resources,
+         hardware, statistics, report, ablation]
 required: [envs, agents, train, seeds, candidates, resources]
 
 $defs:
@@ -51,6 +51,10 @@ $defs:
         - collision_reward
         - timeout_penalty
         - dynamic_period
+        - layout
+        - obstacle_distance
+        - goal_step_penalty
+        - cell_size_m
     properties:
       n_static:
         type: integer
@@ -73,6 +77,21 @@ $defs:
         maximum: 1
       dynamic_period:
         $ref: "#/$defs/count"
+      layout:
+        description: "layout sampler: paper (the authors' procedure; seeds 2000-2099 are the paper's test layouts) or uniform"
+        enum: [paper, uniform]
+      obstacle_distance:
+        description: >
+          d°_{t-1} of the reward's obstacle term: from the previous cell to the obstacles after this step's
+          move (after_move, the authors' code) or as observed before it (before_move)
+        enum: [after_move, before_move]
+      goal_step_penalty:
+        description: whether the step that reaches the goal also pays the step penalty (false, the authors' code)
+        type: boolean
+      cell_size_m:
+        description: length of one cell in metres; path lengths (PL) are reported in metres (default 24.6/(28*sqrt 2))
+        type: number
+        exclusiveMinimum: 0
     additionalProperties:
       type: number
   cell:
@@ -165,9 +184,13 @@ properties:
         - tau0
         - tau_decay
         - tau_min
+        - tau_schedule
+        - explore_valid_only
         - epsilon
         - tabular_lr
+        - episode_seeds
         - seed_stride
+        - spike_replay
         - bootstrap_on_timeout
         - checkpoint_every
     properties:
@@ -196,6 +219,18 @@ properties:
         maximum: 1
       bootstrap_on_timeout:
         type: boolean
+      tau_schedule:
+        description: "Boltzmann temperature decayed per environment step (per_step, the authors' code) or per episode"
+        enum: [per_step, per_episode]
+      explore_valid_only:
+        description: Boltzmann sampling over the valid actions only (true, the authors' code) or over all five
+        type: boolean
+      episode_seeds:
+        description: "environment seed of training episode k: k for every run (shared, the authors' code) or seed_stride*r + k (per_run)"
+        enum: [shared, per_run]
+      spike_replay:
+        description: "spiking agents replay each visited state's one stored spike train (stored, the authors' code) or draw afresh (fresh)"
+        enum: [stored, fresh]
     additionalProperties:
       type: number
       minimum: 0
@@ -206,7 +241,7 @@ properties:
     required: [train, validation, test]
     properties:
       train:
-        description: run seeds r; episode k of run r uses environment seed seed_stride * r + k
+        description: run seeds r (network initialisation and exploration draws; train.episode_seeds sets the layouts)
         type: array
         minItems: 1
         uniqueItems: true
@@ -220,14 +255,30 @@ properties:
   selection:
     type: object
     propertyNames:
-      enum: [threshold]
+      enum: [threshold, unit]
     properties:
       threshold:
-        description: keep candidates with validation success rate >= threshold (SPEC section 4)
+        description: keep candidates with validation success rate >= threshold (paper section III-C)
         type: number
         minimum: 0
         maximum: 1
         default: 0.95
+      unit:
+        description: >
+          what competes: config (a config's validation episodes pooled over its training seeds) or run
+          (every training run on its own, the best single run reported, as the paper's one-run search)
+        enum: [config, run]
+        default: config
+    default: {}
+  evaluate:
+    type: object
+    propertyNames:
+      enum: [mask_invalid]
+    properties:
+      mask_invalid:
+        description: greedy over the valid actions only in validation, test and hardware episodes (the authors' evaluation)
+        type: boolean
+        default: true
     default: {}
   qtable:
     type: object
@@ -301,6 +352,36 @@ properties:
           planned), latexmk, tectonic, or none (write the LaTeX source and say how to compile it)
         enum: [auto, latexmk, tectonic, none]
         default: auto
+    default: {}
+  ablation:
+    description: >
+      the reproduction ledger (config/ablation.yaml): each variant flips one switch from the default and
+      retrains the configured agents on every training seed; empty - no ledger
+    type: object
+    propertyNames:
+      enum: [variants]
+    properties:
+      variants:
+        type: array
+        items:
+          type: object
+          propertyNames:
+            enum: [switch, value, agents]
+          required: [switch, value]
+          properties:
+            switch:
+              description: "a dotted key: env.<field>, train.<field>, hparams.<field>, evaluate.<field> or selection.<field>"
+              type: string
+              pattern: "^(env|train|hparams|evaluate|selection)[.][a-z_]+$"
+            value:
+              type: [number, string, boolean]
+            agents:
+              description: the agents this switch applies to (default - every configured agent)
+              type: array
+              minItems: 1
+              items:
+                $ref: "#/$defs/agent"
+        default: []
     default: {}
   hardware:
     description: >

@@ -3,7 +3,7 @@
 A config is a plain mapping (see ``config/config.yaml``). :func:`validate_config` does the checks a
 JSON schema cannot: agents and hyperparameters against the library, every size against
 :class:`~qspirl.env.EnvConfig`, seed sets against each other and against the training seeds
-``seed_stride·r + k`` (k < episodes), and budgets that must not be negative. Candidates are grids:
+``train_config.env_seed(r, k)`` (k < episodes), and budgets that must not be negative. Candidates are grids:
 a list value in a candidate is the list of values to search, so one entry can stand for 540
 configurations; :func:`candidates` expands them into readable, stable config ids such as
 ``fmax100-T10-dt0.2-tm0.02-ts0.01``, ``act-relu`` or ``tabular``.
@@ -17,7 +17,7 @@ import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import yaml
 
@@ -27,10 +27,13 @@ from .errors import ConfigError
 from .models import AGENTS, build_params
 from .train import TrainConfig
 
+if TYPE_CHECKING:
+    from .ablation import Variant
+
 #: Top-level sections every config has.
 SECTIONS: tuple[str, ...] = (
-    "envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "qtable",
-    "candidates", "figures", "resources", "hardware", "statistics", "report",
+    "envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "evaluate", "qtable",
+    "candidates", "figures", "resources", "hardware", "statistics", "report", "ablation",
 )  # fmt: skip
 #: Short names of hyperparameters in config ids, in the order they appear there.
 ID_NAMES: dict[str, str] = {
@@ -146,6 +149,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _check_selection(config)
     _check_statistics(config)
     _check_report(config)
+    ablation_variants(config)
 
 
 def _check_sections(config: Mapping[str, Any]) -> None:
@@ -218,26 +222,31 @@ def _check_budgets(config: Mapping[str, Any]) -> None:
 
 
 def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> None:
-    """Validation, test and every run's training seeds are pairwise disjoint."""
+    """Validation, test and the training environment seeds are pairwise disjoint.
+
+    Runs whose training episodes share environment seeds (``train.episode_seeds: shared``, the
+    default) form one set; with ``per_run`` every run has its own, which must not overlap either.
+    """
     seeds = config["seeds"]
     named: list[tuple[str, range]] = [("seeds.validation", seed_range(seeds, "validation")),
                                       ("seeds.test", seed_range(seeds, "test"))]  # fmt: skip
     run_seeds = list(seeds["train"])
     if not run_seeds or len(set(run_seeds)) != len(run_seeds):
         raise ConfigError(f"seeds.train={run_seeds} must list at least one training seed, each once")
+    training: dict[range, list[int]] = {}
     for seed in run_seeds:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"seeds.train has {seed!r}; training seeds are integers ≥ 0")
         first = train_config.env_seed(seed, 0)
-        named.append((f"seeds.train run {seed} (environment seeds {first}..{first + train_config.episodes - 1})",
-                      range(first, first + train_config.episodes)))  # fmt: skip
+        training.setdefault(range(first, first + train_config.episodes), []).append(seed)
+    for episodes, runs in training.items():
+        named.append((f"seeds.train run(s) {runs} (environment seeds {_span(episodes)})", episodes))
     for (name_a, a), (name_b, b) in itertools.combinations(named, 2):
         if a.start < b.stop and b.start < a.stop:
             both = range(max(a.start, b.start), min(a.stop, b.stop))
             raise ConfigError(
-                f"{name_a} and {name_b} overlap in {len(both)} seed(s) ({both.start}..{both.stop - 1}); "
-                "choose disjoint seed sets (training episode k of run r uses seed "
-                f"{train_config.seed_stride}·r + k)"
+                f"{name_a} and {name_b} overlap in {len(both)} seed(s) ({_span(both)}); choose disjoint seed "
+                f"sets (training episode k of run r uses environment seed {_seed_rule(train_config)})"
             )
     for seed in run_seeds:  # the library also keeps the paper's validation and test seeds free
         try:
@@ -247,6 +256,13 @@ def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> No
     hardware = config["hardware"]
     if hardware["backend"] != "none" and hardware["seed"] not in named[1][1]:
         raise ConfigError(f"hardware.seed={hardware['seed']} is not a test seed; choose one of {_span(named[1][1])}")
+
+
+def _seed_rule(train_config: TrainConfig) -> str:
+    """How a training episode's environment seed is formed, in words."""
+    if train_config.episode_seeds == "shared":
+        return "k (train.episode_seeds: shared)"
+    return f"{train_config.seed_stride}·r + k (train.episode_seeds: per_run)"
 
 
 def _check_figures(config: Mapping[str, Any], agents: Sequence[str]) -> None:
@@ -433,3 +449,10 @@ def _ordered(values: list[Any]) -> list[Any]:
     if all(isinstance(value, int | float) and not isinstance(value, bool) for value in values):
         return sorted(values)
     return values
+
+
+def ablation_variants(config: Mapping[str, Any]) -> list[Variant]:
+    """The validated variants of the ``ablation`` section (none when it is empty)."""
+    from .ablation import parse_variants  # the ablation module builds on this one
+
+    return parse_variants(config)

@@ -1,15 +1,22 @@
-"""The grid world of the paper (SPEC §1): a g×g grid with static and dynamic obstacles.
+"""The grid world of the paper (paper §III-A, SPEC §1): a g×g grid with static and dynamic obstacles.
 
 The agent keeps a heading that is always a multiple of 45°, stored as an integer index so the
 heading→step map is exact. The hot path (``step``) is plain Python over small tuples: numpy per
 call costs more than the arithmetic here, and training must never wait for the environment.
+
+Two layout samplers exist (``EnvConfig.layout``): ``"paper"``, the authors' procedure (rejection
+sampling of cells, then the training-only diagonal obstacle, then the dynamic obstacles), and
+``"uniform"``, which picks the static obstacles uniformly among the free cells. Two reward details
+of the authors' environment are switches too (``obstacle_distance``, ``goal_step_penalty``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any, ClassVar
+from functools import lru_cache
+from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -31,6 +38,16 @@ FORWARD_ACTION: int = 2
 NUM_ACTIONS: int = len(ACTION_TURNS)
 #: Dynamic-obstacle directions, indexed by D_o − 1: +y, +x, −y, −x.
 DYNAMIC_DIRECTIONS: tuple[tuple[int, int], ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))
+#: Layout samplers (``EnvConfig.layout``): the authors' procedure, or uniform over free cells.
+LAYOUTS: tuple[str, ...] = ("paper", "uniform")
+#: Which obstacle positions d°_{t−1} is measured against (``EnvConfig.obstacle_distance``).
+OBSTACLE_DISTANCES: tuple[str, ...] = ("after_move", "before_move")
+#: Metres per cell in the authors' code: a 24.6 m diagonal over 28 cells (paper reports PL in m).
+CELL_SIZE_M: float = 24.6 / (28 * math.sqrt(2))
+#: Rejection sampling gives up after this many draws per grid cell.
+_DRAWS_PER_CELL = 100
+
+Cell = tuple[int, int]
 
 _SECTOR = math.pi / 4
 _HALF_SECTOR = math.pi / 8
@@ -39,7 +56,14 @@ _TWO_PI = 2 * math.pi
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Every constant of the environment; defaults are the SPEC's."""
+    """Every constant of the environment; defaults are the SPEC's and the authors' (paper §III-A).
+
+    ``layout`` picks the obstacle sampler (:data:`LAYOUTS`). ``obstacle_distance="after_move"``
+    measures d°_{t−1} of the reward's exp term from the previous cell to the obstacles after this
+    step's dynamic-obstacle move (authors); ``"before_move"`` reuses the previous observation's
+    value. ``goal_step_penalty=False`` leaves −step_penalty off the step reaching the goal
+    (authors). ``cell_size_m`` is the length of one cell in metres, for path lengths in m.
+    """
 
     size: int = 20
     n_static: int | None = None
@@ -57,6 +81,10 @@ class EnvConfig:
     collision_reward: float = -100.0
     timeout_penalty: float = -100.0
     dynamic_period: int = 2
+    layout: str = "paper"
+    obstacle_distance: str = "after_move"
+    goal_step_penalty: bool = False
+    cell_size_m: float = CELL_SIZE_M
 
     def __post_init__(self) -> None:
         if self.size < 4:
@@ -93,6 +121,14 @@ class EnvConfig:
             raise ConfigError("env.max_steps and env.dynamic_period must be ≥ 1")
         if not 0.0 <= self.diagonal_prob <= 1.0:
             raise ConfigError(f"env.diagonal_prob={self.diagonal_prob} must lie in [0, 1]")
+        for name, choices in (("layout", LAYOUTS), ("obstacle_distance", OBSTACLE_DISTANCES)):
+            if getattr(self, name) not in choices:
+                raise ConfigError(f"env.{name}={getattr(self, name)!r} is unknown; choose one of {list(choices)}")
+        if not isinstance(self.goal_step_penalty, bool):
+            raise ConfigError(f"env.goal_step_penalty={self.goal_step_penalty!r} must be true or false")
+        size_ok = isinstance(self.cell_size_m, (int, float)) and not isinstance(self.cell_size_m, bool)
+        if not (size_ok and 0 < self.cell_size_m < math.inf):
+            raise ConfigError(f"env.cell_size_m={self.cell_size_m!r} must be a positive number of metres")
 
     @classmethod
     def for_size(cls, size: int, **overrides: Any) -> EnvConfig:
@@ -147,11 +183,114 @@ def angle_bin(ax: float, ay: float, bx: float, by: float) -> tuple[int, float]:
     return min(int(alpha / _HALF_SECTOR + 1e-9), 7) + 1, math.sin(alpha)
 
 
+class Layout(NamedTuple):
+    """One episode's obstacles; ``static`` ends with ``diagonal`` when that one is placed."""
+
+    static: list[Cell]
+    diagonal: Cell | None
+    dynamic: list[Cell]
+    directions: list[int]
+
+
+def _draw_distinct(
+    draw: Callable[[int], Iterable[Cell]], count: int, forbidden: Iterable[Cell], limit: int, what: str
+) -> list[Cell]:
+    """``count`` cells, in draw order, skipping forbidden and already-kept ones; ``draw(k)`` gives
+    the stream's next k cells. Never draws past the ``count``-th kept cell, nor more than ``limit``."""
+    taken = set(forbidden)
+    kept: list[Cell] = []
+    draws = 0
+    while len(kept) < count:
+        if draws == limit:
+            raise ConfigError(
+                f"placed only {len(kept)} of {count} {what} obstacles after {limit} random draws; "
+                "lower env.n_static / env.n_dynamic or enlarge env.size"
+            )
+        batch = min(count - len(kept), limit - draws)
+        draws += batch
+        for cell in draw(batch):
+            if cell not in taken:
+                taken.add(cell)
+                kept.append(cell)
+    return kept
+
+
+@lru_cache(maxsize=16)
+def _free_cells(size: int, start: Cell, goal: Cell) -> tuple[Cell, ...]:
+    """Every cell but the start and the goal, column by column."""
+    return tuple((x, y) for x in range(size) for y in range(size) if (x, y) not in (start, goal))
+
+
+def uniform_layout(cfg: EnvConfig, rng: np.random.Generator, training: bool) -> Layout:
+    """Static obstacles uniform over the free cells (sorted), the diagonal's two draws, then dynamic ones.
+
+    The diagonal's two numbers are drawn in every mode, so training and test layouts of one seed
+    differ only by the diagonal obstacle (unless a test layout's dynamic obstacle lands on its cell).
+    """
+    free = _free_cells(cfg.size, cfg.start, cfg.goal)
+    picks = rng.choice(len(free), size=cfg.n_static, replace=False)
+    static = [free[i] for i in sorted(picks.tolist())]
+    n = int(rng.integers(1, cfg.size - 2))
+    placed = rng.random() < cfg.diagonal_prob
+    cell = (1 + n, 1 + n)
+    diagonal = cell if training and placed and cell not in static else None
+    if diagonal is not None:
+        static.append(cell)
+
+    def draw(k: int) -> list[Cell]:
+        return [free[i] for i in rng.integers(len(free), size=k).tolist()]
+
+    dynamic = _draw_distinct(draw, cfg.n_dynamic, static, _DRAWS_PER_CELL * len(free), "dynamic")
+    return Layout(static, diagonal, dynamic, [int(d) for d in rng.integers(0, 4, size=cfg.n_dynamic)])
+
+
+def paper_layout(cfg: EnvConfig, rng: np.random.Generator, training: bool) -> Layout:
+    """The authors' sampler of the paper's environment (§III-A): each cell is drawn x then y by
+    ``rng.integers(0, g)``.
+
+    1. static obstacles, rejecting the start, the goal and repeats; 2. if there are any, the
+    diagonal offset n ~ integers(1, g − 2) and, only when start + (n, n) is a free in-grid cell,
+    u ~ random(): a training env places that obstacle when u < diagonal_prob; 3. dynamic obstacles,
+    rejecting the start, the goal and every static obstacle (the diagonal one included when placed);
+    4. their directions ~ integers(0, 4), indices into :data:`DYNAMIC_DIRECTIONS`.
+    """
+    g = cfg.size
+    limit = _DRAWS_PER_CELL * g * g
+    reserved = (cfg.start, cfg.goal)
+
+    def draw(k: int) -> Iterable[Cell]:
+        # one array call gives exactly the numbers of 2k successive scalar calls x, y, x, y, …
+        values = rng.integers(0, g, size=2 * k).tolist()
+        return zip(values[0::2], values[1::2])
+
+    static = _draw_distinct(draw, cfg.n_static, reserved, limit, "static")
+    diagonal = None
+    if cfg.n_static > 0:
+        n = int(rng.integers(1, g - 2))
+        cell = (cfg.start[0] + n, cfg.start[1] + n)
+        if cell[0] < g and cell[1] < g and cell not in reserved and cell not in static:
+            placed = rng.random() < cfg.diagonal_prob
+            if training and placed:
+                diagonal = cell
+                static.append(cell)
+    dynamic = _draw_distinct(draw, cfg.n_dynamic, [*reserved, *static], limit, "dynamic")
+    return Layout(static, diagonal, dynamic, [int(d) for d in rng.integers(0, 4, size=cfg.n_dynamic)])
+
+
+#: ``EnvConfig.layout`` → sampler.
+LAYOUT_SAMPLERS: dict[str, Callable[[EnvConfig, np.random.Generator, bool], Layout]] = {
+    "paper": paper_layout,
+    "uniform": uniform_layout,
+}
+
+
 class GridNavEnv(gym.Env):
     """Gymnasium environment: reset by seed (one seed, one layout), five relative-heading actions.
 
     Observations are (R_o, D_o, R_T, A); ``info["state_index"]`` is the canonical index of
-    :mod:`qspirl.state`. ``training=True`` adds the training-only diagonal obstacle.
+    :mod:`qspirl.state`. ``training=True`` adds the training-only diagonal obstacle (paper §III-A);
+    ``config.layout`` picks the sampler and ``config.obstacle_distance`` / ``goal_step_penalty`` the
+    reward details (see :class:`EnvConfig`).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -176,11 +315,9 @@ class GridNavEnv(gym.Env):
         self.outcome: str | None = None
         self.layout_seed: int | None = None
         self._static_set: frozenset[tuple[int, int]] = frozenset()
-        reserved = {self.config.start, self.config.goal}
-        g = self.config.size
-        self._free_cells = tuple((x, y) for x in range(g) for y in range(g) if (x, y) not in reserved)
         self._state: tuple[int, int, int, int] = (1, 0, 1, 1)
         self._nearest_distance = 0.0
+        self._nearest_static_sq = math.inf
         self._sin_alpha = 0.0
         self.state_index = 0
 
@@ -188,48 +325,26 @@ class GridNavEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Lay out the obstacles from ``seed`` and put the agent on the start cell facing east.
+        """Lay out the obstacles from ``seed`` (``config.layout``'s sampler) and put the agent on the
+        start cell facing east.
 
         Gymnasium seeds ``np_random`` as ``numpy.random.default_rng(seed)`` would, so the layout of
         a seed is the same whether drawn here or by hand from ``default_rng(seed)``.
         """
         super().reset(seed=seed)
         self.layout_seed = seed
-        self._sample_layout(self.np_random)
+        layout = LAYOUT_SAMPLERS[self.config.layout](self.config, self.np_random, self.training)
+        self.static_obstacles = tuple(layout.static)
+        self._static_set = frozenset(layout.static)
+        self.diagonal_obstacle = layout.diagonal
+        self.dynamic_positions = layout.dynamic
+        self.dynamic_directions = layout.directions
         self.agent_pos = self.config.start
         self.heading_index = 0
         self.steps = 0
         self.outcome = None
         self._observe()
         return self._obs(), self._info()
-
-    def _sample_layout(self, rng: np.random.Generator) -> None:
-        """Static obstacles, then the diagonal obstacle's draw, then dynamic obstacles, in that order.
-
-        Every pick is uniform over the cells still free. The diagonal's random numbers are drawn in
-        every mode, so training and test layouts of one seed differ only by the diagonal obstacle.
-        """
-        cfg = self.config
-        free = self._free_cells
-        picks = rng.choice(len(free), size=cfg.n_static, replace=False)
-        static = [free[i] for i in sorted(picks.tolist())]
-        n = int(rng.integers(1, cfg.size - 2))
-        placed = rng.random() < cfg.diagonal_prob
-        cell = (1 + n, 1 + n)
-        self.diagonal_obstacle = cell if self.training and placed and cell not in static else None
-        if self.diagonal_obstacle is not None:
-            static.append(cell)
-        taken = set(static)
-        dynamic: list[tuple[int, int]] = []
-        while len(dynamic) < cfg.n_dynamic:
-            candidate = free[int(rng.integers(len(free)))]
-            if candidate not in taken:
-                taken.add(candidate)
-                dynamic.append(candidate)
-        self.dynamic_positions = dynamic
-        self.dynamic_directions = [int(d) for d in rng.integers(0, 4, size=cfg.n_dynamic)]
-        self.static_obstacles = tuple(static)
-        self._static_set = frozenset(static)
 
     def reset_to_layout(
         self,
@@ -265,7 +380,14 @@ class GridNavEnv(gym.Env):
         return self._obs(), reward, terminated, truncated, self._info()
 
     def step_fast(self, action: int) -> tuple[float, bool, bool]:
-        """:meth:`step` without building the observation: (reward, terminated, truncated)."""
+        """:meth:`step` without building the observation: (reward, terminated, truncated).
+
+        With ``obstacle_distance="after_move"``, d°_{t−1} is recomputed from the previous cell only
+        when a dynamic obstacle changed cell; otherwise the previous observation's value is the same.
+        The dynamic obstacles move on every ``dynamic_period``-th step, but not on a step that
+        collides or reaches the goal (the authors' code moves them before its goal check; this
+        only matters for that last step's exp term, as the episode ends there).
+        """
         if self.outcome is not None:
             raise RuntimeError("step() called on a finished episode; call reset() first")
         if not 0 <= action < NUM_ACTIONS:
@@ -273,9 +395,10 @@ class GridNavEnv(gym.Env):
         cfg = self.config
         previous_goal_distance = self._goal_distance()
         previous_obstacle_distance = self._nearest_distance
+        px, py = self.agent_pos
         self.heading_index = (self.heading_index + ACTION_TURNS[action]) % 8
         dx, dy = MOVE_OFFSETS[self.heading_index]
-        x, y = self.agent_pos[0] + dx, self.agent_pos[1] + dy
+        x, y = px + dx, py + dy
         self.steps += 1
         collision = self._collision_at(x, y)
         self.agent_pos = (x, y)
@@ -286,20 +409,33 @@ class GridNavEnv(gym.Env):
         if self.agent_pos == cfg.goal:
             self.outcome = "goal"
         elif self.steps % cfg.dynamic_period == 0:
-            self._move_dynamic_obstacles()
+            if self._move_dynamic_obstacles() and cfg.obstacle_distance == "after_move":
+                previous_obstacle_distance = self._moved_distance_from(px, py)
         self._observe()
         reward = (
             cfg.beta1 * (previous_goal_distance - self._goal_distance())
             + math.exp(cfg.beta2 * (previous_obstacle_distance - self._nearest_distance))
             + cfg.beta3 * self._sin_alpha
-            - cfg.step_penalty
         )
         if self.outcome == "goal":
+            if cfg.goal_step_penalty:
+                reward -= cfg.step_penalty
             return reward + cfg.goal_reward, True, False
+        reward -= cfg.step_penalty
         if self.steps >= cfg.max_steps:
             self.outcome = "timeout"
             return reward + cfg.timeout_penalty, False, True
         return reward, False, False
+
+    def _moved_distance_from(self, x: int, y: int) -> float:
+        """Nearest-obstacle distance from the last observed cell (x, y), with the dynamic obstacles'
+        current positions: the static part is the one :meth:`_observe` found there."""
+        best = self._nearest_static_sq
+        for qx, qy in self.dynamic_positions:
+            d = (qx - x) ** 2 + (qy - y) ** 2
+            if d < best:
+                best = d
+        return math.sqrt(best)
 
     def _collision_at(self, x: int, y: int) -> str | None:
         """What the agent would hit at (x, y): out_of_bounds, static, dynamic, or None."""
@@ -312,10 +448,14 @@ class GridNavEnv(gym.Env):
             return "dynamic"
         return None
 
-    def _move_dynamic_obstacles(self) -> None:
+    def _move_dynamic_obstacles(self) -> bool:
         """Each dynamic obstacle moves one cell; if that cell is off-grid, static, another dynamic
-        obstacle or the agent, it reverses direction and waits this tick (SPEC §1, chosen)."""
+        obstacle or the agent, it reverses direction and waits this tick (SPEC §1, chosen).
+
+        Returns whether any obstacle changed cell.
+        """
         g = self.config.size
+        moved = False
         for i, (x, y) in enumerate(self.dynamic_positions):
             dx, dy = DYNAMIC_DIRECTIONS[self.dynamic_directions[i]]
             target = (x + dx, y + dy)
@@ -329,6 +469,8 @@ class GridNavEnv(gym.Env):
                 self.dynamic_directions[i] = (self.dynamic_directions[i] + 2) % 4
             else:
                 self.dynamic_positions[i] = target
+                moved = True
+        return moved
 
     # ----------------------------------------------------------------------------- observation
     def _goal_distance(self) -> float:
@@ -345,6 +487,7 @@ class GridNavEnv(gym.Env):
             d = (sx - ax) ** 2 + (sy - ay) ** 2
             if d < best:
                 best, ox, oy = d, sx, sy
+        self._nearest_static_sq = best
         for i, (qx, qy) in enumerate(self.dynamic_positions):
             d = (qx - ax) ** 2 + (qy - ay) ** 2
             if d < best:

@@ -1,8 +1,16 @@
-"""Greedy evaluation (SPEC §6): one episode per seed, actions from a policy over state indices."""
+"""Greedy evaluation (paper §III-E, §III-F): one episode per seed, actions from a policy over states.
+
+A policy sees the state index and the mask of valid actions (the next cell inside the grid). The
+default greedy policy of a Q-table takes the argmax over the valid actions only, as the authors'
+evaluation did: with valid-only exploration an action never taken in training keeps its initial Q,
+so an unmasked argmax walks out of the grid wherever the tried actions look worse
+(``mask_invalid=False`` is that unmasked protocol). Path lengths are in metres (``cell_size_m``
+per axis-aligned move, as the paper's PL (m) column).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,26 +26,30 @@ EPISODE_COLUMNS = (
     "actions", "agent_path", "dynamic_paths", "static_obstacles",
 )  # fmt: skip
 
-Policy = Callable[[int], int]
+#: A policy: (state index, valid-action mask) → action.
+Policy = Callable[[int, list[bool]], int]
 
 
 def run_episode(policy: Policy, env: GridNavEnv, seed: int) -> dict[str, Any]:
-    """Play one episode of ``env`` on layout ``seed`` with ``policy``; return its row of metrics."""
+    """Play one episode of ``env`` on layout ``seed`` with ``policy``; return its row of metrics.
+
+    ``path_length`` and ``shortest_path_length`` are in metres (grid lengths × ``cell_size_m``).
+    """
     env.reset(seed=seed)
     cfg = env.config
     agent_path = [list(env.agent_pos)]
     dynamic_paths = [[list(p)] for p in env.dynamic_positions]
     actions: list[int] = []
     while env.outcome is None:
-        action = int(policy(env.state_index))
+        action = int(policy(env.state_index, env.valid_actions_list()))
         env.step_fast(action)
         actions.append(action)
         agent_path.append(list(env.agent_pos))
         for trace, position in zip(dynamic_paths, env.dynamic_positions, strict=True):
             trace.append(list(position))
     success = env.outcome == "goal"
-    length = metrics.path_length(agent_path)
-    shortest = metrics.shortest_path_or_nan(cfg.size, env.static_obstacles, cfg.start, cfg.goal)
+    length = metrics.path_length(agent_path) * cfg.cell_size_m
+    shortest = metrics.shortest_path_or_nan(cfg.size, env.static_obstacles, cfg.start, cfg.goal) * cfg.cell_size_m
     return {
         "seed": seed,
         "outcome": env.outcome,
@@ -54,15 +66,26 @@ def run_episode(policy: Policy, env: GridNavEnv, seed: int) -> dict[str, Any]:
     }
 
 
-def table_policy(table: np.ndarray) -> Policy:
-    """The deterministic greedy policy of a Q-table."""
-    actions = greedy_policy(table).tolist()
-    return actions.__getitem__
+def masked_argmax(q_values: Sequence[float], valid: Sequence[bool]) -> int:
+    """The first action of highest Q among the valid ones (all actions when none is valid)."""
+    choices = [a for a, ok in enumerate(valid) if ok] or list(range(len(q_values)))
+    return max(choices, key=lambda a: (q_values[a], -a))
 
 
-def evaluate_policy(table: np.ndarray, env_config: EnvConfig, seeds: Iterable[int]) -> pd.DataFrame:
+def table_policy(table: np.ndarray, mask_invalid: bool = True) -> Policy:
+    """The deterministic greedy policy of a Q-table, over the valid actions or over all five."""
+    if not mask_invalid:
+        actions = greedy_policy(table).tolist()
+        return lambda state, valid: actions[state]
+    rows = table.tolist()
+    return lambda state, valid: masked_argmax(rows[state], valid)
+
+
+def evaluate_policy(
+    table: np.ndarray, env_config: EnvConfig, seeds: Iterable[int], mask_invalid: bool = True
+) -> pd.DataFrame:
     """One greedy episode per seed, without the training-only obstacle; one row per episode."""
-    return evaluate_with(table_policy(table), env_config, seeds)
+    return evaluate_with(table_policy(table, mask_invalid), env_config, seeds)
 
 
 def evaluate_with(policy: Policy, env_config: EnvConfig, seeds: Iterable[int]) -> pd.DataFrame:

@@ -70,7 +70,7 @@ from .artefacts import atomic_path, read_json, write_atomic, write_json, write_p
 from .config import noisy_eval_enabled
 from .env import EnvConfig, GridNavEnv
 from .errors import ArtefactError, ConfigError, CredentialsError
-from .evaluate import evaluate_policy, run_episode
+from .evaluate import evaluate_policy, masked_argmax, run_episode
 from .figures import draw_trajectory, save_figure
 from .metrics import summarize
 from .models import QSNN, QNetwork
@@ -417,15 +417,18 @@ class HardwarePolicy:
     z_exact: np.ndarray
     q_exact: np.ndarray
     runner: CircuitRunner
+    mask_invalid: bool = True
     rows: list[dict[str, Any]] = field(default_factory=list)
 
-    def __call__(self, state_index: int) -> int:
-        """Run the circuit for this state's rates; return the argmax of the resulting Q-values."""
+    def __call__(self, state_index: int, valid: list[bool]) -> int:
+        """Run the circuit for this state's rates; return the greedy action of the resulting Q-values
+        (over the valid actions when ``mask_invalid``, as the evaluation protocol)."""
         step = len(self.rows)
         start = time.perf_counter()
         z_backend, job_id, shots = self.runner.expval(self.rates[state_index], step)
         q_backend = head_q(self.network, z_backend)
-        action, exact = int(np.argmax(q_backend)), int(np.argmax(self.q_exact[state_index]))
+        mask = valid if self.mask_invalid else [True] * len(valid)
+        action, exact = masked_argmax(q_backend.tolist(), mask), masked_argmax(self.q_exact[state_index].tolist(), mask)
         self.rows.append({
             "step": step, "state_index": int(state_index), "rates": self.rates[state_index].tolist(),
             "z_backend": z_backend.tolist(), "z_exact": self.z_exact[state_index].tolist(),
@@ -463,6 +466,7 @@ def run_hardware_episode(
     config: HardwareConfig,
     encoding_seed: int,
     threads: int = 1,
+    mask_invalid: bool = True,
 ) -> HardwareRun:
     """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it."""
     started = time.perf_counter()
@@ -478,7 +482,7 @@ def run_hardware_episode(
     env = GridNavEnv(episode_env(env_config, config), training=False)
     with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
         runner = CircuitRunner(vqc, isa, network_angles(network), mode, config)
-        policy = HardwarePolicy(network, rates_t.double().numpy(), z_exact, q_exact, runner)
+        policy = HardwarePolicy(network, rates_t.double().numpy(), z_exact, q_exact, runner, mask_invalid)
         setup = time.perf_counter() - started
         episode = run_episode(policy, env, config.seed)
     steps = policy.frame()
@@ -649,6 +653,7 @@ def run_noisy_eval(
     seeds: Iterable[int],
     threads: int = 1,
     states: Iterable[int] | None = None,
+    mask_invalid: bool = True,
 ) -> NoisyEval:
     """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``.
 
@@ -673,7 +678,7 @@ def run_noisy_eval(
         "device_noise": backend_table(network, rates, exact, chosen, device, config, "device_noise", threads),
     }  # fmt: skip
     seeds = [int(seed) for seed in seeds]
-    episodes = {name: evaluate_policy(noisy.q, env_config, seeds) for name, noisy in tables.items()}
+    episodes = {name: evaluate_policy(noisy.q, env_config, seeds, mask_invalid) for name, noisy in tables.items()}
     rows = [noisy_summary_row(tables[name], exact, episodes[name]) for name in NOISY_CONDITIONS]
     return NoisyEval(tables, episodes, pd.DataFrame(rows, columns=list(NOISY_COLUMNS)), rates)
 

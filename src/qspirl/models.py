@@ -2,20 +2,24 @@
 
 Every network maps one-hot states x (B, 29) to Q-values (B, 5) with ``forward(x, generator)``.
 Spiking networks draw their Poisson input from the explicit ``generator`` and refuse to run
-without one; dense networks ignore it. Hyperparameters are frozen dataclasses, one per agent,
-validated on construction; :func:`build_params` turns a config mapping into one and
-:func:`build_network` builds the network. The Q-table agent has no network and no hyperparameters.
+without one; dense networks ignore it. A spiking network's forward is
+``forward_spikes(encode(x, generator))``, so stored input spike trains can be replayed.
+Hyperparameters are frozen dataclasses, one per agent, validated on construction;
+:func:`build_params` turns a config mapping into one and :func:`build_network` builds the network.
+The Q-table agent has no network and no hyperparameters.
 
-Spiking layers are ``nn.Linear`` followed by snnTorch ``Synaptic`` neurons (threshold 1, reset by
-subtraction, snnTorch's default) with decay factors α = exp(−Δt/τ_syn) and β = exp(−Δt/τ_mem) and
-snnTorch's fast-sigmoid surrogate gradient (``surrogate.FastSigmoid``, slope 25, its default).
-Their Linear layers are rescaled at construction so that every spiking layer fires for every
-config of the paper's grid (see the comment above :func:`init_spiking_linear`).
+Spiking layers are ``nn.Linear`` followed by LIF neurons with a synaptic current and threshold 1
+(paper §III-B), of one of two models (hyperparameter ``neuron``, see :mod:`qspirl.spiking`):
+``norse`` (default), the authors' Norse ``LIFCell``, an Euler step of 1 ms whatever the encoder's
+Δt, reset to zero, SuperSpike surrogate gradient; or ``exact``, snnTorch ``Synaptic`` neurons with
+decay factors α = exp(−Δt/τ_syn) and β = exp(−Δt/τ_mem), reset by subtraction, snnTorch's
+fast-sigmoid surrogate gradient (slope 25). With ``init: firing`` (default) their Linear layers
+are rescaled at construction so that every spiking layer fires for every config of the paper's
+grid (see the comment above :func:`init_spiking_linear`); ``init: torch`` keeps PyTorch's default.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
@@ -24,27 +28,22 @@ from typing import Any, ClassVar
 
 import snntorch as snn
 import torch
-from snntorch import surrogate
 from torch import nn
 
 from qspirl.encoding import check_generator, poisson_encode, spike_probability
 from qspirl.errors import ConfigError
+from qspirl.spiking import THRESHOLD, NorseLIF, fast_sigmoid_spike, norse_gain, run_synaptic, synaptic_gain
 from qspirl.state import COMPONENT_SIZES, NUM_STATES, ONE_HOT_DIM
 from qspirl.vqc import BACKENDS, VQC
 
 AGENTS: tuple[str, ...] = ("qtable", "mlp", "snn", "qmlp", "qsnn")
 NETWORK_AGENTS: tuple[str, ...] = ("mlp", "snn", "qmlp", "qsnn")
 N_ACTIONS: int = 5
-#: Membrane threshold of every Synaptic neuron.
-THRESHOLD: float = 1.0
-#: Slope k of the fast-sigmoid surrogate dS/dU = 1 / (1 + k|U − θ|)^2 (snnTorch's default).
-SURROGATE_SLOPE: float = 25.0
 ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "sigmoid": nn.Sigmoid}
-
-
-def fast_sigmoid_spike(mem_shift: torch.Tensor) -> torch.Tensor:
-    """Heaviside spike of U − θ with snnTorch's fast-sigmoid surrogate gradient (a picklable function)."""
-    return surrogate.FastSigmoid.apply(mem_shift, SURROGATE_SLOPE)
+#: Spiking neuron models (see :mod:`qspirl.spiking`): the authors' Norse LIF, or snnTorch's Synaptic.
+NEURONS: tuple[str, ...] = ("norse", "exact")
+#: Initialisations of the spiking layers' Linears: rescaled to fire, or PyTorch's default.
+INITS: tuple[str, ...] = ("firing", "torch")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -106,7 +105,8 @@ class DenseParams(TableParams):
 
 @dataclass(frozen=True, kw_only=True)
 class SpikingParams(TableParams):
-    """SNN hyperparameters: Poisson f_max (Hz), T steps of Δt (s), time constants τ_mem, τ_syn (s), width."""
+    """SNN hyperparameters: Poisson f_max (Hz), T steps of Δt (s), time constants τ_mem, τ_syn (s),
+    width, the neuron model (one of :data:`NEURONS`) and the spiking layers' init (one of :data:`INITS`)."""
 
     agent: ClassVar[str] = "snn"
     f_max: float = 100.0
@@ -115,6 +115,8 @@ class SpikingParams(TableParams):
     tau_mem: float = 0.02
     tau_syn: float = 0.01
     hidden: int = 30
+    neuron: str = "norse"
+    init: str = "firing"
 
     def __post_init__(self) -> None:
         """Validate every field; numbers are stored as floats."""
@@ -122,15 +124,17 @@ class SpikingParams(TableParams):
             _check_positive(self, name)
         _check_int(self, "num_steps", 1)
         _check_int(self, "hidden", 1)
+        _check_choice(self, "neuron", NEURONS)
+        _check_choice(self, "init", INITS)
 
     @property
     def alpha(self) -> float:
-        """Synaptic-current decay per step, exp(−Δt/τ_syn): the exact solution of dI/dt = −I/τ_syn."""
+        """Synaptic decay per step of the ``exact`` neuron, exp(−Δt/τ_syn): the solution of dI/dt = −I/τ_syn."""
         return math.exp(-self.dt / self.tau_syn)
 
     @property
     def beta(self) -> float:
-        """Membrane decay per step, exp(−Δt/τ_mem): the exact solution of dU/dt = −U/τ_mem."""
+        """Membrane decay per step of the ``exact`` neuron, exp(−Δt/τ_mem): the solution of dU/dt = −U/τ_mem."""
         return math.exp(-self.dt / self.tau_mem)
 
     @property
@@ -213,40 +217,39 @@ def build_params(agent: str, hparams: Mapping[str, Any] | None = None) -> TableP
 # Initialisation of spiking layers
 # ----------------------------------------------------------------------------------------------
 #
-# Why: with Δt ≫ τ (e.g. Δt = 0.2 s, τ_mem = 0.02 s, β = e^−10) a Synaptic neuron barely
-# integrates, so its membrane is about the present input current; a default nn.Linear
-# (weights and bias uniform in ±1/√fan_in) fed with a one-hot spike vector gives currents well
-# below the threshold 1. Measured with PyTorch's default init: the QSNN's second spiking layer
-# is silent in 501 of the 540 grid configs, so its circuit sees r = 0 for every state. With
-# Δt < τ the same weights are amplified instead, by up to G ≈ 9.6 over the grid (below).
+# Why: a default nn.Linear (weights and bias uniform in ±1/√fan_in) fed with a one-hot spike
+# vector gives currents that seldom bring either neuron model to the threshold 1. With the
+# ``exact`` neuron and Δt ≫ τ (e.g. Δt = 0.2 s, τ_mem = 0.02 s, β = e^−10) the neuron barely
+# integrates, so its membrane is about the present input current, well below the threshold;
+# measured with PyTorch's default init, the QSNN's second spiking layer is silent in 501 of the
+# 540 grid configs. With the ``norse`` neuron (1 ms steps, so T ≤ 30 steps span at most 30 ms)
+# the membrane has too little time to charge: the QSNN's second layer is silent for every config
+# with T ≤ 10 (the paper's selected ones included) and in 457 of the 540 (tests/test_models.py
+# checks both).
 #
-# What: keep PyTorch's default draw (so a torch seed fixes the init as usual), then, per neuron,
+# What (``init: firing``): keep PyTorch's default draw (so a torch seed fixes the init as usual),
+# then, per neuron,
 #   1. centre its weight row to zero mean (excitation balanced by inhibition);
 #   2. scale the row so that the input-driven current has standard deviation θ/G;
 #   3. set the bias to θ/G minus the row's response to the mean input.
-# G = synaptic_gain(α, β, T) is the Synaptic neuron's membrane, averaged over the T steps, for a
-# constant unit input current and no reset (1 ≤ G ≤ 9.6 over the grid). So, whatever the config,
-# every neuron's T-averaged membrane (before reset) is exactly θ at the mean input, and an input
-# current one standard deviation away, held over the T steps, moves it by θ: each neuron sits at
-# its threshold and fires for some states and not for others. The input statistics are known
-# without data: a channel of a one-hot block of size n is active with probability 1/n and then
-# spikes with probability p = 1 − exp(−f_max·Δt) per step; a hidden spiking layer's input is
-# assumed to spike at HIDDEN_RATE (step 1 makes the bias insensitive to that guess).
+# G is the neuron model's membrane, averaged over the T steps, for a constant unit input current
+# and no reset: synaptic_gain(α, β, T) for ``exact`` (1 ≤ G ≤ 9.6 over the grid), norse_gain(τ_mem,
+# τ_syn, T) for ``norse`` (0.14 ≤ G ≤ 6.3). So, whatever the config, every neuron's T-averaged
+# membrane (before reset) is exactly θ at the mean input, and an input current one standard
+# deviation away, held over the T steps, moves it by θ: each neuron sits at its threshold and
+# fires for some states and not for others. The input statistics are known without data: a
+# channel of a one-hot block of size n is active with probability 1/n and then spikes with
+# probability p = 1 − exp(−f_max·Δt) per step; a hidden spiking layer's input is assumed to spike
+# at HIDDEN_RATES[neuron], about the median rate of a first spiking layer over the grid (measured
+# 0.34 for ``exact``, 0.14 for ``norse``; with 0.3 the ``norse`` QSNN's Q-values barely depend
+# on the state for some T = 30 configs); step 1 makes the bias insensitive to that guess.
 # Measured over all 540 configs for the SNN and the QSNN (tests/test_models.py checks it): the
-# mean rate of each spiking layer lies in 0.09–0.41, every neuron's mean rate in 0.07–0.55.
+# mean rate of each spiking layer lies in 0.09–0.41 for ``exact`` (every neuron's in 0.07–0.55),
+# in 0.06–0.32 for ``norse`` (every neuron's in 0.05–0.41).
 
-#: Assumed spike probability per step of a hidden spiking layer, used to initialise the next one.
-HIDDEN_RATE: float = 0.3
-
-
-def synaptic_gain(alpha: float, beta: float, num_steps: int) -> float:
-    """Mean over T steps of a Synaptic neuron's membrane under a constant unit current, no reset."""
-    syn = mem = total = 0.0
-    for _ in range(num_steps):
-        syn = alpha * syn + 1.0
-        mem = beta * mem + syn
-        total += mem
-    return total / num_steps
+#: Assumed spike probability per step of a hidden spiking layer, per neuron model, used to
+#: initialise the next one.
+HIDDEN_RATES: dict[str, float] = {"norse": 0.15, "exact": 0.3}
 
 
 def one_hot_input_rates(p: float) -> torch.Tensor:
@@ -329,132 +332,81 @@ class QMLP(QNetwork):
         return self.post(self.vqc(self.pre(check_states(x))))
 
 
+def spiking_neurons(hparams: SpikingParams) -> nn.Module:
+    """One layer's neurons of the model ``hparams.neuron``, with the config's time constants."""
+    if hparams.neuron == "exact":
+        return snn.Synaptic(alpha=hparams.alpha, beta=hparams.beta, threshold=THRESHOLD, spike_grad=fast_sigmoid_spike)
+    return NorseLIF(hparams.tau_mem, hparams.tau_syn)
+
+
+def spiking_gain(hparams: SpikingParams) -> float:
+    """The mean membrane under a constant unit current, no reset, of ``hparams.neuron`` over T steps."""
+    if hparams.neuron == "exact":
+        return synaptic_gain(hparams.alpha, hparams.beta, hparams.num_steps)
+    return norse_gain(hparams.tau_mem, hparams.tau_syn, hparams.num_steps)
+
+
 class SpikingStack(nn.Module):
-    """Poisson encoder, then Linear + Synaptic LIF layers; returns each layer's spike rate over T."""
+    """Linear + LIF layers on input spikes (T, B, width_0); returns each layer's spike rate over T."""
 
     def __init__(self, widths: Sequence[int], hparams: SpikingParams) -> None:
         super().__init__()
         self.hparams = hparams
         self.linears = nn.ModuleList(nn.Linear(a, b) for a, b in pairwise(widths))
-        self.neurons = nn.ModuleList(
-            snn.Synaptic(
-                alpha=hparams.alpha,
-                beta=hparams.beta,
-                threshold=THRESHOLD,
-                spike_grad=fast_sigmoid_spike,
-            )
-            for _ in self.linears
-        )
-        gain = synaptic_gain(hparams.alpha, hparams.beta, hparams.num_steps)
-        rates = one_hot_input_rates(hparams.spike_probability)
-        for linear in self.linears:
-            init_spiking_linear(linear, rates, gain)
-            rates = torch.full((linear.out_features,), HIDDEN_RATE)
+        self.neurons = nn.ModuleList(spiking_neurons(hparams) for _ in self.linears)
+        if hparams.init == "firing":
+            gain = spiking_gain(hparams)
+            rates = one_hot_input_rates(hparams.spike_probability)
+            for linear in self.linears:
+                init_spiking_linear(linear, rates, gain)
+                rates = torch.full((linear.out_features,), HIDDEN_RATES[hparams.neuron])
 
-    def forward(self, x: torch.Tensor, generator: torch.Generator) -> list[torch.Tensor]:
-        """Mean firing rate per neuron (B, n) of each spiking layer, for states x (B, 29)."""
-        hp = self.hparams
-        spikes = poisson_encode(x, hp.f_max, hp.dt, hp.num_steps, generator)  # (T, B, 29)
+    def forward(self, spikes: torch.Tensor) -> list[torch.Tensor]:
+        """Mean firing rate per neuron (B, n) of each spiking layer, for input spikes (T, B, width_0)."""
         rates = []
         for linear, neuron in zip(self.linears, self.neurons, strict=True):
-            spikes = run_synaptic(neuron, linear(spikes))  # one matmul for all T steps
+            current = linear(spikes)  # one matmul for all T steps
+            spikes = run_synaptic(neuron, current) if self.hparams.neuron == "exact" else neuron(current)
             rates.append(spikes.mean(dim=0))
         return rates
 
 
-def run_synaptic(neuron: snn.Synaptic, current: torch.Tensor) -> torch.Tensor:
-    """Spikes (T, B, n) of a Synaptic layer driven by ``current`` (T, B, n), starting from rest.
-
-    The update is ``snn.Synaptic.forward``'s own (reset by subtraction of the previous step's
-    spike, detached; the fast-sigmoid surrogate gradient), run over T on whole-batch tensors by
-    :class:`_SynapticBPTT`. Calling the module once per step gives the same numbers but costs
-    several times more per training step, and it keeps the last state (with its autograd graph)
-    in module buffers, which breaks ``copy.deepcopy`` after a forward. tests/test_models.py
-    checks spikes and gradients against the module.
-    """
-    alpha, beta = neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1)
-    return _SynapticBPTT.apply(current, alpha, beta, neuron.threshold, SURROGATE_SLOPE)
-
-
-def _decay_matrix(rate: float, steps: int, dtype: torch.dtype) -> torch.Tensor:
-    """(T, T) lower-triangular D with D[t, τ] = rate^(t−τ) for τ ≤ t: y_t = rate·y_{t−1} + u_t is y = D u.
-
-    Powers below the dtype's smallest normal number are set to 0: they change no sum by more than
-    that, and subnormal operands make a CPU matmul many times slower (e.g. α = e^{-10} from
-    Δt = 0.1, τ_syn = 0.01 reaches them at lag 9 in float32).
-    """
-    lag = torch.arange(steps)[:, None] - torch.arange(steps)[None, :]
-    powers = torch.tensor(rate, dtype=dtype) ** lag.clamp(min=0).to(dtype)
-    return _without_subnormals(torch.where(lag >= 0, powers, 0.0))
-
-
-def _without_subnormals(matrix: torch.Tensor) -> torch.Tensor:
-    """``matrix`` with entries below its dtype's smallest normal number set to 0 (entries are ≥ 0)."""
-    return torch.where(matrix >= torch.finfo(matrix.dtype).tiny, matrix, 0.0)
-
-
-@functools.lru_cache(maxsize=64)
-def _synaptic_kernel(alpha: float, beta: float, steps: int, dtype: torch.dtype) -> torch.Tensor:
-    """D_β D_α: the membrane without resets is w = D_β D_α I. Cached: a network asks for the same
-    one at every call, and building it costs about as much as a small layer's whole loop."""
-    with torch.inference_mode(False):  # the cached tensor also serves recorded forward passes
-        return _without_subnormals(_decay_matrix(beta, steps, dtype) @ _decay_matrix(alpha, steps, dtype))
-
-
-class _SynapticBPTT(torch.autograd.Function):
-    """The Synaptic recursion with a hand-written backpropagation through time.
-
-    Recursion: syn_t = α·syn_{t−1} + I_t, mem_t = β·mem_{t−1} + syn_t − θ·s_{t−1}, s_t = H(mem_t − θ).
-    Its linear part is one matmul: mem_t = w_t − θ·r_t with w = D_β D_α I (the membrane without
-    resets) and r_t = β·r_{t−1} + s_{t−1}, so the loop over T carries only the resets, in units of
-    θ: r_t = s_{t−1} + β·r_{t−1} and s_t = [w_t/θ − 1 > r_t], two small kernels a step (the
-    recursion as written takes ten).
-    Backward, with the surrogate σ'(u) = 1/(1 + k|u|)² and no gradient through the reset (as
-    snnTorch): g_I = (D_β D_α)ᵀ (g_s·σ'(mem − θ)), again one matmul. Autograd recording every step
-    keeps ~10 tensors a step and launches ~3× the kernels of the stepwise loop this replaced, which
-    was itself ~1.4× slower per T = 20 SNN update than this.
-    """
-
-    @staticmethod
-    def forward(ctx, current, alpha, beta, threshold, slope):
-        kernel = _synaptic_kernel(float(alpha), float(beta), current.shape[0], current.dtype)
-        drive = (kernel @ current.flatten(1)).view_as(current).div_(threshold).sub_(1)  # w_t/θ − 1
-        resets = torch.zeros_like(current)  # r_t
-        spikes = torch.empty_like(current)
-        torch.gt(drive[0], 0, out=spikes[0])
-        for t in range(1, current.shape[0]):
-            torch.addcmul(spikes[t - 1], resets[t - 1], beta, out=resets[t])
-            torch.gt(drive[t], resets[t], out=spikes[t])
-        ctx.save_for_backward(drive.sub_(resets).mul_(threshold), kernel)  # mem_t − θ
-        ctx.slope = slope
-        return spikes
-
-    @staticmethod
-    @torch.autograd.function.once_differentiable
-    def backward(ctx, grad_spikes):
-        shifted, kernel = ctx.saved_tensors
-        grad_drive = grad_spikes / (ctx.slope * shifted.abs() + 1.0) ** 2
-        return (kernel.T @ grad_drive.flatten(1)).view_as(grad_spikes), None, None, None, None
-
-
 class SpikingNetwork(QNetwork):
-    """Base of the spiking networks: they need a generator and expose their spike rates."""
+    """Base of the spiking networks: they need a generator and expose their input spikes and rates."""
 
     is_spiking: ClassVar[bool] = True
     stack: SpikingStack
 
+    def encode(self, x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """Poisson input spikes (T, B, 29) of 0.0/1.0 in x's dtype for states x (B, 29), from ``generator``."""
+        check_generator(generator, f"the {self.agent} network")
+        hp = self.hparams
+        return poisson_encode(check_states(x), hp.f_max, hp.dt, hp.num_steps, generator)
+
+    def check_spikes(self, spikes: torch.Tensor) -> torch.Tensor:
+        """Input spikes (T, B, 29) (floating, bool or uint8) in the first Linear's dtype, else ValueError."""
+        steps = self.hparams.num_steps
+        is_tensor = isinstance(spikes, torch.Tensor)
+        if not is_tensor or spikes.ndim != 3 or (spikes.shape[0], spikes.shape[2]) != (steps, ONE_HOT_DIM):
+            shape = tuple(spikes.shape) if is_tensor else type(spikes).__name__
+            raise ValueError(f"input spikes must be a tensor of shape ({steps}, batch, {ONE_HOT_DIM}), got {shape}")
+        return spikes.to(self.stack.linears[0].weight.dtype)
+
     def spike_rates(self, x: torch.Tensor, generator: torch.Generator) -> list[torch.Tensor]:
         """Mean firing rate per neuron (B, n) of each spiking layer, in order."""
-        check_generator(generator, f"the {self.agent} network")
-        return self.stack(check_states(x), generator)
+        return self.stack(self.encode(x, generator))
 
     def readout(self, rates: torch.Tensor) -> torch.Tensor:
         """Q-values from the last spiking layer's rates."""
         raise NotImplementedError
 
+    def forward_spikes(self, spikes: torch.Tensor) -> torch.Tensor:
+        """Q-values (B, 5) for given input spikes (T, B, 29), e.g. stored ones from :meth:`encode`."""
+        return self.readout(self.stack(self.check_spikes(spikes))[-1])
+
     def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """Q-values (B, 5) for one Poisson realisation drawn from ``generator``."""
-        return self.readout(self.spike_rates(x, generator)[-1])
+        return self.forward_spikes(self.encode(x, generator))
 
 
 class SNN(SpikingNetwork):

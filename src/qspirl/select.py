@@ -9,6 +9,8 @@ With several training seeds the candidates are configs, not runs (:func:`select_
 validation episodes of all its seeds are pooled, so its SR and SPL are the means over its seeds and
 its PL the mean over all its successful episodes. One lucky seed cannot carry a config, and every
 seed of the winner is then evaluated on the test seeds. With one seed this is the per-run rule.
+``unit="run"`` instead lets every run compete on its own validation episodes, as the paper's search
+(one run per configuration) would choose among seeds: the best single run is reported.
 """
 
 from __future__ import annotations
@@ -36,11 +38,14 @@ CANDIDATE_FIELDS: tuple[str, ...] = (
     "n_episodes",
     "n_success",
 )
-RULE: str = (
-    "per config, its validation episodes of every training seed pooled; "
+#: What competes in :func:`select_run`: configs (seeds pooled) or single runs.
+UNITS: tuple[str, ...] = ("config", "run")
+_RULE_TAIL: str = (
     "keep SR >= threshold; of those the smallest PL over successful episodes (ties: higher SPL, then id); "
     "if none reaches the threshold, the highest SR (then smallest PL, higher SPL, id)"
 )
+RULE: str = "per config, its validation episodes of every training seed pooled; " + _RULE_TAIL
+RUN_RULE: str = "per training run, its own validation episodes; " + _RULE_TAIL
 
 
 def _pl(summary: Mapping[str, Any]) -> float:
@@ -114,19 +119,29 @@ def select_run(
     episodes: Mapping[tuple[str, int], pd.DataFrame],
     hparams: Mapping[str, Mapping[str, Any]],
     threshold: float,
+    unit: str = "config",
 ) -> dict[str, Any]:
     """The selection record of one env × agent: the winning config, the run it reports, every candidate.
 
-    ``episodes`` maps (config id, training seed) to that run's validation episodes. The rule compares
-    configs on their pooled episodes (:func:`pooled_by_config`); ``configs`` records those pooled
-    summaries and ``passing`` the configs that reached the threshold. ``config`` and ``seeds`` name
-    the winner and all its training seeds; ``seed`` and ``winner`` its reported run, the first of
-    its seeds in the order of ``episodes``. ``candidates`` records every run's own summary.
+    ``episodes`` maps (config id, training seed) to that run's validation episodes. With ``unit``
+    "config" the rule compares configs on their pooled episodes (:func:`pooled_by_config`) and the
+    reported run is the first of the winner's seeds in the order of ``episodes``; with "run" every
+    run competes alone and the best one is reported. ``configs`` records the pooled summaries,
+    ``passing`` the candidates that reached the threshold, ``config`` and ``seeds`` the winning
+    config and all its training seeds, ``seed`` and ``winner`` the reported run, and
+    ``candidates`` every run's own summary.
     """
-    record = select_from_episodes(pooled_by_config(episodes), threshold)
-    config = record["winner"]
-    seeds = [int(seed) for c, seed in episodes if c == config]
+    if unit not in UNITS:
+        raise ValueError(f"selection unit {unit!r} is unknown; choose one of {', '.join(UNITS)}")
+    pooled = select_from_episodes(pooled_by_config(episodes), threshold)
     runs = {run_id(c, seed): metrics.summarize(frame) for (c, seed), frame in episodes.items()}
-    return {"env": int(env), "agent": agent, "config": config, "seed": seeds[0], "seeds": seeds,
-            "hparams": dict(hparams[config]), **record, "winner": run_id(config, seeds[0]),
-            "configs": record["candidates"], "candidates": _recorded(runs)}  # fmt: skip
+    if unit == "config":
+        record, config = pooled, pooled["winner"]
+        seed = next(int(s) for c, s in episodes if c == config)
+    else:
+        record = {**select_candidate(runs, threshold), "rule": RUN_RULE}
+        config, seed = next((c, int(s)) for c, s in episodes if run_id(c, s) == record["winner"])
+    seeds = [int(s) for c, s in episodes if c == config]
+    return {"env": int(env), "agent": agent, "config": config, "seed": seed, "seeds": seeds, "unit": unit,
+            "hparams": dict(hparams[config]), **record, "winner": run_id(config, seed),
+            "configs": pooled["candidates"], "candidates": _recorded(runs)}  # fmt: skip

@@ -1,12 +1,21 @@
 # Values derived once from the validated config, and the input functions every rule file uses.
 # The config is expanded here, once: candidates of every env × agent, the environment of every size.
 
+import re
 from dataclasses import asdict
 from pathlib import Path
 
 from snakemake.logging import logger
 
+from qspirl.ablation import (
+    BASELINE,
+    subject,
+    variant_env,
+    variant_hparams,
+    variant_train,
+)
 from qspirl.config import (
+    ablation_variants,
     candidates,
     env_config_of,
     search_space,
@@ -21,8 +30,9 @@ from qspirl.select import run_id
 ENVS = [int(size) for size in config["envs"]]
 AGENT_NAMES = list(config["agents"])
 TRAIN_SEEDS = [int(seed) for seed in config["seeds"]["train"]]
-# The reported run of a selected config is its first training seed (select.select_run).
-REPORTED_SEED = TRAIN_SEEDS[0]
+# The reported run of a selected config is its first training seed (select.select_run); when single
+# runs compete (selection.unit: run) it is known only after selection, so every seed gets its own file.
+REPORTED_SEED = TRAIN_SEEDS[0] if config["selection"]["unit"] == "config" else None
 # Hyperparameters are stored key-sorted, so reordering keys in the YAML triggers no rerun.
 CANDIDATES = {
     (env, agent): {
@@ -37,6 +47,9 @@ TRAIN_CONFIG = asdict(train_config_of(config))
 VALIDATION_SEEDS = seed_list(config, "validation")
 TEST_SEEDS = seed_list(config, "test")
 RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
+# The ledger's variants (config ablation.variants) by name, and where their runs live.
+VARIANTS = {variant.name: variant for variant in ablation_variants(config)}
+ABLATION_RUN = "results/ablation/{variant}/{env}/{agent}/{cfg}/seed{seed}"
 HARDWARE_RULES = Path(workflow.basedir) / "workflow" / "rules" / "hardware.smk"
 # Found when the DAG is built, where Snakemake runs: the report rules are local rules.
 REPORT_ENGINE = find_engine(config["report"]["engine"])
@@ -56,6 +69,7 @@ REPORT_OPTIONAL = {
     "hyperparams": ["results/paper/hyperparams.tex"],
     "hardware": ["results/paper/hardware.tex", "results/paper/hardware_trajectory.pdf"],
     "noisy": ["results/paper/noisy_eval.tex"],
+    "ledger": ["results/paper/ledger.tex"],
 }
 
 if config["hardware"]["backend"] != "none" and not HARDWARE_RULES.exists():
@@ -66,6 +80,7 @@ if config["hardware"]["backend"] != "none" and not HARDWARE_RULES.exists():
 
 
 wildcard_constraints:
+    variant="|".join(re.escape(name) for name in [BASELINE, *VARIANTS]),
     env=r"\d+",
     agent="|".join(AGENTS),
     cfg=r"[A-Za-z0-9.+_-]+",
@@ -117,7 +132,7 @@ def seed_candidate_runs(wildcards):
 
 def seed_episodes(env, agent, seed):
     """Test episodes of the selected config's run with training ``seed`` (the reported one: eval/{env}/{agent})."""
-    if int(seed) == REPORTED_SEED:
+    if REPORTED_SEED is not None and int(seed) == REPORTED_SEED:
         return f"results/eval/{env}/{agent}.parquet"
     return f"results/eval/{env}/{agent}/seed{seed}.parquet"
 
@@ -218,7 +233,60 @@ def final_outputs(wildcards):
             f"results/paper/training_curves_{env}.pdf",
             f"results/paper/training_curves_{env}.png",
         ]
+    if VARIANTS:
+        outputs += ["results/tables/ledger.parquet", "results/paper/ledger.tex"]
     return outputs
+
+
+def ablation_table(wildcards):
+    """Input of a variant's test episodes: its own Q-table if it retrains, else the default run's."""
+    variant = VARIANTS.get(wildcards.variant)
+    pattern = ABLATION_RUN if variant is not None and variant.trains else RUN
+    return f"{pattern}/qtable.npz".format(**wildcards)
+
+
+def ablation_mask(wildcards):
+    """Params: whether a variant's test episodes are greedy over the valid actions only."""
+    variant = VARIANTS.get(wildcards.variant)
+    if variant is not None and variant.switch == "evaluate.mask_invalid":
+        return bool(variant.value)
+    return config["evaluate"]["mask_invalid"]
+
+
+def ledger_keys(wildcards=None):
+    """Params: [variant, env, agent, seed] of every test-episode file, [env, agent, seed] of every validation one."""
+    test, validation = [], []
+    for env in ENVS:
+        for agent in AGENT_NAMES:
+            for seed in TRAIN_SEEDS:
+                test.append([BASELINE, env, agent, seed])
+                validation.append([env, agent, seed])
+                for name, variant in VARIANTS.items():
+                    if agent in variant.agents and variant.switch != "selection.unit":
+                        test.append([name, env, agent, seed])
+    return {"test": test, "validation": validation}
+
+
+def ledger_inputs(wildcards):
+    """Named inputs of the ledger: test episodes of every variant's runs, validation of the default's."""
+    keys = ledger_keys()
+    test = [
+        f"{ABLATION_RUN}/test_episodes.parquet".format(
+            variant=name,
+            env=env,
+            agent=agent,
+            cfg=subject(config, env, agent)[0],
+            seed=seed,
+        )
+        for name, env, agent, seed in keys["test"]
+    ]
+    validation = [
+        f"{RUN}/val_episodes.parquet".format(
+            env=env, agent=agent, cfg=subject(config, env, agent)[0], seed=seed
+        )
+        for env, agent, seed in keys["validation"]
+    ]
+    return {"test": test, "validation": validation}
 
 
 def hardware_outputs(wildcards):

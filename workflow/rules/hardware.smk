@@ -78,6 +78,7 @@ if HARDWARE_CONFIGURED:
             runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
             hardware=HARDWARE_PARAMS,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
+            mask_invalid=config["evaluate"]["mask_invalid"],
         script:
             "../scripts/hardware.py"
 
@@ -110,5 +111,6 @@ if NOISY_EVAL:
             hardware=HARDWARE_PARAMS,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
             seeds=TEST_SEEDS,
+            mask_invalid=config["evaluate"]["mask_invalid"],
         script:
             "../scripts/noisy_eval.py"

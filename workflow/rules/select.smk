@@ -16,5 +16,6 @@ rule select:
         runs=candidate_runs,
         hparams=candidate_hparams,
         threshold=config["selection"]["threshold"],
+        unit=config["selection"]["unit"],
     script:
         "../scripts/select_run.py"

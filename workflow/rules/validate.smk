@@ -17,5 +17,6 @@ rule validate:
         env_config=env_config,
         seeds=VALIDATION_SEEDS,
         seed_set="validation",
+        mask_invalid=config["evaluate"]["mask_invalid"],
     script:
         "../scripts/play.py"

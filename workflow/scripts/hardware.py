@@ -17,7 +17,8 @@ if config.skipped:
     run = skipped_run(config)
 else:
     chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
-    run = run_hardware_episode(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, snakemake.threads)
+    run = run_hardware_episode(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, snakemake.threads,
+                               mask_invalid=snakemake.params.mask_invalid)
     meta.update(model=chosen.model, table=snakemake.input.table, encoding_seed=chosen.encoding_seed)
 out = snakemake.output
 write_outputs(run, env_config, provenance(meta, seed=config.seed), out.episode, out.metrics, out.tex, out.pdf, out.png)

@@ -14,7 +14,8 @@ config = HardwareConfig.from_dict(snakemake.params.hardware)
 env_config = EnvConfig.from_dict(snakemake.params.env_config)
 chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
 seeds = snakemake.params.seeds
-result = run_noisy_eval(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, seeds, snakemake.threads)
+result = run_noisy_eval(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, seeds, snakemake.threads,
+                        mask_invalid=snakemake.params.mask_invalid)
 meta = {"hardware": config.to_dict(), "env": env_config.to_dict(), "model": chosen.model, "table": snakemake.input.table,
         "encoding_seed": chosen.encoding_seed, "seeds": list(seeds)}  # fmt: skip
 out = snakemake.output

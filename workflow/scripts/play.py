@@ -10,13 +10,14 @@ from qspirl.qtable import load_qtable
 log = start(snakemake)
 table, table_meta = load_qtable(snakemake.input.table)
 env_config = EnvConfig.from_dict(snakemake.params.env_config)
-episodes = evaluate_policy(table, env_config, snakemake.params.seeds)
+episodes = evaluate_policy(table, env_config, snakemake.params.seeds, snakemake.params.mask_invalid)
 config = {
     "table": snakemake.input.table,
     "seed_set": snakemake.params.seed_set,
     "seeds": list(snakemake.params.seeds),
     "env": env_config.to_dict(),
     "encoding_seed": table_meta.get("encoding_seed"),
+    "mask_invalid": snakemake.params.mask_invalid,
 }
 write_parquet(snakemake.output.episodes, episodes, provenance(config))
 log.info("%d episodes, %d successful", len(episodes), int(episodes["success"].sum()))

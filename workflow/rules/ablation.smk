@@ -1,0 +1,80 @@
+# The reproduction ledger (qspirl.ablation, config/ablation.yaml): each variant flips one switch
+# from the default; those of the environment, training or network retrain the first candidate of
+# every agent it names on every training seed; every variant is played on the test seeds, and the
+# ledger rule compares each with the default runs (the main pipeline's, under results/runs).
+
+
+rule ablation_train:
+    output:
+        model=f"{ABLATION_RUN}/model.pt",
+        train_log=f"{ABLATION_RUN}/train_log.parquet",
+        meta=f"{ABLATION_RUN}/meta.json",
+    log:
+        "results/logs/ablation_train/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/ablation_train/{variant}/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    resources:
+        mem_mb=train_budget("mem_mb"),
+        runtime=train_budget("runtime"),
+    params:
+        hparams=lambda w: variant_hparams(
+            config, int(w.env), w.agent, VARIANTS[w.variant]
+        ),
+        env_config=lambda w: variant_env(config, int(w.env), VARIANTS[w.variant]),
+        train_config=lambda w: variant_train(config, VARIANTS[w.variant]),
+    script:
+        "../scripts/train.py"
+
+
+rule ablation_qtable:
+    input:
+        model=f"{ABLATION_RUN}/model.pt",
+    output:
+        table=f"{ABLATION_RUN}/qtable.npz",
+    log:
+        "results/logs/ablation_qtable/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        encoding_seed=config["qtable"]["encoding_seed"],
+    script:
+        "../scripts/run_qtable.py"
+
+
+rule ablation_test:
+    input:
+        table=ablation_table,
+    output:
+        episodes=f"{ABLATION_RUN}/test_episodes.parquet",
+    log:
+        "results/logs/ablation_test/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        env_config=env_config,
+        seeds=TEST_SEEDS,
+        seed_set="test",
+        mask_invalid=ablation_mask,
+    script:
+        "../scripts/play.py"
+
+
+rule ledger:
+    input:
+        unpack(ledger_inputs),
+    output:
+        table="results/tables/ledger.parquet",
+        tex="results/paper/ledger.tex",
+    log:
+        "results/logs/ledger.log",
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        files=ledger_keys,
+    script:
+        "../scripts/ledger.py"

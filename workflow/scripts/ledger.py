@@ -1,0 +1,17 @@
+"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.ablation)."""
+
+from rule_setup import start
+
+from qspirl.ablation import ledger_latex, ledger_table, parse_variants
+from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
+
+log = start(snakemake)
+config = snakemake.config
+test = {tuple(key): read_parquet(path) for key, path in zip(snakemake.params.files["test"], snakemake.input.test)}
+validation = {
+    tuple(key): read_parquet(path) for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation)
+}
+table = ledger_table(config, parse_variants(config), test, validation)
+write_parquet(snakemake.output.table, table, provenance({"ablation": config["ablation"], "envs": config["envs"]}))
+write_atomic(snakemake.output.tex, lambda tmp: tmp.write_text(ledger_latex(table)))
+log.info("%d ledger rows", len(table))
