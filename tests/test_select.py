@@ -96,6 +96,12 @@ def test_a_config_is_chosen_on_its_seeds_pooled():
     assert record["configs"]["steady"]["pl"] == 18.0
     assert set(record["candidates"]) == {"lucky/seed1", "lucky/seed2", "steady/seed1", "steady/seed2"}
     assert record["candidates"]["lucky/seed1"]["sr"] == 1.0  # per run, the lucky seed would have won
+    by_run = select_run(20, "snn", frames, {"lucky": {"dt": 0.1}, "steady": {"dt": 0.2}}, 0.95, unit="run")
+    assert (by_run["config"], by_run["seed"], by_run["seeds"], by_run["winner"]) == ("lucky", 1, [1, 2], "lucky/seed1")
+    assert by_run["unit"] == "run" and by_run["passing"] == ["lucky/seed1", "steady/seed1", "steady/seed2"]
+    assert by_run["rule"].startswith("per training run") and by_run["hparams"] == {"dt": 0.1}
+    with pytest.raises(ValueError, match="selection unit 'seed' is unknown; choose one of config, run"):
+        select_run(20, "snn", frames, {"lucky": {}, "steady": {}}, 0.95, unit="seed")
 
 
 def test_pooled_path_length_weighs_every_successful_episode():

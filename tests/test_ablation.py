@@ -1,0 +1,103 @@
+"""The reproduction ledger: variants parsed from the config, and the ledger's numbers by hand."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats as scipy_stats
+
+from qspirl.ablation import (
+    BASELINE,
+    Variant,
+    default_value,
+    ledger_latex,
+    ledger_table,
+    parse_variants,
+    variant_env,
+    variant_hparams,
+    variant_train,
+)
+from qspirl.config import load_config, merge_configs, validate_config
+from qspirl.errors import ConfigError
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+@pytest.fixture(scope="module")
+def ablation_config() -> dict:
+    return load_config(CONFIG / "config.yaml", CONFIG / "ablation.yaml")
+
+
+def episodes(successes: list[bool], spl: float = 1.0) -> pd.DataFrame:
+    """Test episodes: each success on an optimal path scaled to SPL ``spl`` (L* = spl·L)."""
+    return pd.DataFrame({"seed": range(2000, 2000 + len(successes)), "success": successes,
+                         "path_length": [10.0] * len(successes), "shortest_path_length": [10.0 * spl] * len(successes),
+                         "turn_rate": [0.5] * len(successes)})  # fmt: skip
+
+
+def test_the_shipped_ablation_names_every_switch(ablation_config):
+    variants = parse_variants(ablation_config)
+    switches = [variant.switch for variant in variants]
+    assert switches == ["env.layout", "env.obstacle_distance", "env.goal_step_penalty", "train.episode_seeds",
+                        "train.tau_schedule", "train.explore_valid_only", "train.tabular_lr", "train.spike_replay",
+                        "hparams.neuron", "hparams.init", "evaluate.mask_invalid", "selection.unit"]  # fmt: skip
+    assert sum(len(v.agents) * 3 for v in variants if v.trains) == 75  # retrainings, 3 seeds each
+    by_switch = {variant.switch: variant for variant in variants}
+    assert default_value(ablation_config, by_switch["hparams.neuron"]) == "norse"
+    assert default_value(ablation_config, by_switch["train.tau_schedule"]) == "per_step"
+    assert default_value(ablation_config, by_switch["evaluate.mask_invalid"]) is True
+    assert by_switch["train.tabular_lr"].name == "train.tabular_lr-0.1"
+    assert by_switch["evaluate.mask_invalid"].name == "evaluate.mask_invalid-false"
+
+
+def test_a_variant_changes_its_switch_and_nothing_else(ablation_config):
+    layout = Variant("env.layout", "uniform", ("qtable",))
+    default_env = variant_env(ablation_config, 20, Variant("train.tabular_lr", 0.1, ("qtable",)))
+    changed = variant_env(ablation_config, 20, layout)
+    assert {key for key in changed if changed[key] != default_env[key]} == {"layout"}
+    train = variant_train(ablation_config, Variant("train.tau_schedule", "per_episode", ("qtable",)))
+    assert train["tau_schedule"] == "per_episode" and train["episodes"] == 800
+    neuron = variant_hparams(ablation_config, 20, "qsnn", Variant("hparams.neuron", "exact", ("qsnn",)))
+    assert neuron == {"dt": 0.1, "f_max": 100, "neuron": "exact", "num_steps": 10, "tau_mem": 0.04, "tau_syn": 0.01}
+
+
+def test_a_variant_that_flips_nothing_or_names_no_switch_is_refused(ablation_config):
+    for variants, message in (
+        ([{"switch": "env.layout", "value": "paper"}], "the default already"),
+        ([{"switch": "env.colour", "value": "red"}], "env.colour='red' cannot be applied"),
+        ([{"switch": "train.tabular_lr", "value": 0.1, "agents": ["mlp"]}], r"\['mlp'\] are not configured agents"),
+        ([{"switch": "selection.unit", "value": "run"}] * 2, "repeats the variant selection.unit-run"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            validate_config(merge_configs(ablation_config, {"ablation": {"variants": variants}}))
+
+
+def test_ledger_numbers_by_hand():
+    """Three seeds: default SR 1/2, 1, 1/2; the variant 0, 1/2, 1/2 (SPL = SR here: optimal paths)."""
+    config = {"envs": [20], "agents": ["qtable"], "selection": {"threshold": 0.95, "unit": "config"}}
+    variant = Variant("train.tabular_lr", 0.1, ("qtable",))
+    selection = Variant("selection.unit", "run", ("qtable",))
+    default = {1: [True, False], 2: [True, True], 3: [False, True]}
+    flipped = {1: [False, False], 2: [True, False], 3: [True, False]}
+    test = {(BASELINE, 20, "qtable", seed): episodes(runs) for seed, runs in default.items()}
+    test |= {(variant.name, 20, "qtable", seed): episodes(runs) for seed, runs in flipped.items()}
+    validation = {(20, "qtable", 1): episodes([True] * 4), (20, "qtable", 2): episodes([True, False]),
+                  (20, "qtable", 3): episodes([True] * 4, spl=0.5)}  # fmt: skip
+    config["ablation"] = {"variants": []}
+    table = ledger_table({**config, "train": {"tabular_lr": 0.005}}, [variant, selection], test, validation)
+    assert table["switch"].tolist() == ["(default)", "train.tabular_lr", "selection.unit"]
+    row = table.iloc[1]
+    half = scipy_stats.t.ppf(0.975, 2) * np.std([0.0, 0.5, 0.5], ddof=1) / math.sqrt(3)
+    assert row["sr_mean"] == pytest.approx(1 / 3) and row["sr_low"] == pytest.approx(1 / 3 - half)
+    deltas = [-0.5, -0.5, 0.0]
+    half = scipy_stats.t.ppf(0.975, 2) * np.std(deltas, ddof=1) / math.sqrt(3)
+    assert row["delta_sr_mean"] == pytest.approx(-1 / 3) and row["delta_sr_high"] == pytest.approx(-1 / 3 + half)
+    assert row["default"] == "0.005" and row["value"] == "0.1" and row["n_seeds"] == 3
+    best = table.iloc[2]  # seeds 1 and 3 pass 0.95 on validation; seed 1 has the higher SPL at equal PL
+    assert best["sr_mean"] == 0.5 and math.isnan(best["sr_low"])
+    assert best["delta_sr_mean"] == pytest.approx(0.5 - 2 / 3)
+    assert table.iloc[0]["sr_mean"] == pytest.approx(2 / 3) and math.isnan(table.iloc[0]["delta_sr_mean"])
+    latex = ledger_latex(table)
+    assert r"train.tabular\_lr = 0.1 & Q-Table (20) & 0.33 [" in latex and latex.count(r"\midrule") == 3
