@@ -1,7 +1,9 @@
 """The grid world: hand-checked dynamics, states, rewards and terminations, plus properties."""
 
 import math
+import warnings
 
+import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -16,6 +18,7 @@ from qspirl.env import (
     paper_layout,
     sector_code,
 )
+from qspirl import ENV_ID
 from qspirl.errors import ConfigError
 
 FORWARD = 2
@@ -26,8 +29,57 @@ def make_env(size=20, training=False, **overrides):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-def test_passes_gymnasium_env_checker(layout):
-    check_env(make_env(20, layout=layout), skip_render_check=True)
+def test_passes_gymnasium_env_checker_with_its_render_check(layout):
+    env = gymnasium.make(ENV_ID, layout=layout, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a skipped render check or a missing render_fps would warn
+        check_env(env.unwrapped)
+
+
+def test_gymnasium_make_builds_the_grid_world_from_constants():
+    env = gymnasium.make(ENV_ID, size=30, training=True, max_steps=50, layout="uniform")
+    grid = env.unwrapped
+    assert isinstance(grid, GridNavEnv) and grid.training and grid.render_mode is None
+    assert grid.config == EnvConfig.for_size(30, max_steps=50, layout="uniform")
+    env.reset(seed=2000)
+    direct = make_env(30, training=True, max_steps=50, layout="uniform")
+    direct.reset(seed=2000)
+    assert grid.static_obstacles == direct.static_obstacles and grid.dynamic_positions == direct.dynamic_positions
+    assert gymnasium.make(ENV_ID).unwrapped.config == EnvConfig()
+
+
+def test_gymnasium_make_names_a_wrong_constant_or_render_mode():
+    with pytest.raises(ConfigError, match="sensor_range"):
+        gymnasium.make(ENV_ID, sensor_range=4)
+    with pytest.raises(ConfigError, match=r"render_mode='human'.*\['rgb_array'\]"):
+        GridNavEnv(render_mode="human")
+    with pytest.raises(ConfigError, match="not both"):
+        GridNavEnv(EnvConfig(), size=30)
+
+
+def test_rendered_frames_show_the_episode_and_change_with_a_step():
+    env = gymnasium.make(ENV_ID, size=20, render_mode="rgb_array")
+    env.reset(seed=2000)
+    first = env.render()
+    assert first.shape == (400, 400, 3) and first.dtype == np.uint8
+    assert len(np.unique(first.reshape(-1, 3), axis=0)) > 2
+    env.step(FORWARD)
+    second = env.render()
+    assert second.shape == first.shape and (second != first).any()
+    assert env.unwrapped.agent_path == [(1, 1), (2, 1)]
+    assert [len(trail) for trail in env.unwrapped.dynamic_paths] == [2]
+
+
+def test_step_keeps_the_path_and_render_without_a_mode_draws_nothing():
+    env = make_env()
+    env.reset_to_layout([], dynamic_positions=[(5, 5)], dynamic_directions=[1], agent_pos=(10, 10))
+    env.step(FORWARD)
+    env.step(4)
+    assert env.agent_path == [(10, 10), (11, 10), (11, 11)]
+    assert env.dynamic_paths == [[(5, 5), (5, 5), (6, 5)]]  # obstacles move on every second step
+    assert env.render() is None
+    env.reset(seed=3)
+    assert env.agent_path == [(1, 1)] and [len(trail) for trail in env.dynamic_paths] == [1]
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

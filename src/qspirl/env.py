@@ -291,16 +291,35 @@ class GridNavEnv(gym.Env):
     :mod:`qspirl.state`. ``training=True`` adds the training-only diagonal obstacle (paper §III-A);
     ``config.layout`` picks the sampler and ``config.obstacle_distance`` / ``goal_step_penalty`` the
     reward details (see :class:`EnvConfig`).
+
+    Importing :mod:`qspirl` registers it as ``qspirl/GridNav-v0``, so ``gymnasium.make`` builds it
+    from the constants by name (``size=30, training=False, render_mode="rgb_array"``).
+    ``render_mode="rgb_array"`` draws the layout, the agent with its heading and its path so far
+    (kept by :meth:`step`, not by the training loop's :meth:`step_fast`) with the trajectory
+    figures' code.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
     MOVE_OFFSETS = MOVE_OFFSETS
     FORWARD_ACTION = FORWARD_ACTION
 
-    def __init__(self, config: EnvConfig | None = None, training: bool = False) -> None:
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        training: bool = False,
+        render_mode: str | None = None,
+        **constants: Any,
+    ) -> None:
+        """Build from ``config`` or, as ``gymnasium.make`` passes them, from :class:`EnvConfig`'s
+        constants by name (``size`` defaults to 20); an unknown constant is named in the error."""
         super().__init__()
-        self.config = config or EnvConfig()
+        if config is not None and constants:
+            raise ConfigError(f"give either config or the constants {sorted(constants)}, not both")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"render_mode={render_mode!r} is unknown; choose one of {self.metadata['render_modes']}")
+        self.config = config or EnvConfig.from_dict(constants)
         self.training = training
+        self.render_mode = render_mode
         self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
         self.observation_space = gym.spaces.MultiDiscrete(
             np.array(state_codec.COMPONENT_SIZES), start=np.array(state_codec.COMPONENT_LOWS)
@@ -320,6 +339,8 @@ class GridNavEnv(gym.Env):
         self._nearest_static_sq = math.inf
         self._sin_alpha = 0.0
         self.state_index = 0
+        self.agent_path: list[tuple[int, int]] = [self.agent_pos]
+        self.dynamic_paths: list[list[tuple[int, int]]] = []
 
     # ----------------------------------------------------------------------------- layout
     def reset(
@@ -343,6 +364,7 @@ class GridNavEnv(gym.Env):
         self.heading_index = 0
         self.steps = 0
         self.outcome = None
+        self._start_trails()
         self._observe()
         return self._obs(), self._info()
 
@@ -370,6 +392,7 @@ class GridNavEnv(gym.Env):
         self.heading_index = heading_index % 8
         self.steps = 0
         self.outcome = None
+        self._start_trails()
         self._observe()
         return self._obs(), self._info()
 
@@ -377,7 +400,15 @@ class GridNavEnv(gym.Env):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Turn, move one cell, move the dynamic obstacles, and score the step (SPEC §1 reward)."""
         reward, terminated, truncated = self.step_fast(int(action))
+        self.agent_path.append(self.agent_pos)
+        for trail, position in zip(self.dynamic_paths, self.dynamic_positions, strict=True):
+            trail.append(position)
         return self._obs(), reward, terminated, truncated, self._info()
+
+    def _start_trails(self) -> None:
+        """The agent's path and the dynamic obstacles' traces begin at the episode's first cells."""
+        self.agent_path = [self.agent_pos]
+        self.dynamic_paths = [[position] for position in self.dynamic_positions]
 
     def step_fast(self, action: int) -> tuple[float, bool, bool]:
         """:meth:`step` without building the observation: (reward, terminated, truncated).
@@ -526,6 +557,22 @@ class GridNavEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         return {"state_index": self.state_index, "outcome": self.outcome, "steps": self.steps}
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``, the current frame as an (H, W, 3) uint8 array: obstacles,
+        the dynamic traces, the path so far and the agent's heading (:func:`qspirl.figures.render_frame`)."""
+        if self.render_mode is None:
+            return None
+        from .figures import render_frame  # matplotlib only when a frame is drawn
+
+        episode = {
+            "static_obstacles": self.static_obstacles,
+            "dynamic_paths": self.dynamic_paths,
+            "agent_path": self.agent_path,
+            "steps": self.steps,
+            "outcome": self.outcome,
+        }
+        return render_frame(self.config, episode, self.heading_index)
 
     def valid_action_mask(self) -> np.ndarray:
         """Boolean mask of the actions whose next cell lies inside the grid (SPEC §3)."""
