@@ -65,12 +65,13 @@ bench: $(STAMP) ## Run every benchmarks/*.py.
 	  echo "== $$script"; $(IN_VENV) $(VENV_BIN)/python "$$script"; \
 	done
 
-# Resolves pyproject.toml (with the test extra) in a scratch venv; CPU torch only.
+# Resolves pyproject.toml with every extra (workflow, hardware, reference, dev) in a scratch venv,
+# so the lock pins the library, the pipeline and the tests alike; CPU torch only.
 # --all keeps setuptools (a runtime dependency of torch) pinned; pip itself stays out.
 lock: ## Regenerate environment.lock from pyproject.toml.
 	@scratch=$$(mktemp -d); trap 'rm -rf "$$scratch"' EXIT; \
 	$(PYTHON) -m venv "$$scratch/venv"; \
-	"$$scratch/venv/bin/pip" install -e '.[test]'; \
+	"$$scratch/venv/bin/pip" install -e '.[workflow,hardware,reference,dev]'; \
 	"$$scratch/venv/bin/pip" freeze --all --exclude-editable \
 	  | { grep -v '^pip==' || true; } \
 	  | sed -E 's/^(torch==[^+]+)\+cpu$$/\1/' > "$$scratch/environment.lock"; \

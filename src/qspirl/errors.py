@@ -1,5 +1,8 @@
 """Errors meant for people: each names the problem and the fix."""
 
+import importlib
+from types import ModuleType
+
 
 class QspirlError(Exception):
     """Base class of every error the library raises on purpose."""
@@ -19,6 +22,24 @@ class UnreachableGoalError(QspirlError):
 
 class CredentialsError(QspirlError):
     """A remote backend was asked for but its credentials are not in the environment."""
+
+
+class MissingExtraError(QspirlError, ImportError):
+    """A feature needs an optional dependency (a ``pip install 'qspirl[extra]'``) that is not installed."""
+
+
+def import_extra(module: str, extra: str, purpose: str) -> ModuleType:
+    """Import ``module`` of an optional extra (pyproject.toml), or raise MissingExtraError naming it.
+
+    Only ``module`` (or a package above it) missing is translated; a dependency missing inside an
+    installed one propagates as it is.
+    """
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is None or not (module == exc.name or module.startswith(f"{exc.name}.")):
+            raise
+        raise MissingExtraError(f"{purpose} needs {module.split('.')[0]}: pip install 'qspirl[{extra}]'") from exc
 
 
 def reject_unknown_keys(section: str, values: object, known: object) -> None:

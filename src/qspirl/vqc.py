@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from qspirl.errors import ConfigError
+from qspirl.errors import ConfigError, import_extra
 
 if TYPE_CHECKING:
     from qiskit import QuantumCircuit
@@ -68,7 +68,7 @@ def _check_shapes(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor)
 
 def pennylane_qnode(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, diff_method: str = "backprop"):
     """The reference QNode ``qnode(x, scaling, weights)`` -> tuple of q ⟨Z_i⟩, broadcast over x's batch."""
-    import pennylane as qml
+    qml = import_extra("pennylane", "reference", "the PennyLane reference circuit")
 
     device = qml.device("default.qubit", wires=n_qubits)
 
@@ -380,6 +380,7 @@ def append_crot(
 
 def qiskit_circuit(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS) -> QiskitVQC:
     """The VQC as a parametrised ``QuantumCircuit`` (no measurements; add them for a sampler)."""
+    import_extra("qiskit", "hardware", "the Qiskit circuit")
     from qiskit import QuantumCircuit
     from qiskit.circuit import ParameterVector
 
@@ -407,6 +408,7 @@ def qiskit_circuit(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS) -> Qiskit
 
 def z_observables(n_qubits: int = N_QUBITS) -> list[SparsePauliOp]:
     """``SparsePauliOp`` Z on logical wire i = Qiskit qubit i (Qiskit labels are little-endian)."""
+    import_extra("qiskit", "hardware", "the Qiskit observables")
     from qiskit.quantum_info import SparsePauliOp
 
     return [SparsePauliOp.from_sparse_list([("Z", [i], 1.0)], num_qubits=n_qubits) for i in range(n_qubits)]

@@ -1,0 +1,107 @@
+"""Packaging: a light ``import qspirl``, a core that works without the extras, and the lock pins all."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import qspirl
+from qspirl.errors import MissingExtraError, import_extra
+from qspirl.vqc import pennylane_qnode, qiskit_circuit, z_observables
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+#: The modules of the extras; the core library must import without any of them.
+EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane")
+CORE_MODULES = (
+    "env", "state", "models", "vqc", "train", "evaluate", "qtable", "metrics", "select", "stats", "report",
+    "figures", "config", "artefacts", "cli",
+)  # fmt: skip
+
+
+def run_python(code: str) -> subprocess.CompletedProcess:
+    """``code`` in a fresh interpreter that imports this checkout's qspirl."""
+    env = {**os.environ, "PYTHONPATH": str(Path(qspirl.__file__).parents[1])}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+
+
+def name(requirement: str) -> str:
+    """The normalised distribution name of a requirement such as ``torch==2.13.0`` or ``qspirl[dev]``."""
+    return re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9._-]+", requirement).group()).lower()
+
+
+def test_import_registers_the_env_without_torch_or_matplotlib_and_renders_without_torch():
+    result = run_python(
+        "import sys, gymnasium, qspirl\n"
+        "print(sorted(m for m in ('torch', 'matplotlib') if m in sys.modules))\n"
+        "env = gymnasium.make(qspirl.ENV_ID, render_mode='rgb_array')\n"
+        "env.reset(seed=0)\n"
+        "print(env.render().shape, 'torch' in sys.modules)\n"
+    )
+    assert result.stdout.splitlines() == ["[]", "(400, 400, 3) False"]
+
+
+def test_the_core_library_imports_and_runs_without_the_extras():
+    blocked = "".join(f"sys.modules[{module!r}] = None\n" for module in EXTRA_MODULES)
+    imports = "".join(f"import qspirl.{module}\n" for module in CORE_MODULES)
+    result = run_python(
+        f"import sys\n{blocked}{imports}"
+        "from qspirl.cli import main\n"
+        "main(['params'])\n"
+        "try:\n    qspirl.vqc.pennylane_qnode()\nexcept qspirl.errors.MissingExtraError as exc:\n    print(exc)\n"
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].split() == ["qtable", "12800"]
+    assert lines[-1] == "the PennyLane reference circuit needs pennylane: pip install 'qspirl[reference]'"
+
+
+@pytest.mark.parametrize(
+    "module,call,extra",
+    [("pennylane", pennylane_qnode, "reference"), ("qiskit", qiskit_circuit, "hardware"),
+     ("qiskit", z_observables, "hardware")],
+)  # fmt: skip
+def test_a_missing_extra_names_what_to_install(monkeypatch, module, call, extra):
+    monkeypatch.setitem(sys.modules, module, None)
+    with pytest.raises(MissingExtraError, match=re.escape(f"needs {module}: pip install 'qspirl[{extra}]'")):
+        call()
+
+
+def test_a_dependency_missing_inside_an_installed_extra_is_not_disguised(tmp_path, monkeypatch):
+    (tmp_path / "extra_with_a_broken_dependency.py").write_text("import qspirl_test_no_such_module\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ModuleNotFoundError) as caught:
+        import_extra("extra_with_a_broken_dependency", "hardware", "the test")
+    assert caught.type is ModuleNotFoundError and caught.value.name == "qspirl_test_no_such_module"
+
+
+def test_core_dependencies_leave_the_pipeline_the_hardware_and_the_reference_to_extras():
+    project = PYPROJECT["project"]
+    core = {name(requirement) for requirement in project["dependencies"]}
+    extras = {extra: {name(r) for r in requirements} for extra, requirements in project["optional-dependencies"].items()}
+    assert core.isdisjoint({"snakemake", "snakemake-executor-plugin-slurm", "qiskit", "qiskit-aer",
+                            "qiskit-ibm-runtime", "pennylane", "pytest"})  # fmt: skip
+    assert extras["workflow"] == {"snakemake", "snakemake-executor-plugin-slurm"}
+    assert extras["hardware"] == {"qiskit", "qiskit-aer", "qiskit-ibm-runtime"}
+    assert extras["reference"] == {"pennylane"}
+    assert {"pytest", "hypothesis"} <= extras["dev"]
+
+
+def test_the_lock_pins_the_core_and_every_extra():
+    locked = {name(line) for line in (ROOT / "environment.lock").read_text().splitlines() if "==" in line}
+    project = PYPROJECT["project"]
+    wanted = [*project["dependencies"], *(r for rs in project["optional-dependencies"].values() for r in rs)]
+    assert {name(requirement) for requirement in wanted} - {"qspirl"} <= locked
+    assert "'.[workflow,hardware,reference,dev]'" in (ROOT / "Makefile").read_text()
+
+
+def test_the_licence_is_an_spdx_expression_with_its_file():
+    project = PYPROJECT["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+    assert "setuptools>=77" in PYPROJECT["build-system"]["requires"]  # PEP 639 strings need 77
