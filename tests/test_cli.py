@@ -70,7 +70,7 @@ def test_train_from_the_config_is_the_pipelines_run_bit_for_bit(tmp_path, smoke)
     assert got["state_dict"].keys() == want["state_dict"].keys()
     for key, tensor in want["state_dict"].items():
         assert torch.equal(got["state_dict"][key], tensor), key
-    logs = [pd.read_parquet(path.parent / "train_log.parquet").drop(columns=TIMING) for path in (run / "model.pt", expected)]
+    logs = [pd.read_parquet(path / "train_log.parquet").drop(columns=TIMING) for path in (run, expected.parent)]
     pd.testing.assert_frame_equal(*logs)
     assert logs[0]["mean_loss"].notna().any()  # the DQN updates ran, so equal weights mean equal training
 
@@ -85,7 +85,7 @@ def test_train_from_the_config_picks_the_only_candidate_and_the_first_seed(tmp_p
     "extra,message",
     [
         ([], "pick one with --candidate: act-relu, act-tanh"),
-        (["--candidate", "act-gelu"], "--candidate act-gelu is not a candidate of mlp at env 20; configured: act-relu, act-tanh"),
+        (["--candidate", "act-gelu"], "act-gelu is not a candidate of mlp at env 20; configured: act-relu, act-tanh"),
         (["--candidate", "act-relu", "--seed", "2"], "--seed 2 is not in the config's seeds.train [1]"),
         (["--candidate", "act-relu", "--episodes", "5"], "--episodes cannot be combined with --config"),
     ],
@@ -101,7 +101,8 @@ def test_train_from_the_config_says_what_is_wrong(tmp_path, smoke, capsys, extra
 def test_train_from_the_config_needs_a_configured_env_and_agent(tmp_path, smoke, capsys):
     base = ["train", "--config", str(DEFAULT), "--config", str(smoke), "--out", str(tmp_path)]
     assert main([*base, "--agent", "mlp"]) == 2 and "needs --env" in capsys.readouterr().err
-    assert main([*base, "--env", "30", "--agent", "mlp"]) == 2 and "not in the config's envs [20]" in capsys.readouterr().err
+    assert main([*base, "--env", "30", "--agent", "mlp"]) == 2
+    assert "--env 30 is not in the config's envs [20]" in capsys.readouterr().err
 
 
 def test_the_hand_typed_form_still_trains_into_its_run_directory(tmp_path, capsys):

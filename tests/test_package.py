@@ -83,7 +83,7 @@ def test_a_dependency_missing_inside_an_installed_extra_is_not_disguised(tmp_pat
 def test_core_dependencies_leave_the_pipeline_the_hardware_and_the_reference_to_extras():
     project = PYPROJECT["project"]
     core = {name(requirement) for requirement in project["dependencies"]}
-    extras = {extra: {name(r) for r in requirements} for extra, requirements in project["optional-dependencies"].items()}
+    extras = {extra: {name(r) for r in rs} for extra, rs in project["optional-dependencies"].items()}
     assert core.isdisjoint({"snakemake", "snakemake-executor-plugin-slurm", "qiskit", "qiskit-aer",
                             "qiskit-ibm-runtime", "pennylane", "pytest"})  # fmt: skip
     assert extras["workflow"] == {"snakemake", "snakemake-executor-plugin-slurm"}

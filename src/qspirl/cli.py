@@ -65,10 +65,14 @@ def pick_candidate(config: Mapping[str, Any], env: int, agent: str, candidate: s
     at ``env``: the only one, or the one named ``candidate``."""
     found = candidates(config, env, agent)
     if candidate is None and len(found) > 1:
-        raise UsageError(f"{agent} has {len(found)} candidates at env {env}; pick one with --candidate: {', '.join(found)}")
+        raise UsageError(
+            f"{agent} has {len(found)} candidates at env {env}; pick one with --candidate: {', '.join(found)}"
+        )
     cid = candidate if candidate is not None else next(iter(found))
     if cid not in found:
-        raise UsageError(f"--candidate {cid} is not a candidate of {agent} at env {env}; configured: {', '.join(found)}")
+        raise UsageError(
+            f"--candidate {cid} is not a candidate of {agent} at env {env}; configured: {', '.join(found)}"
+        )
     return cid, dict(sorted(found[cid].items()))
 
 
