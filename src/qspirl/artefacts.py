@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
@@ -35,11 +36,48 @@ TRACKED_PACKAGES = (
     "pandas",
     "pyarrow",
 )
+#: The rule that writes each kind of pipeline artefact (README, "The pipeline"), matched on the
+#: path from its ``results/`` folder on; a reader's error names it, so the fix is one command.
+ARTEFACT_RULES: tuple[tuple[str, str], ...] = (
+    (r"runs/[^/]+/[^/]+/[^/]+/seed\d+/(model\.pt|train_log\.parquet|meta\.json)", "train"),
+    (r"runs/[^/]+/[^/]+/[^/]+/seed\d+/qtable\.npz", "run_qtable"),
+    (r"runs/[^/]+/[^/]+/[^/]+/seed\d+/val_episodes\.parquet", "validate"),
+    (r"selected/[^/]+/[^/]+\.json", "select"),
+    (r"qtables/[^/]+/[^/]+/seed\d+\.npz", "seed_qtable"),
+    (r"qtables/[^/]+/[^/]+\.npz", "qtable"),
+    (r"eval/[^/]+/[^/]+/seed\d+\.parquet", "evaluate_seed"),
+    (r"eval/[^/]+/[^/]+\.parquet", "evaluate"),
+    (r"tables/(seed_metrics|seed_summary)\.parquet", "seed_summary"),
+    (r"tables/main_results\.parquet", "aggregate"),
+    (r"tables/agent_comparison\.parquet", "compare_agents"),
+    (r"tables/vs_paper\.parquet", "versus_paper"),
+    (r"tables/paper_claims\.parquet", "paper_claims"),
+    (r"tables/noisy_eval_[^/]+\.parquet", "noisy_eval"),
+    (r"hardware/[^/]+/(episode\.parquet|metrics\.json)", "hardware"),
+    (r"hardware/[^/]+/noisy_[^/]+", "noisy_eval"),
+)
+
+
+def rebuild_hint(path: str | os.PathLike[str], missing: bool = False) -> str:
+    """How to (re)build ``path``: the rule that writes it and the command, or a general fix off the pipeline."""
+    match = re.search(r"(?:^|/)(results/(.+))$", Path(path).as_posix())
+    rule = next((rule for pattern, rule in ARTEFACT_RULES if match and re.fullmatch(pattern, match.group(2))), None)
+    if rule is None:
+        return "run the command that writes it" if missing else "delete it and rerun the command that wrote it"
+    force = "" if missing else "--force "
+    return (
+        f"{'build' if missing else 'rebuild'} it with the `{rule}` rule: snakemake --cores 2 {force}{match.group(1)} "
+        "(with your --configfile), then rerun your command"
+    )
 
 
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds."""
+    """Yield a temporary path beside ``path``; move it onto ``path`` only if the block succeeds.
+
+    Durable as well as atomic: the data is fsynced before the rename and the directory after it, so
+    a crash right after a finished job leaves the old file or the whole new one, never an empty one.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
@@ -47,9 +85,20 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     tmp = Path(tmp_name)
     try:
         yield tmp
+        _fsync(tmp, os.O_RDONLY)
         os.replace(tmp, target)
+        _fsync(target.parent, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _fsync(path: Path, flags: int) -> None:
+    """Flush ``path`` (a file, or a directory's entries) to the disk."""
+    fd = os.open(path, flags)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_atomic(path: str | os.PathLike[str], write: Callable[[Path], Any]) -> Path:
@@ -69,11 +118,11 @@ def read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a JSON artefact, with an error that names the file and the fix when it is bad."""
     path = Path(path)
     if not path.exists():
-        raise ArtefactError(f"{path} is missing; rerun the rule that writes it")
+        raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
     try:
         return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ArtefactError(f"{path} is not valid JSON ({exc}); delete it and rerun the rule") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ArtefactError(f"{path} is not valid JSON ({exc}): {rebuild_hint(path)}") from exc
 
 
 def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame, meta: Mapping[str, Any]) -> Path:
@@ -89,11 +138,11 @@ def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
     """Read a Parquet artefact, with an error naming the file when it is missing or corrupt."""
     path = Path(path)
     if not path.exists():
-        raise ArtefactError(f"{path} is missing; rerun the rule that writes it")
+        raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
     try:
         return pd.read_parquet(path)
     except (OSError, pa.ArrowException) as exc:
-        raise ArtefactError(f"{path} is not a readable Parquet file ({exc}); delete it and rerun") from exc
+        raise ArtefactError(f"{path} is not a readable Parquet file ({exc}): {rebuild_hint(path)}") from exc
 
 
 def parquet_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
