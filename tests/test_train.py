@@ -169,7 +169,7 @@ def test_corrupt_artefacts_raise_clear_errors(tmp_path):
     (tmp_path / "model.pt").write_bytes(b"not a model")
     with pytest.raises(ArtefactError, match="not a readable model"):
         build_qtable(tmp_path / "model.pt", 0)
-    with pytest.raises(ArtefactError, match="missing; run the train rule"):
+    with pytest.raises(ArtefactError, match="missing: run the command that writes it"):
         build_qtable(tmp_path / "absent.pt", 0)
     (tmp_path / "q.npz").write_bytes(b"garbage")
     with pytest.raises(ArtefactError, match="not a readable Q-table"):

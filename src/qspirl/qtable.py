@@ -7,6 +7,7 @@ recorded ``encoding_seed``, so the stochasticity of spike generation ends at thi
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -14,7 +15,7 @@ import numpy as np
 import torch
 
 from . import state as state_codec
-from .artefacts import atomic_path
+from .artefacts import atomic_path, rebuild_hint
 from .env import NUM_ACTIONS
 from .errors import ArtefactError
 from .models import QNetwork, build_network
@@ -22,18 +23,33 @@ from .models import QNetwork, build_network
 TABLE_SHAPE = (state_codec.NUM_STATES, NUM_ACTIONS)
 
 
-def load_model(model_path: str | Path) -> dict[str, Any]:
-    """Read a ``model.pt`` written by :func:`qspirl.train.train`, with errors that name the fix."""
+def load_model(model_path: str | Path, agent: str | None = None) -> dict[str, Any]:
+    """Read a ``model.pt`` written by :func:`qspirl.train.train`, with errors that name the fix.
+
+    ``agent`` is the agent the caller expects; by default the one its pipeline path names
+    (``results/runs/{env}/{agent}/…``), so a model of another agent is refused, not converted.
+    """
     path = Path(model_path)
     if not path.exists():
-        raise ArtefactError(f"{path} is missing; run the train rule (or `qspirl train`) first")
+        raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
     try:
         payload = torch.load(path, weights_only=False)
     except Exception as exc:  # torch raises many kinds for a truncated or foreign file
-        raise ArtefactError(f"{path} is not a readable model ({exc}); delete it and retrain") from exc
+        raise ArtefactError(f"{path} is not a readable model ({exc}): {rebuild_hint(path)}") from exc
     if not isinstance(payload, dict) or "agent" not in payload or not ({"table", "state_dict"} & set(payload)):
-        raise ArtefactError(f"{path} is not a qspirl model.pt (no agent and weights); delete it and retrain")
+        raise ArtefactError(f"{path} is not a qspirl model.pt (no agent and weights): {rebuild_hint(path)}")
+    expected = agent or _path_agent(path)
+    if expected is not None and payload["agent"] != expected:
+        raise ArtefactError(
+            f"{path} holds a {payload['agent']} model where a {expected} model belongs: {rebuild_hint(path)}"
+        )
     return payload
+
+
+def _path_agent(path: Path) -> str | None:
+    """The agent a pipeline run path names (``results/runs/{env}/{agent}/{cfg}/seed{n}/…``), else None."""
+    match = re.search(r"(?:^|/)results/runs/[^/]+/([^/]+)/[^/]+/seed\d+/[^/]+$", path.as_posix())
+    return match.group(1) if match else None
 
 
 def network_from_payload(payload: Mapping[str, Any]) -> QNetwork:
@@ -51,9 +67,9 @@ def table_from_network(network: QNetwork, encoding_seed: int) -> np.ndarray:
         return network(states, generator=generator).double().numpy()
 
 
-def build_qtable(model_path: str | Path, encoding_seed: int) -> np.ndarray:
+def build_qtable(model_path: str | Path, encoding_seed: int, agent: str | None = None) -> np.ndarray:
     """The (2560, 5) table of a trained model (the tabular agent's own table, or its network's)."""
-    payload = load_model(model_path)
+    payload = load_model(model_path, agent)
     if payload["agent"] == "qtable":
         return payload["table"].double().numpy()
     return table_from_network(network_from_payload(payload), encoding_seed)
@@ -76,12 +92,12 @@ def load_qtable(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     """Read a table written by :func:`save_qtable`; a missing or malformed file is an ArtefactError."""
     path = Path(path)
     if not path.exists():
-        raise ArtefactError(f"{path} is missing; run the qtable rule (or `qspirl qtable`) first")
+        raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
     try:
         with np.load(path, allow_pickle=False) as data:
             table, meta = data["q"], json.loads(str(data["meta"]))
     except Exception as exc:  # zip, key and JSON errors all mean the same thing here
-        raise ArtefactError(f"{path} is not a readable Q-table ({exc}); delete it and rerun the qtable rule") from exc
+        raise ArtefactError(f"{path} is not a readable Q-table ({exc}): {rebuild_hint(path)}") from exc
     _check_table(table, path)
     return table, meta
 
@@ -89,6 +105,9 @@ def load_qtable(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
 def _check_table(table: np.ndarray, path: Path) -> None:
     """A Q-table is (2560, 5) and finite."""
     if table.shape != TABLE_SHAPE:
-        raise ArtefactError(f"{path}: Q-table has shape {table.shape}, expected {TABLE_SHAPE}")
+        raise ArtefactError(f"{path}: Q-table has shape {table.shape}, expected {TABLE_SHAPE}: {rebuild_hint(path)}")
     if not np.all(np.isfinite(table)):
-        raise ArtefactError(f"{path}: Q-table holds NaN or infinite values; retrain the model")
+        raise ArtefactError(
+            f"{path}: Q-table holds NaN or infinite values: {rebuild_hint(path)}; if the rebuilt one does too, "
+            "the model it comes from diverged: retrain it"
+        )
