@@ -18,14 +18,11 @@ from qiskit_ibm_runtime.fake_provider import FakeManilaV2
 
 from qspirl import hardware
 from qspirl.artefacts import parquet_meta, read_parquet
-from qspirl.config import LOCAL_BACKENDS
 from qspirl.env import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError, CredentialsError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy
 from qspirl.hardware import (
-    FAKE_BACKENDS,
     LOCAL_JOB_STATES,
-    NOISELESS,
     NOISY_COLUMNS,
     NOISY_CONDITIONS,
     STEP_COLUMNS,
@@ -38,6 +35,7 @@ from qspirl.hardware import (
     circuit_inputs,
     device_noise_model,
     exact_outputs,
+    fake_backend,
     hardware_latex,
     job_chunks,
     layout_of,
@@ -344,7 +342,10 @@ def identity_head(network):
 
 
 def test_noisy_eval_config_and_seeds():
-    assert set(LOCAL_BACKENDS) == {*FAKE_BACKENDS, NOISELESS}
+    assert HardwareConfig(backend="aer").local and HardwareConfig(backend="fake_manila").local
+    assert fake_backend("fake_manila").name == "fake_manila" and fake_backend("fake_fez").num_qubits == 156
+    with pytest.raises(ConfigError, match="'fake_nowhere' is not a fake device"):
+        HardwareConfig(backend="fake_nowhere")
     assert HardwareConfig().noisy_eval is None and HardwareConfig().runs_noisy_eval
     assert HardwareConfig(backend="aer").runs_noisy_eval and not HardwareConfig(backend="none").runs_noisy_eval
     assert not HardwareConfig(backend="ibm_fez").runs_noisy_eval

@@ -12,7 +12,11 @@ configurations; :func:`candidates` expands them into readable, stable config ids
 from __future__ import annotations
 
 import copy
+import difflib
+import functools
+import importlib.util
 import itertools
+import os
 import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import fields
@@ -23,7 +27,7 @@ import yaml
 
 from .document import ENGINE_CHOICES
 from .env import EnvConfig
-from .errors import ConfigError
+from .errors import ConfigError, CredentialsError
 from .models import AGENTS, build_params
 from .train import TrainConfig
 
@@ -43,8 +47,13 @@ EMPTY_ID: str = "tabular"
 ENVS_KEY: str = "envs"
 #: Numeric budgets under ``train`` that must be at least 1 (the rest must be ≥ 0).
 POSITIVE_TRAIN_KEYS: tuple[str, ...] = ("episodes", "buffer_size", "batch_size", "target_sync", "checkpoint_every")
-#: Hardware backends simulated on this machine (qspirl.hardware's fake devices and noiseless Aer).
-LOCAL_BACKENDS: tuple[str, ...] = ("fake_fez", "aer")
+#: The noiseless local simulator among the hardware backends (qspirl.hardware).
+NOISELESS_BACKEND: str = "aer"
+#: How IBM Quantum backends are named (ibm_fez, ibm_torino, …); their names are checked by form only.
+IBM_BACKEND = re.compile(r"ibm_[a-z]+")
+#: The environment variables that hold the IBM Quantum credentials.
+TOKEN_VAR: str = "QISKIT_IBM_TOKEN"
+INSTANCE_VAR: str = "QISKIT_IBM_INSTANCE"
 _ID_CHARS = re.compile(r"^[A-Za-z0-9.+_-]+$")
 
 
@@ -146,6 +155,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _check_selection(config)
     _check_statistics(config)
     _check_report(config)
+    check_backend(config["hardware"]["backend"])
 
 
 def _check_sections(config: Mapping[str, Any]) -> None:
@@ -344,7 +354,7 @@ def noisy_eval_enabled(hardware: Mapping[str, Any]) -> bool:
     if backend == "none":
         return False
     choice = hardware.get("noisy_eval")
-    return backend in LOCAL_BACKENDS if choice is None else bool(choice)
+    return is_local_backend(backend) if choice is None else bool(choice)
 
 
 def config_id(hparams: Mapping[str, Any]) -> str:
@@ -433,3 +443,64 @@ def _ordered(values: list[Any]) -> list[Any]:
     if all(isinstance(value, int | float) and not isinstance(value, bool) for value in values):
         return sorted(values)
     return values
+
+
+# ----------------------------------------------------------------------------------------------
+# Hardware backends, checked when the workflow is planned (README "Reliability")
+# ----------------------------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=1)
+def fake_backend_names() -> tuple[str, ...]:
+    """The fake devices of qiskit-ibm-runtime's fake provider (``fake_fez``, ``fake_manila``, …), sorted.
+
+    Read from the installed package's files without importing it (qiskit takes seconds to import and
+    planning stays light): each fake device ``fake_<name>`` is ``fake_provider/backends/<name>/fake_<name>.py``.
+    """
+    spec = importlib.util.find_spec("qiskit_ibm_runtime")
+    if spec is None or not spec.submodule_search_locations:
+        return ()
+    root = Path(next(iter(spec.submodule_search_locations))) / "fake_provider" / "backends"
+    return tuple(sorted({path.stem for path in root.glob("*/fake_*.py") if path.stem == f"fake_{path.parent.name}"}))
+
+
+def is_local_backend(backend: str) -> bool:
+    """True for the backends simulated on this machine: noiseless Aer and the fake devices."""
+    return backend == NOISELESS_BACKEND or backend in fake_backend_names()
+
+
+def check_backend(backend: str) -> None:
+    """``none``, ``aer``, a fake device of the fake provider, or an IBM name (``ibm_…``); else a ConfigError."""
+    if backend in ("none", NOISELESS_BACKEND) or IBM_BACKEND.fullmatch(backend) or backend in fake_backend_names():
+        return
+    if backend.startswith("fake_"):
+        close = difflib.get_close_matches(backend, fake_backend_names(), n=3) or ["fake_fez"]
+        raise ConfigError(
+            f"hardware.backend={backend!r} is not a fake device of qiskit-ibm-runtime's fake provider; did you "
+            f"mean {', '.join(close)}? (all {len(fake_backend_names())}: {', '.join(fake_backend_names())})"
+        )
+    raise ConfigError(
+        f"hardware.backend={backend!r} is unknown; choose a fake device (e.g. fake_fez, simulated here), "
+        f"{NOISELESS_BACKEND} (noiseless), an IBM Quantum backend named ibm_<name> (e.g. ibm_fez), or none (skip)"
+    )
+
+
+def check_credentials(backend: str, environ: Mapping[str, str] = os.environ) -> None:
+    """An IBM backend needs its token in the environment: a CredentialsError naming the variables if not."""
+    if IBM_BACKEND.fullmatch(backend) and not environ.get(TOKEN_VAR):
+        raise CredentialsError(
+            f"hardware.backend is {backend!r}, an IBM Quantum backend, but {TOKEN_VAR} is not set: "
+            f"export {TOKEN_VAR}=<your IBM Quantum API key> and {INSTANCE_VAR}=<your instance CRN or name>, "
+            f"or set hardware.backend to fake_fez or {NOISELESS_BACKEND} (local) or none (skip)"
+        )
+
+
+def hardware_for(hardware: Mapping[str, Any], backend: str, environ: Mapping[str, str] = os.environ) -> dict[str, Any]:
+    """The ``hardware`` section for a run on ``backend``, key-sorted; refused for a bad name or missing token.
+
+    The hardware rules take it as a param, so the refusal comes while the DAG is built: before any
+    job starts and before Snakemake removes any output.
+    """
+    check_backend(backend)
+    check_credentials(backend, environ)
+    return dict(sorted({**hardware, "backend": backend}.items()))

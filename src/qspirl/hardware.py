@@ -9,7 +9,8 @@ between the two branches is the backend's (shot noise, device noise).
 
 Backends (``hardware.backend``):
 
-- ``fake_fez``: qiskit-ibm-runtime's ``FakeFez``, simulated locally by Aer with its noise model
+- ``fake_fez`` (or any other fake device of qiskit-ibm-runtime's fake provider, e.g. ``fake_torino``,
+  checked by :func:`qspirl.config.check_backend`): qiskit-ibm-runtime's ``FakeFez``, simulated locally by Aer with its noise model
   restricted to the physical qubits the transpiled circuit uses. Why: with the full 156-qubit
   model every job spent 30-40 s passing the model to Aer, and building it takes ~20 s; the
   restricted one is built in under a second and equals the full one on the kept qubits
@@ -19,7 +20,7 @@ Backends (``hardware.backend``):
   level 2 or 3, which route through 12 qubits) a step takes ~20 s instead of ~1 s.
 - ``aer``: a noiseless ``AerSimulator``, shot noise only (for tests).
 - ``none``: nothing runs; the outputs say the run was skipped.
-- any other name: that IBM Quantum backend, through ``QiskitRuntimeService`` with the token and
+- ``ibm_<name>``: that IBM Quantum backend, through ``QiskitRuntimeService`` with the token and
   instance from ``QISKIT_IBM_TOKEN`` and ``QISKIT_IBM_INSTANCE``, the steps batched in a ``Session``.
 
 The noisy evaluation (``hardware.noisy_eval``) asks what the one episode cannot: how the backend's
@@ -39,6 +40,7 @@ the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on
 from __future__ import annotations
 
 import contextlib
+import importlib
 import json
 import math
 import os
@@ -61,15 +63,22 @@ from qiskit_aer import AerSimulator
 from qiskit_aer.noise import NoiseModel
 from qiskit_aer.noise.device import basic_device_gate_errors, basic_device_readout_errors
 from qiskit_ibm_runtime import EstimatorV2, QiskitRuntimeService, Session
-from qiskit_ibm_runtime.fake_provider import FakeFez
 from qiskit_ibm_runtime.fake_provider.fake_backend import FakeBackendV2
 from qiskit_ibm_runtime.models import BackendProperties
 
 from . import state as state_codec
 from .artefacts import atomic_path, read_json, write_atomic, write_json, write_parquet
-from .config import noisy_eval_enabled
+from .config import (
+    INSTANCE_VAR,
+    NOISELESS_BACKEND,
+    TOKEN_VAR,
+    check_backend,
+    check_credentials,
+    is_local_backend,
+    noisy_eval_enabled,
+)
 from .env import EnvConfig, GridNavEnv
-from .errors import ArtefactError, ConfigError, CredentialsError
+from .errors import ArtefactError, ConfigError
 from .evaluate import evaluate_policy, run_episode
 from .figures import draw_trajectory, save_figure
 from .metrics import summarize
@@ -80,10 +89,7 @@ from .select import run_id
 from .vqc import QiskitVQC, qiskit_circuit, z_observables
 
 SKIP: str = "none"
-FAKE_BACKENDS: dict[str, type[FakeBackendV2]] = {"fake_fez": FakeFez}
-NOISELESS: str = "aer"
-TOKEN_VAR: str = "QISKIT_IBM_TOKEN"
-INSTANCE_VAR: str = "QISKIT_IBM_INSTANCE"
+NOISELESS: str = NOISELESS_BACKEND
 CHANNELS: tuple[str, ...] = ("ibm_quantum_platform", "ibm_cloud")
 #: Most active qubits for which a fake device is simulated as a density matrix (see local_simulator).
 DENSITY_MATRIX_MAX_QUBITS: int = 10
@@ -119,7 +125,8 @@ class HardwareConfig:
     noisy_eval: bool | None = None
 
     def __post_init__(self) -> None:
-        """Validate the fields that the schema cannot relate to each other."""
+        """Validate the fields that the schema cannot relate to each other, and the backend's name."""
+        check_backend(self.backend)
         if self.shots < 1 or (self.max_steps is not None and self.max_steps < 1):
             raise ConfigError(f"hardware.shots={self.shots} and hardware.max_steps={self.max_steps} must be ≥ 1")
         if self.optimization_level not in (0, 1, 2, 3):
@@ -153,7 +160,7 @@ class HardwareConfig:
     @property
     def local(self) -> bool:
         """True when the circuits are simulated on this machine (no account needed)."""
-        return self.backend in FAKE_BACKENDS or self.backend == NOISELESS
+        return is_local_backend(self.backend)
 
     @property
     def runs_noisy_eval(self) -> bool:
@@ -242,19 +249,23 @@ def open_backend(config: HardwareConfig) -> BackendV2:
     """The backend the circuits are transpiled for; an IBM one needs the token in the environment."""
     if config.skipped:
         raise ConfigError("hardware.backend is none: there is no backend to open (the run is skipped)")
-    if config.backend in FAKE_BACKENDS:
-        return FAKE_BACKENDS[config.backend]()
     if config.backend == NOISELESS:
         return AerSimulator()
-    token = os.environ.get(TOKEN_VAR)
-    if not token:
-        raise CredentialsError(
-            f"hardware.backend is {config.backend!r}, an IBM Quantum backend, but {TOKEN_VAR} is not set: "
-            f"export {TOKEN_VAR}=<your IBM Quantum API key> and {INSTANCE_VAR}=<your instance CRN or name>, "
-            f"or set hardware.backend to one of {', '.join([*FAKE_BACKENDS, NOISELESS])} (local) or none (skip)"
-        )
+    if config.local:
+        return fake_backend(config.backend)
+    check_credentials(config.backend)
+    token = os.environ[TOKEN_VAR]
     service = QiskitRuntimeService(channel=config.channel, token=token, instance=os.environ.get(INSTANCE_VAR))
     return service.backend(config.backend)
+
+
+def fake_backend(name: str) -> FakeBackendV2:
+    """The fake device ``name`` (``fake_<device>``) of qiskit-ibm-runtime's fake provider, from its own module."""
+    module = importlib.import_module(f"qiskit_ibm_runtime.fake_provider.backends.{name.removeprefix('fake_')}")
+    for value in vars(module).values():
+        if isinstance(value, type) and issubclass(value, FakeBackendV2) and value.backend_name == name:
+            return value()
+    raise ConfigError(f"hardware.backend={name!r}: qiskit-ibm-runtime's fake provider has no such device")
 
 
 def transpile_vqc(circuit: QuantumCircuit, backend: BackendV2, config: HardwareConfig) -> QuantumCircuit:
@@ -328,7 +339,7 @@ def local_simulator(backend: BackendV2, qubits: Iterable[int], threads: int = 1)
         return AerSimulator(method=method, noise_model=device_noise_model(backend, qubits), **parallel)
     if isinstance(backend, AerSimulator):
         return AerSimulator(**parallel)
-    raise ConfigError(f"{backend.name} is not simulated locally; choose {', '.join([*FAKE_BACKENDS, NOISELESS])}")
+    raise ConfigError(f"{backend.name} is not simulated locally; choose a fake device (e.g. fake_fez) or {NOISELESS}")
 
 
 @contextlib.contextmanager

@@ -175,6 +175,7 @@ def hardware_macros(metrics: Mapping[str, Any]) -> dict[str, str]:
     """The hardware episode's backend, shots, outcome and metrics, beside the paper's one episode."""
     return {
         "hwBackend": f"\\texttt{{{latex_escape(metrics.get('backend', MISSING))}}}",
+        "hwBackendId": str(metrics.get("backend", MISSING)),  # names its files (hardware_<backend>.tex)
         "hwShots": str(metrics.get("shots", MISSING)),
         "hwSeed": str(metrics.get("seed", MISSING)),
         "hwSteps": str(metrics.get("steps", MISSING)),
