@@ -11,6 +11,7 @@ show-failed-logs: true
 # defaults, listed to make them visible. Every param is a value the job computes with (resolved
 # environment and training constants, one candidate's key-sorted hyperparameters, seed lists), so
 # changing one agent's candidates reruns only that agent's runs, its selection, table and
-# evaluation, and the tables and figures that show it. Library code is not tracked: after
-# changing src/qspirl, rerun what it affects with --forcerun <rule>.
+# evaluation, and the tables and figures that show it. Library code counts through params too:
+# every rule's `code` param is the digest of the src/qspirl modules its script executes
+# (qspirl.provenance), so changing one reruns exactly the jobs that run it.
 rerun-triggers: [mtime, params, input, software-env, code]

@@ -21,6 +21,7 @@ rule seed_summary:
         "../envs/qspirl.yaml"
     params:
         models=seed_keys(),
+        code=library_code("seed_summary.py"),
     script:
         "../scripts/seed_summary.py"
 
@@ -40,5 +41,6 @@ rule aggregate:
         "../envs/qspirl.yaml"
     params:
         pairs=pairs(),
+        code=library_code("aggregate.py"),
     script:
         "../scripts/aggregate.py"

@@ -15,6 +15,7 @@ from qspirl.config import (
 )
 from qspirl.document import find_engine
 from qspirl.models import AGENTS
+from qspirl.provenance import script_digest
 from qspirl.report import FAMILIES
 from qspirl.select import run_id
 
@@ -38,6 +39,8 @@ VALIDATION_SEEDS = seed_list(config, "validation")
 TEST_SEEDS = seed_list(config, "test")
 RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
 HARDWARE_RULES = Path(workflow.basedir) / "workflow" / "rules" / "hardware.smk"
+HARDWARE_BACKEND = config["hardware"]["backend"]
+SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 # Found when the DAG is built, where Snakemake runs: the report rules are local rules.
 REPORT_ENGINE = find_engine(config["report"]["engine"])
 # What the report source reads (results/paper/): always, and per optional section.
@@ -54,8 +57,11 @@ REPORT_FILES = {
 } | {"trajectories": "results/paper/trajectories.pdf"}
 REPORT_OPTIONAL = {
     "hyperparams": ["results/paper/hyperparams.tex"],
-    "hardware": ["results/paper/hardware.tex", "results/paper/hardware_trajectory.pdf"],
-    "noisy": ["results/paper/noisy_eval.tex"],
+    "hardware": [
+        f"results/paper/hardware_{HARDWARE_BACKEND}.tex",
+        f"results/paper/hardware_trajectory_{HARDWARE_BACKEND}.pdf",
+    ],
+    "noisy": [f"results/paper/noisy_eval_{HARDWARE_BACKEND}.tex"],
 }
 
 if config["hardware"]["backend"] != "none" and not HARDWARE_RULES.exists():
@@ -70,6 +76,12 @@ wildcard_constraints:
     agent="|".join(AGENTS),
     cfg=r"[A-Za-z0-9.+_-]+",
     seed=r"\d+",
+    backend=r"[A-Za-z0-9_]+",
+
+
+def library_code(script):
+    """Params: digest of the qspirl code that workflow/scripts/``script`` executes: changing it reruns the rule."""
+    return script_digest(SCRIPTS / script)
 
 
 def runs_of(env, agent):
@@ -252,9 +264,9 @@ def number_inputs(wildcards):
     }
     sections = report_sections(wildcards)
     if "hardware" in sections:
-        named["hardware"] = "results/hardware/metrics.json"
+        named["hardware"] = f"results/hardware/{HARDWARE_BACKEND}/metrics.json"
     if "noisy" in sections:
-        named["noisy"] = "results/tables/noisy_eval.parquet"
+        named["noisy"] = f"results/tables/noisy_eval_{HARDWARE_BACKEND}.parquet"
     return named
 
 

@@ -22,6 +22,7 @@ rule compare_agents:
     params:
         models=seed_keys(),
         statistics=config["statistics"],
+        code=library_code("compare_agents.py"),
     script:
         "../scripts/compare_agents.py"
 
@@ -42,6 +43,8 @@ rule versus_paper:
         "results/benchmarks/compare/vs_paper.tsv"
     conda:
         "../envs/qspirl.yaml"
+    params:
+        code=library_code("versus_paper.py"),
     script:
         "../scripts/versus_paper.py"
 
@@ -62,5 +65,7 @@ rule paper_claims:
         "results/benchmarks/compare/paper_claims.tsv"
     conda:
         "../envs/qspirl.yaml"
+    params:
+        code=library_code("paper_claims.py"),
     script:
         "../scripts/paper_claims.py"

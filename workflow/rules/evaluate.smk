@@ -17,6 +17,7 @@ rule evaluate:
         env_config=env_config,
         seeds=TEST_SEEDS,
         seed_set="test",
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"
 
@@ -38,5 +39,6 @@ rule evaluate_seed:
         env_config=env_config,
         seeds=TEST_SEEDS,
         seed_set="test",
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"

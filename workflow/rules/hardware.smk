@@ -6,34 +6,41 @@
 # The noisy evaluation (rule noisy_eval, config `hardware.noisy_eval`; null: on for the local
 # backends, off for IBM ones): the same QSNN's Q-table realised on the backend, every state's
 # circuit run once in batched jobs (and once with shot noise alone), played on every test seed.
+# Results are kept per backend (results/hardware/{backend}/, the tables named after it), so runs on
+# fake ibm_fez, Aer and a real device stand side by side; the configured backend is the one `all`
+# builds and the report shows. The backend's name and, for an IBM backend, its credentials are
+# checked by the params function while the DAG is built: a refusal comes before any job starts,
+# and Snakemake removes no output.
 
-from qspirl.config import noisy_eval_enabled
+from qspirl.config import hardware_for, noisy_eval_enabled
 
 HARDWARE_ENV = 20
 HARDWARE_AGENT = "qsnn"
 HARDWARE_CONFIGURED = HARDWARE_ENV in ENVS and HARDWARE_AGENT in AGENT_NAMES
 NOISY_EVAL = HARDWARE_CONFIGURED and noisy_eval_enabled(config["hardware"])
-# Key-sorted, so that reordering the YAML (or a tool that sorts keys) triggers no rerun.
-HARDWARE_PARAMS = dict(sorted(config["hardware"].items()))
-NOISY_OUTPUTS = [
-    "results/tables/noisy_eval.parquet",
-    "results/hardware/noisy_qtables.npz",
-    "results/hardware/noisy_eval_exact.parquet",
-    "results/hardware/noisy_eval_shot_noise.parquet",
-    "results/hardware/noisy_eval_device_noise.parquet",
-    "results/paper/noisy_eval.tex",
-]
-HARDWARE_OUTPUTS = (
-    [
-        "results/hardware/episode.parquet",
-        "results/hardware/metrics.json",
-        "results/paper/hardware.tex",
-        "results/paper/hardware_trajectory.pdf",
-        "results/paper/hardware_trajectory.png",
+HARDWARE_DIR = "results/hardware/{backend}"
+EPISODE_OUTPUTS = {
+    "episode": f"{HARDWARE_DIR}/episode.parquet",
+    "metrics": f"{HARDWARE_DIR}/metrics.json",
+    "tex": "results/paper/hardware_{backend}.tex",
+    "pdf": "results/paper/hardware_trajectory_{backend}.pdf",
+    "png": "results/paper/hardware_trajectory_{backend}.png",
+}
+NOISY_OUTPUTS = {
+    "summary": "results/tables/noisy_eval_{backend}.parquet",
+    "tables": f"{HARDWARE_DIR}/noisy_qtables.npz",
+    "exact": f"{HARDWARE_DIR}/noisy_eval_exact.parquet",
+    "shot_noise": f"{HARDWARE_DIR}/noisy_eval_shot_noise.parquet",
+    "device_noise": f"{HARDWARE_DIR}/noisy_eval_device_noise.parquet",
+    "tex": "results/paper/noisy_eval_{backend}.tex",
+}
+HARDWARE_OUTPUTS = [
+    path.format(backend=HARDWARE_BACKEND)
+    for path in [
+        *(EPISODE_OUTPUTS.values() if HARDWARE_CONFIGURED else []),
+        *(NOISY_OUTPUTS.values() if NOISY_EVAL else []),
     ]
-    if HARDWARE_CONFIGURED
-    else []
-) + (NOISY_OUTPUTS if NOISY_EVAL else [])
+]
 
 if not HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none":
     logger.warning(
@@ -52,32 +59,39 @@ HARDWARE_INPUTS = (
     else {}
 )
 
+
+def hardware_params(wildcards):
+    """Params: the hardware section for the job's backend (refused for a bad name or a missing token)."""
+    return hardware_for(config["hardware"], wildcards.backend)
+
+
 if HARDWARE_CONFIGURED:
 
     rule hardware:
         input:
             **HARDWARE_INPUTS,
         output:
-            episode="results/hardware/episode.parquet",
-            metrics="results/hardware/metrics.json",
-            tex="results/paper/hardware.tex",
-            pdf="results/paper/hardware_trajectory.pdf",
+            episode=EPISODE_OUTPUTS["episode"],
+            metrics=EPISODE_OUTPUTS["metrics"],
+            tex=EPISODE_OUTPUTS["tex"],
+            pdf=EPISODE_OUTPUTS["pdf"],
             png=report(
-                "results/paper/hardware_trajectory.png",
+                EPISODE_OUTPUTS["png"],
                 caption="../report/hardware_trajectory.rst",
                 category="Hardware",
             ),
         log:
-            "results/logs/hardware/hardware.log",
+            "results/logs/hardware/{backend}/hardware.log",
         benchmark:
-            "results/benchmarks/hardware/hardware.tsv"
+            "results/benchmarks/hardware/{backend}/hardware.tsv"
         conda:
             "../envs/qspirl.yaml"
         threads: 1
         params:
             runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
-            hardware=HARDWARE_PARAMS,
+            hardware=hardware_params,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
+            code=library_code("hardware.py"),
         script:
             "../scripts/hardware.py"
 
@@ -88,27 +102,40 @@ if NOISY_EVAL:
         input:
             **HARDWARE_INPUTS,
         output:
-            summary="results/tables/noisy_eval.parquet",
-            tables="results/hardware/noisy_qtables.npz",
-            exact="results/hardware/noisy_eval_exact.parquet",
-            shot_noise="results/hardware/noisy_eval_shot_noise.parquet",
-            device_noise="results/hardware/noisy_eval_device_noise.parquet",
+            summary=NOISY_OUTPUTS["summary"],
+            tables=NOISY_OUTPUTS["tables"],
+            exact=NOISY_OUTPUTS["exact"],
+            shot_noise=NOISY_OUTPUTS["shot_noise"],
+            device_noise=NOISY_OUTPUTS["device_noise"],
             tex=report(
-                "results/paper/noisy_eval.tex",
+                NOISY_OUTPUTS["tex"],
                 caption="../report/noisy_eval.rst",
                 category="Hardware",
             ),
         log:
-            "results/logs/hardware/noisy_eval.log",
+            "results/logs/hardware/{backend}/noisy_eval.log",
         benchmark:
-            "results/benchmarks/hardware/noisy_eval.tsv"
+            "results/benchmarks/hardware/{backend}/noisy_eval.tsv"
         conda:
             "../envs/qspirl.yaml"
         threads: 2
         params:
             runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
-            hardware=HARDWARE_PARAMS,
+            hardware=hardware_params,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
             seeds=TEST_SEEDS,
+            code=library_code("noisy_eval.py"),
         script:
             "../scripts/noisy_eval.py"
+
+
+if HARDWARE_OUTPUTS:
+
+    localrules:
+        hardware_all,
+
+    # `snakemake hardware_all`: the configured backend's hardware results alone (the rules above
+    # have the backend as a wildcard, so they cannot be targets by name).
+    rule hardware_all:
+        input:
+            HARDWARE_OUTPUTS,

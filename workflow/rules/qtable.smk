@@ -18,6 +18,7 @@ rule run_qtable:
     threads: 1
     params:
         encoding_seed=config["qtable"]["encoding_seed"],
+        code=library_code("run_qtable.py"),
     script:
         "../scripts/run_qtable.py"
 
@@ -36,6 +37,7 @@ rule qtable:
         "../envs/qspirl.yaml"
     params:
         runs=candidate_runs,
+        code=library_code("export_qtable.py"),
     script:
         "../scripts/export_qtable.py"
 
@@ -56,5 +58,6 @@ rule seed_qtable:
         "../envs/qspirl.yaml"
     params:
         runs=seed_candidate_runs,
+        code=library_code("export_qtable.py"),
     script:
         "../scripts/export_qtable.py"

@@ -18,6 +18,7 @@ rule render_main_table:
         "../envs/qspirl.yaml"
     params:
         threshold=config["selection"]["threshold"],
+        code=library_code("render_main_table.py"),
     script:
         "../scripts/render_main_table.py"
 
@@ -42,6 +43,7 @@ rule render_hyperparams:
         pairs=pairs(family_agents()),
         search=family_search_space(),
         threshold=config["selection"]["threshold"],
+        code=library_code("render_hyperparams.py"),
     script:
         "../scripts/render_hyperparams.py"
 
@@ -69,6 +71,7 @@ rule render_trajectories:
     params:
         agent=config["figures"]["trajectory_agent"],
         env_configs=[ENV_CONFIGS[env] for env in ENVS],
+        code=library_code("render_trajectories.py"),
     script:
         "../scripts/render_trajectories.py"
 
@@ -94,5 +97,6 @@ rule render_training_curves:
         agents=AGENT_NAMES,
         runs=curve_runs,
         window=config["figures"]["rolling_window"],
+        code=library_code("render_training_curves.py"),
     script:
         "../scripts/render_training_curves.py"

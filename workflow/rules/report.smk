@@ -29,6 +29,7 @@ rule numbers:
             "max_steps": [ENV_CONFIGS[env]["max_steps"] for env in ENVS],
             "trajectory_agent": config["figures"]["trajectory_agent"],
         },
+        code=library_code("numbers.py"),
     script:
         "../scripts/numbers.py"
 
@@ -50,6 +51,7 @@ rule report_source:
         sections=report_sections,
         engine=REPORT_ENGINE,
         pdf="results/paper/report.pdf",
+        code=library_code("report_source.py"),
     script:
         "../scripts/report_source.py"
 
@@ -77,5 +79,6 @@ if REPORT_ENGINE:
             "../envs/qspirl.yaml"
         params:
             engine=REPORT_ENGINE,
+            code=library_code("report_pdf.py"),
         script:
             "../scripts/report_pdf.py"

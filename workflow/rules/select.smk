@@ -16,5 +16,6 @@ rule select:
         runs=candidate_runs,
         hparams=candidate_hparams,
         threshold=config["selection"]["threshold"],
+        code=library_code("select_run.py"),
     script:
         "../scripts/select_run.py"

@@ -24,5 +24,6 @@ rule train:
         hparams=run_hparams,
         env_config=env_config,
         train_config=TRAIN_CONFIG,
+        code=library_code("train.py"),
     script:
         "../scripts/train.py"

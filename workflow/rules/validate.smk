@@ -17,5 +17,6 @@ rule validate:
         env_config=env_config,
         seeds=VALIDATION_SEEDS,
         seed_set="validation",
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"
