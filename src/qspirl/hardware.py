@@ -10,14 +10,15 @@ between the two branches is the backend's (shot noise, device noise).
 Backends (``hardware.backend``):
 
 - ``fake_fez`` (or any other fake device of qiskit-ibm-runtime's fake provider, e.g. ``fake_torino``,
-  checked by :func:`qspirl.config.check_backend`): qiskit-ibm-runtime's ``FakeFez``, simulated locally by Aer with its noise model
-  restricted to the physical qubits the transpiled circuit uses. Why: with the full 156-qubit
-  model every job spent 30-40 s passing the model to Aer, and building it takes ~20 s; the
-  restricted one is built in under a second and equals the full one on the kept qubits
-  (tests/test_hardware.py checks that on a small fake device). The default transpiler settings put
-  the 8 logical qubits on 8 physical ones (no routing ancillas), so Aer evolves an 8-qubit density
-  matrix, at any shot count (see :func:`local_simulator`); with routing ancillas (e.g. optimization
-  level 2 or 3, which route through 12 qubits) a step takes ~20 s instead of ~1 s.
+  checked by :func:`qspirl.config.check_backend`): qiskit-ibm-runtime's ``FakeFez``, simulated
+  locally by Aer with its noise model restricted to the physical qubits the transpiled circuit
+  uses. Why: with the full 156-qubit model every job spent 30-40 s passing the model to Aer, and
+  building it takes ~20 s; the restricted one is built in under a second and equals the full one
+  on the kept qubits (tests/test_hardware.py checks that on a small fake device). The default
+  transpiler settings put the 8 logical qubits on 8 physical ones (no routing ancillas), so Aer
+  evolves an 8-qubit density matrix, at any shot count (see :func:`local_simulator`); with routing
+  ancillas (e.g. optimization level 2 or 3, which route through 12 qubits) a step takes ~20 s
+  instead of ~1 s.
 - ``aer``: a noiseless ``AerSimulator``, shot noise only (for tests).
 - ``none``: nothing runs; the outputs say the run was skipped.
 - ``ibm_<name>``: that IBM Quantum backend, through ``QiskitRuntimeService`` with the token and
