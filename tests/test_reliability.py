@@ -1,0 +1,226 @@
+"""Nothing lost, nothing stale (issue 14), in the library: the hardware backend checks done when the
+workflow is planned, the digest of the library code a job executes, durable writes, and readers
+whose errors name the corrupt or foreign artefact and the rule that rebuilds it.
+"""
+
+from __future__ import annotations
+
+import os
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from qspirl import artefacts
+from qspirl.artefacts import atomic_path, read_json, read_parquet, rebuild_hint, write_parquet
+from qspirl.config import check_backend, check_credentials, fake_backend_names, hardware_for, is_local_backend
+from qspirl.env import EnvConfig
+from qspirl.errors import ArtefactError, ConfigError, CredentialsError
+from qspirl.provenance import code_digest, imported_modules, module_closure, package_dir, script_digest
+from qspirl.qtable import TABLE_SHAPE, build_qtable, load_model, load_qtable
+from qspirl.train import TrainConfig, train
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN = "results/runs/20/qsnn/fmax100-T5-dt0.1-tm0.04-ts0.01/seed1"
+
+
+# ----------------------------------------------------------------------------------------------
+# Hardware backends: names and credentials, checked when the workflow is planned
+# ----------------------------------------------------------------------------------------------
+
+
+def test_backend_names_fake_devices_against_the_provider_and_ibm_ones_by_form():
+    names = fake_backend_names()
+    assert "fake_fez" in names and "fake_torino" in names and len(names) > 50
+    for backend in ("none", "aer", "fake_fez", "fake_manila", "ibm_fez", "ibm_torino"):
+        check_backend(backend)
+    with pytest.raises(ConfigError, match=r"'fake_nowhere' is not a fake device .* did you mean"):
+        check_backend("fake_nowhere")
+    with pytest.raises(ConfigError, match=r"'fakefez' is unknown; choose a fake device .* ibm_<name>"):
+        check_backend("fakefez")
+    with pytest.raises(ConfigError, match="'ibm_Fez' is unknown"):
+        check_backend("ibm_Fez")
+    assert is_local_backend("aer") and is_local_backend("fake_manila") and not is_local_backend("ibm_fez")
+
+
+def test_fake_device_names_equal_the_providers_own():
+    from qiskit_ibm_runtime.fake_provider import FakeProviderForBackendV2
+
+    with pytest.warns(UserWarning):  # one fake device warns that its properties are not typical
+        provided = {backend.name for backend in FakeProviderForBackendV2().backends()}
+    assert set(fake_backend_names()) == provided
+
+
+def test_an_ibm_backend_needs_its_token_when_planned():
+    hardware = {"backend": "fake_fez", "shots": 128, "seed": 2000}
+    assert hardware_for(hardware, "aer", environ={}) == {"backend": "aer", "seed": 2000, "shots": 128}
+    with pytest.raises(CredentialsError, match="'ibm_fez', an IBM Quantum backend, but QISKIT_IBM_TOKEN is not set"):
+        hardware_for(hardware, "ibm_fez", environ={"QISKIT_IBM_INSTANCE": "crn:x"})
+    check_credentials("ibm_fez", environ={"QISKIT_IBM_TOKEN": "secret"})
+    check_credentials("fake_fez", environ={})
+    with pytest.raises(ConfigError, match="fake_nowhere"):
+        hardware_for(hardware, "fake_nowhere", environ={})
+
+
+# ----------------------------------------------------------------------------------------------
+# The digest of the library code a job executes
+# ----------------------------------------------------------------------------------------------
+
+
+def scratch_package(tmp_path: Path) -> Path:
+    """A copy of the installed qspirl package's sources."""
+    copy = tmp_path / "qspirl"
+    copy.mkdir()
+    for path in package_dir().glob("*.py"):
+        (copy / path.name).write_text(path.read_text())
+    (copy / "data").mkdir()
+    for path in (package_dir() / "data").iterdir():
+        (copy / "data" / path.name).write_bytes(path.read_bytes())
+    return copy
+
+
+def test_imports_are_read_from_the_syntax_tree():
+    source = textwrap.dedent("""
+        import os
+        import qspirl.env
+        from qspirl.metrics import summarize
+        from . import state as codec
+        from .models import QSNN
+        def later():
+            from qspirl import hardware
+    """)
+    assert imported_modules(source, "qspirl") == {
+        "qspirl.env", "qspirl.metrics", "qspirl.metrics.summarize", "qspirl", "qspirl.state",
+        "qspirl.models", "qspirl.models.QSNN", "qspirl.hardware",
+    }  # fmt: skip
+    assert imported_modules("from . import x\nimport numpy", None) == set()
+
+
+def test_the_closure_follows_the_real_import_graph():
+    closure = set(module_closure(["qspirl.train"], package_dir()))
+    assert {"qspirl", "qspirl.train", "qspirl.models", "qspirl.env", "qspirl.vqc", "qspirl.encoding"} <= closure
+    assert not {"qspirl.metrics", "qspirl.evaluate", "qspirl.hardware"} & closure
+    evaluation = set(module_closure(["qspirl.evaluate"], package_dir()))
+    assert "qspirl.metrics" in evaluation and "qspirl.train" not in evaluation
+
+
+def test_a_function_body_changes_the_digest_of_its_importers_only(tmp_path):
+    package = scratch_package(tmp_path)
+    scripts = ROOT / "workflow" / "scripts"
+    before = {name: script_digest(scripts / name, package) for name in ("train.py", "play.py", "aggregate.py")}
+    assert before == {name: script_digest(scripts / name) for name in before}  # the copy is the installed code
+    metrics = package / "metrics.py"
+    source = metrics.read_text()
+    metrics.write_text(source + "\n# a comment and a blank line change nothing\n\n")
+    assert {name: script_digest(scripts / name, package) for name in before} == before
+    metrics.write_text(source.replace("def summarize(", "def _unused() -> None:\n    return None\n\n\ndef summarize("))
+    after = {name: script_digest(scripts / name, package) for name in before}
+    assert after["train.py"] == before["train.py"]
+    assert after["play.py"] != before["play.py"] and after["aggregate.py"] != before["aggregate.py"]
+
+
+def test_package_data_counts_for_the_module_that_reads_it(tmp_path):
+    package = scratch_package(tmp_path)
+    before = code_digest(["qspirl.paper"], package), code_digest(["qspirl.train"], package)
+    csv = package / "data" / "paper_results.csv"
+    csv.write_text(csv.read_text() + "\n")
+    assert code_digest(["qspirl.paper"], package) != before[0] and code_digest(["qspirl.train"], package) == before[1]
+
+
+# ----------------------------------------------------------------------------------------------
+# Durable writes
+# ----------------------------------------------------------------------------------------------
+
+
+def test_atomic_writes_fsync_the_file_then_the_directory(tmp_path, monkeypatch):
+    synced: list[str] = []
+    real_fsync, real_open = os.fsync, os.open
+    opened: dict[int, str] = {}
+
+    def recording_open(path, flags, *args, **kwargs):
+        fd = real_open(path, flags, *args, **kwargs)
+        opened[fd] = os.fspath(path)
+        return fd
+
+    def recording_fsync(fd):
+        synced.append(opened.get(fd, "?"))
+        real_fsync(fd)
+
+    monkeypatch.setattr(artefacts.os, "open", recording_open)
+    monkeypatch.setattr(artefacts.os, "fsync", recording_fsync)
+    target = tmp_path / "out" / "table.txt"
+    with atomic_path(target) as tmp:
+        tmp.write_text("data")
+        temporary = str(tmp)
+    assert synced == [temporary, str(target.parent)] and target.read_text() == "data"
+
+
+def test_a_failed_write_leaves_neither_a_file_nor_a_temporary(tmp_path):
+    target = tmp_path / "table.txt"
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("crash")
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------------------------
+# Corrupt and foreign artefacts: named, with the rule that rebuilds them
+# ----------------------------------------------------------------------------------------------
+
+
+def test_the_hint_names_the_rule_of_every_pipeline_artefact():
+    rules = {
+        f"{RUN}/model.pt": "train", f"{RUN}/train_log.parquet": "train", f"{RUN}/qtable.npz": "run_qtable",
+        f"{RUN}/val_episodes.parquet": "validate", "results/selected/20/qsnn.json": "select",
+        "results/qtables/20/qsnn.npz": "qtable", "results/qtables/20/qsnn/seed2.npz": "seed_qtable",
+        "results/eval/20/qsnn.parquet": "evaluate", "results/eval/20/qsnn/seed2.parquet": "evaluate_seed",
+        "results/tables/main_results.parquet": "aggregate", "results/tables/seed_summary.parquet": "seed_summary",
+        "results/tables/agent_comparison.parquet": "compare_agents", "results/tables/vs_paper.parquet": "versus_paper",
+        "results/tables/paper_claims.parquet": "paper_claims", "results/tables/noisy_eval_aer.parquet": "noisy_eval",
+        "results/hardware/fake_fez/metrics.json": "hardware", "results/hardware/aer/noisy_qtables.npz": "noisy_eval",
+    }  # fmt: skip
+    for path, rule in rules.items():
+        assert f"the `{rule}` rule: snakemake --cores 2 --force {path} " in rebuild_hint(f"/tmp/x/{path}"), path
+    assert "snakemake --cores 2 results/eval/20/qsnn.parquet " in rebuild_hint("results/eval/20/qsnn.parquet", True)
+    assert rebuild_hint("runs/q.npz") == "delete it and rerun the command that wrote it"
+
+
+def test_a_truncated_parquet_file_is_named_with_its_rule(tmp_path):
+    path = tmp_path / "results/eval/20/qsnn.parquet"
+    write_parquet(path, pd.DataFrame({"seed": range(100)}), {})
+    path.write_bytes(path.read_bytes()[:-200])
+    with pytest.raises(ArtefactError, match=rf"{path} is not a readable Parquet file .* the `evaluate` rule"):
+        read_parquet(path)
+    with pytest.raises(ArtefactError, match=r"qsnn.json is missing: build it with the `select` rule"):
+        read_json(tmp_path / "results/selected/20/qsnn.json")
+
+
+@pytest.mark.parametrize(
+    ("array", "message"),
+    [(np.zeros((2560, 4)), r"shape \(2560, 4\), expected \(2560, 5\)"), (np.full(TABLE_SHAPE, np.nan), "NaN")],
+)
+def test_a_qtable_of_the_wrong_shape_or_with_nan_is_named_with_its_rule(tmp_path, array, message):
+    path = tmp_path / "results/qtables/20/mlp.npz"
+    path.parent.mkdir(parents=True)
+    np.savez(path, q=array, meta=np.array("{}"))
+    with pytest.raises(ArtefactError, match=rf"mlp.npz: Q-table .*{message}.*the `qtable` rule: snakemake"):
+        load_qtable(path)
+
+
+def test_a_model_of_another_agent_is_refused(tmp_path):
+    torch.set_num_threads(1)
+    model = train("qtable", {}, EnvConfig.for_size(20), TrainConfig(episodes=2), 1, tmp_path / "trained")
+    path = tmp_path / RUN / "model.pt"
+    path.parent.mkdir(parents=True)
+    path.write_bytes(model.read_bytes())
+    with pytest.raises(ArtefactError, match=r"holds a qtable model where a qsnn model belongs: .* `train` rule"):
+        build_qtable(path, 0)
+    with pytest.raises(ArtefactError, match="holds a qtable model where a mlp model belongs"):
+        load_model(model, agent="mlp")
+    assert load_model(model)["agent"] == "qtable"  # off the pipeline's layout, no agent is implied
+    path.write_bytes(model.read_bytes()[:100])
+    with pytest.raises(ArtefactError, match=r"is not a readable model .* `train` rule"):
+        load_model(path)
