@@ -12,12 +12,16 @@ without its hardware section.
 
 from __future__ import annotations
 
+import ast
+import importlib.util
 import json
 import math
+import os
 import re
 import shutil
 import subprocess
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +46,7 @@ AGENTS = SMOKE["agents"]
 ENV = SMOKE["envs"][0]
 VALIDATION = list(range(SMOKE["seeds"]["validation"]["first"], SMOKE["seeds"]["validation"]["first"] + 5))
 TEST = list(range(SMOKE["seeds"]["test"]["first"], SMOKE["seeds"]["test"]["first"] + 5))
+BACKEND = SMOKE["hardware"]["backend"]
 #: Rules whose jobs span every agent, so they rerun whenever any agent's results change.
 SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all",
                 "seed_summary", "compare_agents", "versus_paper", "paper_claims", "numbers", "report_source",
@@ -58,10 +63,12 @@ def copy_workflow(destination: Path) -> Path:
     return destination
 
 
-def snakemake(cwd: Path, *args: str, timeout: int = 120) -> subprocess.CompletedProcess:
-    """Run snakemake from this interpreter's environment in ``cwd``."""
+def snakemake(
+    cwd: Path, *args: str, timeout: int = 120, env: Mapping[str, str] | None = None
+) -> subprocess.CompletedProcess:
+    """Run snakemake from this interpreter's environment (or ``env``) in ``cwd``."""
     return subprocess.run(
-        [sys.executable, "-m", "snakemake", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout
+        [sys.executable, "-m", "snakemake", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env
     )
 
 
@@ -288,6 +295,66 @@ def test_changing_one_agent_reruns_only_its_chain(smoke):
     assert {rule for rule, wildcards in jobs if "agent" not in wildcards} <= SHARED_RULES
 
 
+def edited_library(root: Path, module: str) -> dict[str, str]:
+    """The environment of a run whose library is a copy with one statement added to a function body of ``module``."""
+    package = Path(next(iter(importlib.util.find_spec("qspirl").submodule_search_locations)))
+    copy = root / "src" / "qspirl"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    path = copy / f"{module}.py"
+    lines = path.read_text().splitlines(keepends=True)
+    function = next(node for node in ast.parse("".join(lines)).body
+                    if isinstance(node, ast.FunctionDef) and len(node.body) > 1 and node.body[1].lineno > node.lineno)
+    first = function.body[1] if isinstance(function.body[0], ast.Expr) else function.body[0]  # after a docstring
+    lines.insert(first.lineno - 1, " " * first.col_offset + "edited = None\n")
+    path.write_text("".join(lines))
+    return {**os.environ, "PYTHONPATH": str(copy.parent)}
+
+
+@pytest.mark.workflow
+@pytest.mark.parametrize(
+    ("module", "rerun", "kept"),
+    [("metrics", {"validate", "select", "qtable", "evaluate", "aggregate", "numbers"}, {"train", "run_qtable"}),
+     ("train", {"train"}, set()),
+     ("stats", {"seed_summary", "compare_agents", "numbers"},
+      {"train", "qtable", "evaluate", "hardware", "noisy_eval"})],
+)  # fmt: skip
+def test_a_library_change_reruns_the_jobs_that_execute_it(smoke, tmp_path, module, rerun, kept):
+    result = snakemake(smoke, "-n", "--configfile", "config/smoke.yaml", env=edited_library(tmp_path, module))
+    assert result.returncode == 0, result.stderr
+    planned = {rule for rule, _ in planned_jobs(result.stdout)}
+    assert rerun <= planned and not kept & planned, planned
+
+
+@pytest.mark.workflow
+@pytest.mark.parametrize(
+    ("backend", "message"),
+    [("ibm_fez", "'ibm_fez', an IBM Quantum backend, but QISKIT_IBM_TOKEN is not set: export QISKIT_IBM_TOKEN"),
+     ("fake_nowhere", "hardware.backend='fake_nowhere' is not a fake device of qiskit-ibm-runtime's fake provider")],
+)  # fmt: skip
+def test_a_refused_backend_stops_the_plan_and_keeps_every_result(smoke, tmp_path, backend, message):
+    kept = sorted((smoke / "results/hardware").rglob("*")) + sorted((smoke / "results/paper").glob("*"))
+    before = {path: path.stat().st_mtime_ns for path in kept}
+    (tmp_path / "backend.yaml").write_text(yaml.safe_dump({"hardware": {"backend": backend}}))
+    env = {key: value for key, value in os.environ.items() if not key.startswith("QISKIT_IBM_")}
+    for target in ("hardware_all", "all"):
+        args = (target, "--cores", "2", "--configfile", "config/smoke.yaml", str(tmp_path / "backend.yaml"))
+        result = snakemake(smoke, *args, env=env)
+        assert result.returncode != 0 and message in result.stdout + result.stderr
+    assert {path: path.stat().st_mtime_ns for path in kept} == before
+
+
+@pytest.mark.workflow
+def test_another_backend_runs_beside_the_first(smoke, tmp_path):
+    (tmp_path / "aer.yaml").write_text(yaml.safe_dump({"hardware": {"backend": "aer"}}))
+    result = snakemake(smoke, "-n", "--configfile", "config/smoke.yaml", str(tmp_path / "aer.yaml"))
+    assert result.returncode == 0, result.stderr
+    jobs = planned_jobs(result.stdout)
+    assert {wildcards["backend"] for rule, wildcards in jobs if rule in {"hardware", "noisy_eval"}} == {"aer"}
+    expected = {"hardware", "noisy_eval", "numbers", "report_source", "report_pdf", "all"}
+    assert {rule for rule, _ in jobs} == expected - ({"report_pdf"} if TEX_ENGINE is None else set())
+    assert "results/hardware/aer/episode.parquet" in result.stdout
+
+
 @pytest.mark.workflow
 def test_report_builds(smoke):
     result = snakemake(smoke, "--configfile", "config/smoke.yaml", "--report", "results/report.html")
@@ -299,7 +366,7 @@ def test_report_builds(smoke):
 @pytest.mark.workflow
 def test_noisy_eval_covers_every_test_seed(smoke):
     """The noisy Q-table (issue 7): exact, shot noise and device noise on every test seed; exact = main table."""
-    summary = read_parquet(smoke / "results/tables/noisy_eval.parquet")
+    summary = read_parquet(smoke / f"results/tables/noisy_eval_{BACKEND}.parquet")
     shots = SMOKE["hardware"]["shots"]
     assert list(summary["condition"]) == ["exact", "shot_noise", "device_noise"]
     assert list(summary["shots"]) == [0, shots, shots] and set(summary["n_states"]) == {2560}
@@ -308,12 +375,12 @@ def test_noisy_eval_covers_every_test_seed(smoke):
     for key in ("sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se"):
         assert summary.loc[0, key] == pytest.approx(main[key], nan_ok=True)
     table, _ = load_qtable(smoke / f"results/qtables/{ENV}/qsnn.npz")
-    with np.load(smoke / "results/hardware/noisy_qtables.npz") as data:
+    with np.load(smoke / f"results/hardware/{BACKEND}/noisy_qtables.npz") as data:
         assert np.array_equal(data["q_exact"], table) and data["q_device_noise"].shape == table.shape
     for condition in summary["condition"]:
-        episodes = read_parquet(smoke / f"results/hardware/noisy_eval_{condition}.parquet")
+        episodes = read_parquet(smoke / f"results/hardware/{BACKEND}/noisy_eval_{condition}.parquet")
         assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
-    assert_latex_fragment((smoke / "results/paper/noisy_eval.tex").read_text())
+    assert_latex_fragment((smoke / f"results/paper/noisy_eval_{BACKEND}.tex").read_text())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -359,7 +426,7 @@ def test_one_seed_statistics(smoke):
 def test_the_report_source_its_numbers_and_its_pdf(smoke):
     paper = smoke / "results/paper"
     assert (paper / "report.tex").read_text() == (ROOT / "workflow/report/reproduction.tex").read_text()
-    sections = ["hyperparams", "hardware"] + (["noisy"] if (paper / "noisy_eval.tex").exists() else [])
+    sections = ["hyperparams", "hardware"] + (["noisy"] if (paper / f"noisy_eval_{BACKEND}.tex").exists() else [])
     assert (paper / "report_sections.tex").read_text().splitlines()[1:] == [f"\\qs{name}true" for name in sections]
     numbers = (paper / "numbers.tex").read_text()
     qsnn = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
