@@ -9,6 +9,7 @@ from snakemake.logging import logger
 from qspirl.config import (
     candidates,
     env_config_of,
+    hardware_for,
     search_space,
     seed_list,
     train_config_of,
@@ -82,6 +83,11 @@ wildcard_constraints:
 def library_code(script):
     """Params: digest of the qspirl code that workflow/scripts/``script`` executes: changing it reruns the rule."""
     return script_digest(SCRIPTS / script)
+
+
+def hardware_params(wildcards):
+    """Params: the hardware section for the job's backend (refused for a bad name or a missing token)."""
+    return hardware_for(config["hardware"], wildcards.backend)
 
 
 def runs_of(env, agent):

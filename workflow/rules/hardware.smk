@@ -9,10 +9,10 @@
 # Results are kept per backend (results/hardware/{backend}/, the tables named after it), so runs on
 # fake ibm_fez, Aer and a real device stand side by side; the configured backend is the one `all`
 # builds and the report shows. The backend's name and, for an IBM backend, its credentials are
-# checked by the params function while the DAG is built: a refusal comes before any job starts,
-# and Snakemake removes no output.
+# checked by the params function hardware_params (common.smk) while the DAG is built: a refusal
+# comes before any job starts, and Snakemake removes no output.
 
-from qspirl.config import hardware_for, noisy_eval_enabled
+from qspirl.config import noisy_eval_enabled
 
 HARDWARE_ENV = 20
 HARDWARE_AGENT = "qsnn"
@@ -58,11 +58,6 @@ HARDWARE_INPUTS = (
     if HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none"
     else {}
 )
-
-
-def hardware_params(wildcards):
-    """Params: the hardware section for the job's backend (refused for a bad name or a missing token)."""
-    return hardware_for(config["hardware"], wildcards.backend)
 
 
 if HARDWARE_CONFIGURED:
