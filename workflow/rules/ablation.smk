@@ -25,6 +25,7 @@ rule ablation_train:
         ),
         env_config=lambda w: variant_env(config, int(w.env), VARIANTS[w.variant]),
         train_config=lambda w: variant_train(config, VARIANTS[w.variant]),
+        code=library_code("train.py"),
     script:
         "../scripts/train.py"
 
@@ -41,6 +42,7 @@ rule ablation_qtable:
     threads: 1
     params:
         encoding_seed=config["qtable"]["encoding_seed"],
+        code=library_code("run_qtable.py"),
     script:
         "../scripts/run_qtable.py"
 
@@ -60,6 +62,7 @@ rule ablation_test:
         seeds=TEST_SEEDS,
         seed_set="test",
         mask_invalid=ablation_mask,
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"
 
@@ -76,5 +79,6 @@ rule ledger:
         "../envs/qspirl.yaml"
     params:
         files=ledger_keys,
+        code=library_code("ledger.py"),
     script:
         "../scripts/ledger.py"

@@ -18,6 +18,7 @@ rule evaluate:
         seeds=TEST_SEEDS,
         seed_set="test",
         mask_invalid=config["evaluate"]["mask_invalid"],
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"
 
@@ -40,5 +41,6 @@ rule evaluate_seed:
         seeds=TEST_SEEDS,
         seed_set="test",
         mask_invalid=config["evaluate"]["mask_invalid"],
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"

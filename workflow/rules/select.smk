@@ -17,5 +17,6 @@ rule select:
         hparams=candidate_hparams,
         threshold=config["selection"]["threshold"],
         unit=config["selection"]["unit"],
+        code=library_code("select_run.py"),
     script:
         "../scripts/select_run.py"

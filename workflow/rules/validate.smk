@@ -18,5 +18,6 @@ rule validate:
         seeds=VALIDATION_SEEDS,
         seed_set="validation",
         mask_invalid=config["evaluate"]["mask_invalid"],
+        code=library_code("play.py"),
     script:
         "../scripts/play.py"
