@@ -1,4 +1,4 @@
-"""Tests of the Poisson spike encoder (SPEC §2): the probability, its sampling, reproducibility."""
+"""Tests of the Poisson spike encoder (paper §III-B): the probability, its sampling, reproducibility."""
 
 import math
 

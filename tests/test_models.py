@@ -1,4 +1,4 @@
-"""Tests of the Q-networks (SPEC §2): parameter counts, config validation, spiking dynamics,
+"""Tests of the Q-networks (paper §III-B): parameter counts, config validation, spiking dynamics,
 the firing-at-initialisation guarantee over the paper's whole grid, determinism and gradients.
 
 The ``norse`` neuron is checked against a float64 step-by-step reference of Norse 1.1.0's LIFCell
@@ -24,7 +24,7 @@ from qspirl import models, spiking
 from qspirl.errors import ConfigError
 from qspirl.state import one_hot_table
 
-#: The paper's grid for the spiking agents (SPEC §3): 3 · 5 · 4 · 3 · 3 = 540 configs.
+#: The paper's grid for the spiking agents (paper §III-C): 3 · 5 · 4 · 3 · 3 = 540 configs.
 GRID = list(
     itertools.product(
         [20.0, 100.0, 200.0], [5, 10, 15, 20, 30], [0.01, 0.05, 0.1, 0.2], [0.01, 0.02, 0.04], [0.005, 0.01, 0.02]
@@ -515,7 +515,7 @@ def test_init_centres_every_neuron_at_the_threshold():
 
 
 def test_default_init_would_be_silent():
-    """The motivation (SPEC §2): with PyTorch's default init the second spiking layer never fires."""
+    """The motivation (paper §III-B): with PyTorch's default init the second spiking layer never fires."""
     torch.manual_seed(0)
     net = models.build_network("qsnn", {"neuron": "exact"})
     for linear in net.stack.linears:

@@ -1,4 +1,4 @@
-"""Model selection (SPEC §4) on hand-made summaries and episode frames."""
+"""Model selection (paper §III-C) on hand-made summaries and episode frames."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 The end-to-end tests (marked ``workflow``, a few minutes on two cores) run
 ``snakemake --cores 2 --configfile config/smoke.yaml`` once, then check every artefact and its
-columns, that selection chose what the SPEC §4 rule says, that the LaTeX tables parse (and compile
+columns, that selection chose what the selection rule (paper §III-C) says, that the LaTeX tables parse (and compile
 when pdflatex is installed) and carry the Parquet table's numbers, that the comparisons with the
 paper and the report come out, that a second run has nothing to do, and that changing one agent's
 candidates reruns only that agent's chain. A copy of that run then trains a second seed of the MLP

@@ -169,7 +169,7 @@ properties:
       $ref: "#/$defs/env_overrides"
     default: {}
   train:
-    description: fields of qspirl.train.TrainConfig (its defaults are the SPEC's)
+    description: fields of qspirl.train.TrainConfig (its defaults are the paper's, README "Deviations and choices" where it is silent)
     type: object
     propertyNames:
       enum:

@@ -320,7 +320,7 @@ def _span(seeds: range) -> str:
 
 
 def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
-    """The environment of side ``size``: the SPEC's defaults, then ``env``, then ``env_by_size.<size>``."""
+    """The environment of side ``size``: the paper's values (README "Deviations and choices" where it is silent), then ``env``, then ``env_by_size.<size>``."""
     by_size = {int(key): value for key, value in (config.get("env_by_size") or {}).items()}
     overrides = {**(config.get("env") or {}), **(by_size.get(int(size)) or {})}
     if "size" in overrides:
@@ -335,7 +335,7 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
 
 
 def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
-    """The training hyperparameters: the SPEC's defaults overridden by the ``train`` section."""
+    """The training hyperparameters: the paper's values (README "Deviations and choices" where it is silent) overridden by the ``train`` section."""
     values = dict(config.get("train") or {})
     known = [field.name for field in fields(TrainConfig)]
     unknown = sorted(set(values) - set(known))

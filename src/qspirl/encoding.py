@@ -1,10 +1,10 @@
-"""Poisson spike encoder (paper §III-B, SPEC §2): one-hot states -> spike trains over T steps.
+"""Poisson spike encoder (paper §III-B): one-hot states -> spike trains over T steps.
 
 Channel j spikes independently at each of the T steps with probability
 p_j = 1 − exp(−f_max · x_j · Δt), so an inactive channel (x_j = 0) never spikes, and uniforms are
 drawn for the active channels only (in row-major order of (batch, channel), T at a time): 4 of
 the 29 channels of a one-hot state, the same distribution. Sampling always
-uses an explicit ``torch.Generator``: the Q-table conversion (SPEC §5) draws one recorded
+uses an explicit ``torch.Generator``: the Q-table conversion (paper §III-D) draws one recorded
 realisation per state, which is only reproducible if no hidden global RNG is involved.
 """
 

@@ -1,4 +1,4 @@
-"""The grid world of the paper (paper §III-A, SPEC §1): a g×g grid with static and dynamic obstacles.
+"""The grid world of the paper (paper §III-A): a g×g grid with static and dynamic obstacles.
 
 The agent keeps a heading that is always a multiple of 45°, stored as an integer index so the
 heading→step map is exact. The hot path (``step``) is plain Python over small tuples: numpy per
@@ -56,7 +56,7 @@ _TWO_PI = 2 * math.pi
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Every constant of the environment; defaults are the SPEC's and the authors' (paper §III-A).
+    """Every constant of the environment; defaults are the paper's and, where it is silent, the authors' code's (paper §III-A).
 
     ``layout`` picks the obstacle sampler (:data:`LAYOUTS`). ``obstacle_distance="after_move"``
     measures d°_{t−1} of the reward's exp term from the previous cell to the obstacles after this
@@ -132,7 +132,7 @@ class EnvConfig:
 
     @classmethod
     def for_size(cls, size: int, **overrides: Any) -> EnvConfig:
-        """The SPEC's environment of side ``size`` with any constants overridden."""
+        """The default environment of side ``size`` with any constants overridden."""
         return cls(size=size, **overrides)
 
     @classmethod
@@ -159,7 +159,7 @@ class EnvConfig:
 def sector_code(dx: float, dy: float, heading_index: int) -> int:
     """Direction of (dx, dy) relative to the heading in 45° sectors: ahead 3, then CCW 2, 1, 8, 7, 6, 5, 4.
 
-    The zero vector gives 1 (SPEC §1).
+    The zero vector gives 1 (paper §III-A).
     """
     if dx == 0 and dy == 0:
         return 1
@@ -171,7 +171,7 @@ def sector_code(dx: float, dy: float, heading_index: int) -> int:
 def angle_bin(ax: float, ay: float, bx: float, by: float) -> tuple[int, float]:
     """Bin 1..8 (width π/8) of the angle α ∈ [0, π] between vectors a and b, and sin α.
 
-    A zero vector gives bin 1 and α = 0 (SPEC §1).
+    A zero vector gives bin 1 and α = 0 (paper §III-A).
     """
     norm = math.hypot(ax, ay) * math.hypot(bx, by)
     if norm == 0.0:
@@ -398,7 +398,7 @@ class GridNavEnv(gym.Env):
 
     # ----------------------------------------------------------------------------- dynamics
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Turn, move one cell, move the dynamic obstacles, and score the step (SPEC §1 reward)."""
+        """Turn, move one cell, move the dynamic obstacles, and score the step (paper §III-A, Eq. reward)."""
         reward, terminated, truncated = self.step_fast(int(action))
         self.agent_path.append(self.agent_pos)
         for trail, position in zip(self.dynamic_paths, self.dynamic_positions, strict=True):
@@ -481,7 +481,7 @@ class GridNavEnv(gym.Env):
 
     def _move_dynamic_obstacles(self) -> bool:
         """Each dynamic obstacle moves one cell; if that cell is off-grid, static, another dynamic
-        obstacle or the agent, it reverses direction and waits this tick (SPEC §1, chosen).
+        obstacle or the agent, it reverses direction and waits this tick (a choice where the paper is silent; README "Deviations and choices").
 
         Returns whether any obstacle changed cell.
         """
@@ -575,7 +575,7 @@ class GridNavEnv(gym.Env):
         return render_frame(self.config, episode, self.heading_index)
 
     def valid_action_mask(self) -> np.ndarray:
-        """Boolean mask of the actions whose next cell lies inside the grid (SPEC §3)."""
+        """Boolean mask of the actions whose next cell lies inside the grid (paper §III-C)."""
         return np.array(self.valid_actions_list(), dtype=bool)
 
     def valid_actions_list(self) -> list[bool]:

@@ -1,4 +1,4 @@
-"""The paper's figures (SPEC §8): test trajectories per environment and training curves.
+"""The paper's figures (the paper's tables and figures): test trajectories per environment and training curves.
 
 Figures are built on :class:`matplotlib.figure.Figure` directly, never through ``pyplot``, so no
 GUI backend is touched and nothing global changes; saving goes through the Agg/PDF canvases.
@@ -24,6 +24,7 @@ from matplotlib.ticker import MaxNLocator
 
 from .artefacts import write_atomic
 from .env import MOVE_OFFSETS, EnvConfig
+from .names import AGENT_LABELS
 
 #: One colour per agent, the same in every figure.
 AGENT_COLOURS: dict[str, str] = {
@@ -120,7 +121,6 @@ def render_frame(env_config: EnvConfig, episode: Mapping[str, Any], heading_inde
 
 def trajectories_figure(panels: Sequence[tuple[EnvConfig, Mapping[str, Any]]], agent: str) -> Figure:
     """One agent's test episodes side by side, one panel per environment."""
-    from .report import AGENT_LABELS  # imports the models (torch); rendered frames need neither
 
     figure = Figure(figsize=(4.0 * len(panels), 4.3), layout="constrained")
     axes = figure.subplots(1, len(panels), squeeze=False)[0]
@@ -139,7 +139,6 @@ def trajectories_figure(panels: Sequence[tuple[EnvConfig, Mapping[str, Any]]], a
 
 def training_curves_figure(logs: Mapping[str, pd.DataFrame], window: int, env: int) -> Figure:
     """Rolling success rate and return against episode, one line per agent (``train_log.parquet`` frames)."""
-    from .report import AGENT_LABELS  # imports the models (torch); rendered frames need neither
 
     figure = Figure(figsize=(9.0, 3.4), layout="constrained")
     success_ax, return_ax = figure.subplots(1, 2)

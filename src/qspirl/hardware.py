@@ -1,4 +1,4 @@
-"""The hardware run (SPEC §7, paper §IV-E): one test episode of a QSNN with its VQC on a Qiskit backend.
+"""The hardware run (paper §IV-E): one test episode of a QSNN with its VQC on a Qiskit backend.
 
 The classical layers run on the CPU; at every step the circuit runs on the backend (1024 shots by
 default) and the action is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online.

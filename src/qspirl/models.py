@@ -1,4 +1,4 @@
-"""The Q-networks of SPEC §2 (MLP, SNN, QMLP, QSNN) behind one interface, built by one factory.
+"""The Q-networks of the paper (§III-B: MLP, SNN, QMLP, QSNN) behind one interface, built by one factory.
 
 Every network maps one-hot states x (B, 29) to Q-values (B, 5) with ``forward(x, generator)``.
 Spiking networks draw their Poisson input from the explicit ``generator`` and refuse to run
@@ -32,11 +32,11 @@ from torch import nn
 
 from qspirl.encoding import check_generator, poisson_encode, spike_probability
 from qspirl.errors import ConfigError
+from qspirl.names import AGENTS
 from qspirl.spiking import THRESHOLD, NorseLIF, fast_sigmoid_spike, norse_gain, run_synaptic, synaptic_gain
 from qspirl.state import COMPONENT_SIZES, NUM_STATES, ONE_HOT_DIM
 from qspirl.vqc import BACKENDS, VQC
 
-AGENTS: tuple[str, ...] = ("qtable", "mlp", "snn", "qmlp", "qsnn")
 NETWORK_AGENTS: tuple[str, ...] = ("mlp", "snn", "qmlp", "qsnn")
 N_ACTIONS: int = 5
 ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "sigmoid": nn.Sigmoid}
@@ -444,7 +444,7 @@ class QSNN(SpikingNetwork):
     def head(self, expvals: torch.Tensor) -> torch.Tensor:
         """Q-values (B, 5) from the VQC's outputs ⟨Z_i⟩ (B, q): the classical layers after the circuit.
 
-        Split out so that the hardware run (SPEC §7) can feed it ⟨Z_i⟩ measured on a backend.
+        Split out so that the hardware run (paper §IV-E) can feed it ⟨Z_i⟩ measured on a backend.
         """
         return self.post(expvals)
 

@@ -1,8 +1,9 @@
 """The paper's own reported numbers, as reference data to compare our results against.
 
 The main table lives in the package data file ``qspirl/data/paper_results.csv``, transcribed from
-Table ``tab:main_results`` of ``shared/paper/qspirl-paper.tex`` (its header comment says so); the
-single hardware episode of Table ``tab:ibm_hardware`` is :data:`PAPER_HARDWARE`. These numbers are
+Table ``tab:main_results`` of the paper *Q-SpiRL: Quantum Spiking Reinforcement Learning for
+Adaptive Robot Navigation* (the file's header comment says so); the single hardware episode of its
+Table ``tab:ibm_hardware`` is :data:`PAPER_HARDWARE`. These numbers are
 for comparison only and must never enter our own result tables: frames from
 :func:`load_paper_results` carry ``attrs["source"] == "paper"`` and :func:`is_reference` tells them
 apart, so a consumer of our results can refuse them.
@@ -17,7 +18,7 @@ from typing import Any
 import pandas as pd
 
 #: Where the main table comes from, for captions and notes.
-PAPER_SOURCE: str = "shared/paper/qspirl-paper.tex, Table tab:main_results"
+PAPER_SOURCE: str = "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, Table tab:main_results"
 #: Columns of the paper's main table, in order (SE over its 100 test episodes).
 PAPER_COLUMNS: tuple[str, ...] = (
     "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se", "n_episodes",
@@ -25,7 +26,7 @@ PAPER_COLUMNS: tuple[str, ...] = (
 #: The paper's one hardware episode (20x20 QSNN on IBM ibm_fez, 1024 shots; Table tab:ibm_hardware).
 PAPER_HARDWARE: MappingProxyType[str, Any] = MappingProxyType(
     {
-        "source": "shared/paper/qspirl-paper.tex, Table tab:ibm_hardware",
+        "source": "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, Table tab:ibm_hardware",
         "backend": "ibm_fez",
         "shots": 1024,
         "env": 20,

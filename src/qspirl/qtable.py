@@ -1,4 +1,4 @@
-"""Q-table conversion (SPEC §5): query a trained model on every one of the 2560 states, once.
+"""Q-table conversion (paper §III-D): query a trained model on every one of the 2560 states, once.
 
 The dense networks see the one-hot vector; the spiking ones one Poisson realisation drawn from a
 recorded ``encoding_seed``, so the stochasticity of spike generation ends at this table.

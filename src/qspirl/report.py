@@ -1,4 +1,4 @@
-"""The paper's tables (SPEC §8): the main results as a data frame and as LaTeX, and the hyperparameters.
+"""The paper's tables (the paper's tables and figures): the main results as a data frame and as LaTeX, and the hyperparameters.
 
 LaTeX output is a fragment (a ``tabular`` and, where needed, its note) for ``\\input`` inside a
 ``table`` float; it needs the booktabs and multirow packages. Layouts follow the paper: the main
@@ -23,7 +23,7 @@ import pandas as pd
 
 from . import metrics
 from .errors import ArtefactError
-from .models import AGENTS
+from .names import AGENT_LABELS, AGENTS
 
 #: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
 SEED_COLUMNS: tuple[str, ...] = (
@@ -35,8 +35,6 @@ MAIN_COLUMNS: tuple[str, ...] = (
     "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
     "n_episodes", "n_success", "config", "seed", "below_threshold", *SEED_COLUMNS,
 )  # fmt: skip
-#: How the paper names each agent.
-AGENT_LABELS: dict[str, str] = {"qtable": "Q-Table", "mlp": "MLP", "snn": "SNN", "qmlp": "QMLP", "qsnn": "QSNN"}
 #: Metric column → (header, decimals of the mean, decimals of the SE, higher is better).
 METRICS: dict[str, tuple[str, int, int, bool]] = {
     "sr": (r"\textbf{SR $\uparrow$}", 3, 4, True),

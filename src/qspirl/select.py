@@ -1,4 +1,4 @@
-"""Model selection (SPEC §4): the candidate a family reports, chosen on the validation seeds.
+"""Model selection (paper §III-C): the candidate a family reports, chosen on the validation seeds.
 
 Keep the candidates whose validation success rate reaches the threshold; of those take the smallest
 mean path length over successful episodes, ties broken by the higher SPL, then the smaller candidate
@@ -61,7 +61,7 @@ def _spl(summary: Mapping[str, Any]) -> float:
 
 
 def select_candidate(summaries: Mapping[str, Mapping[str, Any]], threshold: float) -> dict[str, Any]:
-    """Apply the SPEC §4 rule to candidate id → validation summary (``metrics.summarize`` output)."""
+    """Apply the selection rule (paper §III-C) to candidate id → validation summary (``metrics.summarize`` output)."""
     if not summaries:
         raise ValueError("select_candidate needs at least one candidate; train one and validate it first")
     passing = [cid for cid, s in summaries.items() if s["sr"] >= threshold - TOLERANCE]

@@ -1,4 +1,4 @@
-# Play the selected Q-table greedily on the held-out test seeds (SPEC §6), one row per episode.
+# Play the selected Q-table greedily on the held-out test seeds (paper §III-E, §III-F), one row per episode.
 
 
 rule evaluate:

@@ -1,4 +1,4 @@
-# Q-tables (SPEC §5): one per trained run (validation plays it), and the selected run's one,
+# Q-tables (paper §III-D): one per trained run (validation plays it), and the selected run's one,
 # copied with its selection record so the test episodes use exactly the validated table.
 # The selected run is picked from the candidates' tables by the selection record, so the DAG is
 # known before selection runs (no checkpoint).

@@ -1,4 +1,4 @@
-# Choose the run an env × agent reports (SPEC §4): SR ≥ threshold, then the smallest path length.
+# Choose the run an env × agent reports (paper §III-C): SR ≥ threshold, then the smallest path length.
 
 
 rule select:

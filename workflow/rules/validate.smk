@@ -1,4 +1,4 @@
-# Play every candidate run's Q-table greedily on the validation seeds (SPEC §4).
+# Play every candidate run's Q-table greedily on the validation seeds (paper §III-C).
 
 
 rule validate:

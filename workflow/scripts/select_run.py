@@ -1,4 +1,4 @@
-"""Rule select: the run an env × agent reports, by the SPEC §4 rule on its validation episodes."""
+"""Rule select: the run an env × agent reports, by the selection rule (paper §III-C) on its validation episodes."""
 
 from rule_setup import start
 
