@@ -50,6 +50,7 @@ localrules:
     paper_claims,
     numbers,
     report_source,
+    ablation_test,
     ledger,
 
 

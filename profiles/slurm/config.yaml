@@ -56,6 +56,9 @@ groups:
   evaluate: pick
   seed_qtable: pick
   evaluate_seed: pick
+  # The ledger's variant runs (config/ablation.yaml): a variant's training and its Q-table in one job.
+  ablation_train: ablation
+  ablation_qtable: ablation
 
 # mem_mb (MB), runtime (minutes) and cpus_per_task of each rule not covered by default-resources.
 # train is not here: its mem_mb and runtime are per agent, under `resources: train:` in the config
@@ -63,6 +66,9 @@ groups:
 # Estimates until measured from the rules' benchmark files (results/benchmarks/<rule>/...).
 set-resources:
   run_qtable:
+    mem_mb: 2000
+    runtime: 30
+  ablation_qtable:
     mem_mb: 2000
     runtime: 30
   validate:
