@@ -8,19 +8,10 @@ import pandas as pd
 import pytest
 from scipy import stats as scipy_stats
 
-from qspirl.ablation import (
-    BASELINE,
-    Variant,
-    default_value,
-    ledger_latex,
-    ledger_table,
-    parse_variants,
-    variant_env,
-    variant_hparams,
-    variant_train,
-)
+from qspirl.ablation import BASELINE, Variant, default_value, parse_variants, variant_env, variant_hparams, variant_train
 from qspirl.config import load_config, merge_configs, validate_config
 from qspirl.errors import ConfigError
+from qspirl.ledger import ledger_latex, ledger_table
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -67,11 +58,17 @@ def test_a_variant_that_flips_nothing_or_names_no_switch_is_refused(ablation_con
     for variants, message in (
         ([{"switch": "env.layout", "value": "paper"}], "the default already"),
         ([{"switch": "env.colour", "value": "red"}], "env.colour='red' cannot be applied"),
-        ([{"switch": "train.tabular_lr", "value": 0.1, "agents": ["mlp"]}], r"\['mlp'\] are not configured agents"),
         ([{"switch": "selection.unit", "value": "run"}] * 2, "repeats the variant selection.unit-run"),
     ):
         with pytest.raises(ConfigError, match=message):
             validate_config(merge_configs(ablation_config, {"ablation": {"variants": variants}}))
+
+
+def test_a_variant_applies_to_the_configured_agents_only(ablation_config):
+    """An overlay that restricts ``agents`` keeps the variants: each on the configured agents it names."""
+    config = merge_configs(ablation_config, {"agents": ["qtable"], "figures": {"trajectory_agent": "qtable"}})
+    variants = {variant.switch: variant.agents for variant in parse_variants(config)}
+    assert variants["env.layout"] == ("qtable",) and "hparams.neuron" not in variants  # SNN and QSNN only
 
 
 def test_ledger_numbers_by_hand():

@@ -32,6 +32,7 @@ import yaml
 from qspirl.artefacts import read_json, read_parquet
 from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
 from qspirl.evaluate import EPISODE_COLUMNS
+from qspirl.ledger import LEDGER_COLUMNS
 from qspirl.metrics import summarize
 from qspirl.paper import load_paper_results
 from qspirl.qtable import load_qtable
@@ -423,10 +424,29 @@ def test_one_seed_statistics(smoke):
 
 
 @pytest.mark.workflow
+def test_the_ledger_flips_every_switch_once(smoke):
+    """The smoke config flips each of the ledger's switches once; every variant has its row, against
+    the default runs' test episodes, and the LaTeX parses."""
+    ledger = read_parquet(smoke / "results/tables/ledger.parquet")
+    assert list(ledger.columns) == list(LEDGER_COLUMNS)
+    variants = SMOKE["ablation"]["variants"]
+    expected = {(v["switch"], agent) for v in variants for agent in v.get("agents", AGENTS)}
+    assert {(row.switch, row.agent) for row in ledger.itertuples() if row.switch != "(default)"} == expected
+    assert set(ledger.loc[ledger["switch"] == "(default)", "agent"]) == set(AGENTS)
+    trained = [v for v in variants if v["switch"].split(".")[0] in ("env", "train", "hparams")]
+    for variant in trained:
+        name = f"{variant['switch']}-{str(variant['value']).lower()}"
+        assert list((smoke / "results/ablation" / name).glob("*/*/*/seed1/model.pt")), name
+    assert ledger[["sr_mean", "spl_mean"]].notna().all().all()
+    assert_latex_fragment((smoke / "results/paper/ledger.tex").read_text())
+
+
+@pytest.mark.workflow
 def test_the_report_source_its_numbers_and_its_pdf(smoke):
     paper = smoke / "results/paper"
     assert (paper / "report.tex").read_text() == (ROOT / "workflow/report/reproduction.tex").read_text()
     sections = ["hyperparams", "hardware"] + (["noisy"] if (paper / f"noisy_eval_{BACKEND}.tex").exists() else [])
+    sections += ["ledger"] if SMOKE["ablation"]["variants"] else []
     assert (paper / "report_sections.tex").read_text().splitlines()[1:] == [f"\\qs{name}true" for name in sections]
     numbers = (paper / "numbers.tex").read_text()
     qsnn = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]

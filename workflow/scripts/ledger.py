@@ -1,8 +1,9 @@
-"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.ablation)."""
+"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.ledger)."""
 
 from rule_setup import start
 
-from qspirl.ablation import ledger_latex, ledger_table, parse_variants
+from qspirl.ablation import parse_variants
+from qspirl.ledger import ledger_latex, ledger_table
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
 
 log = start(snakemake)
