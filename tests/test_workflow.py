@@ -520,6 +520,7 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     assert len(read_parquet(two_seeds / "results/tables/vs_paper.parquet")) == 4 * len(agents)
     paper = two_seeds / "results/paper"
     assert "\\newcommand{\\nTrainSeeds}{2}" in (paper / "numbers.tex").read_text()
-    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams"]
+    # No hardware (the QSNN is not configured); the ledger keeps the variants that name MLP or QMLP.
+    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams", "ledger"]
     if TEX_ENGINE is not None:
         assert (paper / "report.pdf").stat().st_mtime >= (paper / "numbers.tex").stat().st_mtime
