@@ -26,7 +26,10 @@ BASELINE: str = "default"
 SECTIONS: tuple[str, ...] = ("env", "train", "hparams", "evaluate", "selection")
 TRAINED: tuple[str, ...] = ("env", "train", "hparams")
 #: Switches of the evaluation and the selection that a variant may flip.
-PROTOCOL_SWITCHES: dict[str, tuple[Any, ...]] = {"evaluate.mask_invalid": (True, False), "selection.unit": ("config", "run")}
+PROTOCOL_SWITCHES: dict[str, tuple[Any, ...]] = {
+    "evaluate.mask_invalid": (True, False),
+    "selection.unit": ("config", "run"),
+}
 
 
 class Variant(NamedTuple):
@@ -50,10 +53,20 @@ class Variant(NamedTuple):
         return self.section in TRAINED
 
     @property
+    def tested(self) -> bool:
+        """Whether the variant has test episodes of its own: all but ``selection.unit``, which picks
+        among the default runs."""
+        return self.switch != "selection.unit"
+
+    @property
     def name(self) -> str:
         """A path-safe name, e.g. ``train.tau_schedule-per_episode`` or ``evaluate.mask_invalid-false``."""
-        value = str(self.value).lower() if isinstance(self.value, bool) else f"{self.value}"
-        return f"{self.switch}-{value}"
+        return f"{self.switch}-{value_text(self.value)}"
+
+
+def value_text(value: Any) -> str:
+    """A switch value as the config writes it (booleans in lower case)."""
+    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def subject(config: Mapping[str, Any], env: int, agent: str) -> tuple[str, dict[str, Any]]:

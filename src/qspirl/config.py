@@ -320,7 +320,8 @@ def _span(seeds: range) -> str:
 
 
 def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
-    """The environment of side ``size``: the paper's values (README "Deviations and choices" where it is silent), then ``env``, then ``env_by_size.<size>``."""
+    """The environment of side ``size``: the defaults (README "Deviations and choices"), then ``env``, then
+    ``env_by_size.<size>``."""
     by_size = {int(key): value for key, value in (config.get("env_by_size") or {}).items()}
     overrides = {**(config.get("env") or {}), **(by_size.get(int(size)) or {})}
     if "size" in overrides:
@@ -335,7 +336,7 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
 
 
 def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
-    """The training hyperparameters: the paper's values (README "Deviations and choices" where it is silent) overridden by the ``train`` section."""
+    """The training hyperparameters: the defaults (README "Deviations and choices") overridden by ``train``."""
     values = dict(config.get("train") or {})
     known = [field.name for field in fields(TrainConfig)]
     unknown = sorted(set(values) - set(known))
@@ -466,6 +467,8 @@ def ablation_variants(config: Mapping[str, Any]) -> list[Variant]:
     from .ablation import parse_variants  # the ablation module builds on this one
 
     return parse_variants(config)
+
+
 # ----------------------------------------------------------------------------------------------
 # Hardware backends, checked when the workflow is planned (README "Reliability")
 # ----------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
-from .ablation import BASELINE, Variant, default_value
+from .ablation import BASELINE, Variant, default_value, value_text
 from .names import AGENT_LABELS
 from .report import format_interval
 from .select import select_candidate
@@ -62,26 +62,30 @@ def _interval_columns(prefix: str, values: Sequence[float]) -> dict[str, float]:
     return {f"{prefix}_mean": mean, f"{prefix}_low": low, f"{prefix}_high": high}
 
 
-def _row(switch: str, value: Any, default: Any, env: int, agent: str,
-         variant: Mapping[int, Mapping[str, float]], baseline: Mapping[int, Mapping[str, float]]) -> dict[str, Any]:  # fmt: skip
+def _row(
+    switch: str,
+    value: Any,
+    default: Any,
+    env: int,
+    agent: str,
+    variant: Mapping[int, Mapping[str, float]],
+    baseline: Mapping[int, Mapping[str, float]],
+) -> dict[str, Any]:
     """One ledger row: the variant's SR and SPL over its seeds and their difference from the default.
 
     Differences are paired by training seed (a seed the default lacks has no difference).
     """
     paper, authors = CHOICES.get(switch, ("", ""))
-    row: dict[str, Any] = {"switch": switch, "value": _text(value), "default": _text(default), "paper": paper,
-                           "authors": authors, "env": int(env), "agent": agent, "n_seeds": len(variant)}  # fmt: skip
+    row: dict[str, Any] = {
+        "switch": switch, "value": value_text(value), "default": value_text(default), "paper": paper,
+        "authors": authors, "env": int(env), "agent": agent, "n_seeds": len(variant),
+    }  # fmt: skip
     for metric in ("sr", "spl"):
         values = [variant[seed][metric] for seed in variant]
         row |= _interval_columns(metric, values)
         paired = [variant[seed][metric] - baseline[seed][metric] for seed in variant if seed in baseline]
         row |= _interval_columns(f"delta_{metric}", paired)
     return row
-
-
-def _text(value: Any) -> str:
-    """A switch value as the config writes it."""
-    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def best_validation_seed(validation: Mapping[int, pd.DataFrame], threshold: float) -> int:
@@ -114,7 +118,7 @@ def ledger_table(
             for variant in variants:
                 if agent not in variant.agents:
                     continue
-                if variant.switch == "selection.unit":
+                if not variant.tested:
                     frames = {seed: validation[(env, agent, seed)] for seed in base_frames}
                     seed = best_validation_seed(frames, config["selection"]["threshold"])
                     chosen = {seed: baseline[seed]}

@@ -61,7 +61,7 @@ def _spl(summary: Mapping[str, Any]) -> float:
 
 
 def select_candidate(summaries: Mapping[str, Mapping[str, Any]], threshold: float) -> dict[str, Any]:
-    """Apply the selection rule (paper §III-C) to candidate id → validation summary (``metrics.summarize`` output)."""
+    """Apply the selection rule (paper §III-C) to candidate id → validation summary (``metrics.summarize``)."""
     if not summaries:
         raise ValueError("select_candidate needs at least one candidate; train one and validate it first")
     passing = [cid for cid, s in summaries.items() if s["sr"] >= threshold - TOLERANCE]

@@ -89,7 +89,9 @@ class TrainConfig:
         for name, choices in (("tau_schedule", TAU_SCHEDULES), ("episode_seeds", EPISODE_SEEDS),
                               ("spike_replay", SPIKE_REPLAYS)):  # fmt: skip
             if getattr(self, name) not in choices:
-                raise ConfigError(f"train.{name}={getattr(self, name)!r} is unknown; choose one of {', '.join(choices)}")
+                raise ConfigError(
+                    f"train.{name}={getattr(self, name)!r} is unknown; choose one of {', '.join(choices)}"
+                )
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> TrainConfig:
@@ -232,7 +234,9 @@ class Learner(Protocol):
     def q_values(self, state: Observation) -> np.ndarray:
         """Q-values of one state, for acting."""
 
-    def learn(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> float | None:
+    def learn(
+        self, state: Observation, action: int, reward: float, next_state: Observation, done: bool
+    ) -> float | None:
         """Store and learn from one transition; return the loss of any gradient step taken."""
 
     def state_dict(self) -> dict[str, Any]:
@@ -311,7 +315,9 @@ class DQNLearner:
                 return self.online.forward_spikes(torch.from_numpy(state.spikes)[:, None])[0].numpy()
             return self._forward(self.online, np.array([state.index]))[0].numpy()
 
-    def learn(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> float | None:
+    def learn(
+        self, state: Observation, action: int, reward: float, next_state: Observation, done: bool
+    ) -> float | None:
         """Store the transition; once past ``learning_starts``, one gradient step; sync the target every
         ``target_sync`` steps."""
         self.buffer.add(state, action, reward, next_state, done)
@@ -334,7 +340,8 @@ class DQNLearner:
         """One gradient step: Huber(Q(s,a), r + γ(1−d)·max_a' Q_target(s', a'))."""
         with torch.no_grad():
             next_q = self._forward(self.target, batch["next_states"], batch.get("next_spikes")).max(dim=1).values
-            targets = torch.from_numpy(batch["rewards"]) + self.config.gamma * (1 - torch.from_numpy(batch["dones"])) * next_q
+            not_done = 1 - torch.from_numpy(batch["dones"])
+            targets = torch.from_numpy(batch["rewards"]) + self.config.gamma * not_done * next_q
         q = self._forward(self.online, batch["states"], batch.get("spikes"))
         q = q.gather(1, torch.from_numpy(batch["actions"])[:, None])[:, 0]
         loss = F.smooth_l1_loss(q, targets)

@@ -280,7 +280,7 @@ def ledger_keys(wildcards=None):
                 test.append([BASELINE, env, agent, seed])
                 validation.append([env, agent, seed])
                 for name, variant in VARIANTS.items():
-                    if agent in variant.agents and variant.switch != "selection.unit":
+                    if agent in variant.agents and variant.tested:
                         test.append([name, env, agent, seed])
     return {"test": test, "validation": validation}
 
