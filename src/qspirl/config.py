@@ -29,6 +29,7 @@ from .document import ENGINE_CHOICES
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
 from .models import AGENTS, build_params
+from .names import NOISELESS_BACKEND
 from .train import TrainConfig
 
 if TYPE_CHECKING:
@@ -50,8 +51,6 @@ EMPTY_ID: str = "tabular"
 ENVS_KEY: str = "envs"
 #: Numeric budgets under ``train`` that must be at least 1 (the rest must be ≥ 0).
 POSITIVE_TRAIN_KEYS: tuple[str, ...] = ("episodes", "buffer_size", "batch_size", "target_sync", "checkpoint_every")
-#: The noiseless local simulator among the hardware backends (qspirl.hardware).
-NOISELESS_BACKEND: str = "aer"
 #: How IBM Quantum backends are named (ibm_fez, ibm_torino, …); their names are checked by form only.
 IBM_BACKEND = re.compile(r"ibm_[a-z]+")
 #: The environment variables that hold the IBM Quantum credentials.
