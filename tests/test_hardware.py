@@ -258,7 +258,7 @@ def test_an_ibm_backend_without_credentials_fails_naming_the_variables(trained, 
     def no_network(*args, **kwargs):
         raise AssertionError("QiskitRuntimeService must not be contacted without a token")
 
-    monkeypatch.setattr(hardware, "QiskitRuntimeService", no_network)
+    monkeypatch.setattr(hardware.backends, "QiskitRuntimeService", no_network)
     with pytest.raises(CredentialsError, match="QISKIT_IBM_TOKEN is not set.*QISKIT_IBM_INSTANCE"):
         open_backend(HardwareConfig(backend="ibm_fez"))
     with pytest.raises(CredentialsError, match="'ibm_fez', an IBM Quantum backend"):
@@ -281,13 +281,13 @@ def test_an_ibm_backend_runs_its_steps_in_a_session(trained, monkeypatch):
             calls["backend"] = name
             return AerSimulator()
 
-    class RecordingSession(hardware.Session):
+    class RecordingSession(hardware.backends.Session):
         def __enter__(self):
             calls["session"] = True
             return super().__enter__()
 
-    monkeypatch.setattr(hardware, "QiskitRuntimeService", FakeService)
-    monkeypatch.setattr(hardware, "Session", RecordingSession)
+    monkeypatch.setattr(hardware.backends, "QiskitRuntimeService", FakeService)
+    monkeypatch.setattr(hardware.backends, "Session", RecordingSession)
     config = HardwareConfig(backend="ibm_test", shots=4096, max_steps=2)
     run = run_hardware_episode(network, table, ENV20, config, ENCODING_SEED)
     assert calls == {"service": {"channel": "ibm_quantum_platform", "token": "secret", "instance": "crn:test"},
@@ -363,7 +363,7 @@ def test_noisy_eval_config_and_seeds():
 
 def test_noiseless_aer_noisy_table_keeps_the_actions_outside_the_shot_noise_band(trained, monkeypatch):
     """With Q_a = ⟨Z_a⟩ each Q stays within 6σ ≤ 6/√shots of the exact one, so only near-ties may flip."""
-    monkeypatch.setattr(hardware, "LOCAL_JOB_STATES", 16)  # 4 jobs of 16 states: their order is kept
+    monkeypatch.setattr(hardware.noisy, "LOCAL_JOB_STATES", 16)  # 4 jobs of 16 states: their order is kept
     network = identity_head(trained[0])
     rates = circuit_inputs(network, ENCODING_SEED)
     _, table = exact_outputs(network, rates)
@@ -435,7 +435,7 @@ def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_p
 def test_noisy_eval_on_ibm_without_credentials_fails_before_any_circuit(trained, monkeypatch):
     network, table = trained
     monkeypatch.delenv("QISKIT_IBM_TOKEN", raising=False)
-    monkeypatch.setattr(hardware, "circuit_inputs", None)  # reached only after the backend opened
+    monkeypatch.setattr(hardware.runner, "circuit_inputs", None)  # reached only after the backend opened
     with pytest.raises(CredentialsError, match="QISKIT_IBM_TOKEN is not set"):
         run_noisy_eval(network, table, ENV20, HardwareConfig(backend="ibm_fez", noisy_eval=True), ENCODING_SEED, [2000])
 

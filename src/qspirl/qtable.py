@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
@@ -59,12 +59,19 @@ def network_from_payload(payload: Mapping[str, Any]) -> QNetwork:
     return network.eval()
 
 
-def table_from_network(network: QNetwork, encoding_seed: int) -> np.ndarray:
-    """Q(s, ·) for every state index, in canonical order; one Poisson draw for spiking networks."""
+def on_every_state(query: Callable[[torch.Tensor, torch.Generator], torch.Tensor], encoding_seed: int) -> torch.Tensor:
+    """``query(states, generator)`` on the one-hot vectors of every state, in canonical order, without
+    gradients; the generator, seeded by ``encoding_seed``, draws the spiking networks' one Poisson realisation."""
     generator = torch.Generator().manual_seed(encoding_seed)
     states = torch.from_numpy(np.array(state_codec.one_hot_table()))
     with torch.no_grad():
-        return network(states, generator=generator).double().numpy()
+        return query(states, generator)
+
+
+def table_from_network(network: QNetwork, encoding_seed: int) -> np.ndarray:
+    """Q(s, ·) for every state index, in canonical order; one Poisson draw for spiking networks."""
+    q = on_every_state(lambda states, generator: network(states, generator=generator), encoding_seed)
+    return q.double().numpy()
 
 
 def build_qtable(model_path: str | Path, encoding_seed: int, agent: str | None = None) -> np.ndarray:

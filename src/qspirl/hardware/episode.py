@@ -1,0 +1,138 @@
+"""The hardware episode (paper §IV-E): one test episode with the circuit run on the backend at every step.
+
+The classical layers run on the CPU; at every step the circuit runs on the backend (1024 shots by
+default) and the action is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online.
+Beside it every step records the exact branch (the Q-table's row), so the two can be compared.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..env import EnvConfig, GridNavEnv
+from ..evaluate import masked_argmax, run_episode
+from ..models import QSNN, QNetwork
+from .config import HardwareConfig
+from .exact import head_q
+from .runner import CircuitRunner, circuit_runner, set_up
+
+#: Columns of ``results/hardware/episode.parquet``, one row per step.
+STEP_COLUMNS: tuple[str, ...] = (
+    "step", "state_index", "rates", "z_backend", "z_exact", "q_backend", "q_exact",
+    "action_backend", "action_exact", "agree", "job_id", "shots", "seconds",
+)  # fmt: skip
+
+
+@dataclass
+class HardwarePolicy:
+    """The greedy online policy on backend ⟨Z⟩; records every step beside the exact branch."""
+
+    network: QSNN
+    rates: np.ndarray
+    z_exact: np.ndarray
+    q_exact: np.ndarray
+    runner: CircuitRunner
+    mask_invalid: bool = True
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def __call__(self, state_index: int, valid: list[bool]) -> int:
+        """Run the circuit for this state's rates; return the greedy action of the resulting Q-values
+        (over the valid actions when ``mask_invalid``, as the evaluation protocol)."""
+        step = len(self.rows)
+        start = time.perf_counter()
+        z_backend, job_id, shots = self.runner.expval(self.rates[state_index], step)
+        q_backend = head_q(self.network, z_backend)
+        mask = valid if self.mask_invalid else [True] * len(valid)
+        action, exact = masked_argmax(q_backend.tolist(), mask), masked_argmax(self.q_exact[state_index].tolist(), mask)
+        self.rows.append({
+            "step": step, "state_index": int(state_index), "rates": self.rates[state_index].tolist(),
+            "z_backend": z_backend.tolist(), "z_exact": self.z_exact[state_index].tolist(),
+            "q_backend": q_backend.tolist(), "q_exact": self.q_exact[state_index].tolist(),
+            "action_backend": action, "action_exact": exact, "agree": action == exact,
+            "job_id": job_id, "shots": shots, "seconds": time.perf_counter() - start,
+        })  # fmt: skip
+        return action
+
+    def frame(self) -> pd.DataFrame:
+        """The recorded steps, one row each, columns :data:`STEP_COLUMNS`."""
+        return pd.DataFrame(self.rows, columns=list(STEP_COLUMNS))
+
+
+@dataclass(frozen=True)
+class HardwareRun:
+    """What a hardware run produced: the episode row, the per-step frame, the metrics."""
+
+    episode: dict[str, Any]
+    steps: pd.DataFrame
+    metrics: dict[str, Any]
+
+
+def episode_env(env_config: EnvConfig, config: HardwareConfig) -> EnvConfig:
+    """The test environment of the episode, with its step limit capped by ``hardware.max_steps``."""
+    if config.max_steps is None:
+        return env_config
+    return env_config.with_(max_steps=min(env_config.max_steps, config.max_steps))
+
+
+def run_hardware_episode(
+    network: QNetwork,
+    table: np.ndarray,
+    env_config: EnvConfig,
+    config: HardwareConfig,
+    encoding_seed: int,
+    threads: int = 1,
+    mask_invalid: bool = True,
+) -> HardwareRun:
+    """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it."""
+    started = time.perf_counter()
+    setup = set_up(network, table, config, encoding_seed)
+    env = GridNavEnv(episode_env(env_config, config), training=False)
+    with circuit_runner(setup.network, setup.backend, config, threads) as (runner, circuit):
+        policy = HardwarePolicy(setup.network, setup.rates, setup.z_exact, setup.q_exact, runner, mask_invalid)
+        setup_seconds = time.perf_counter() - started
+        episode = run_episode(policy, env, config.seed)
+    steps = policy.frame()
+    metrics = episode_metrics(episode, steps, config, setup.backend.name) | circuit
+    seconds = steps["seconds"]
+    metrics["encoding_seed"] = encoding_seed
+    metrics["seconds"] = {"setup": setup_seconds, "episode": float(seconds.sum()), "per_step": float(seconds.mean())}
+    return HardwareRun(episode, steps, metrics)
+
+
+def episode_metrics(
+    episode: Mapping[str, Any], steps: pd.DataFrame, config: HardwareConfig, backend_name: str
+) -> dict[str, Any]:
+    """SR, SPL, PL, TR of the episode, how it ran, and how often the backend agreed with the exact branch."""
+    z_error = np.abs(np.stack(steps["z_backend"]) - np.stack(steps["z_exact"]))
+    return {
+        "skipped": False,
+        "backend": config.backend,
+        "backend_name": backend_name,
+        "shots": config.shots,
+        "seed": config.seed,
+        "outcome": episode["outcome"],
+        "steps": int(episode["steps"]),
+        "sr": float(bool(episode["success"])),
+        "spl": float(episode["spl"]),
+        "pl": float(episode["path_length"]),
+        "tr": float(episode["turn_rate"]),
+        "shortest_path_length": float(episode["shortest_path_length"]),
+        "action_agreement": float(steps["agree"].mean()),
+        "n_disagreements": int((~steps["agree"]).sum()),
+        "mean_abs_z_error": float(z_error.mean()),
+        "job_ids": steps["job_id"].tolist(),
+        "hardware": config.to_dict(),
+    }
+
+
+def skipped_run(config: HardwareConfig) -> HardwareRun:
+    """The outputs of a run that ``hardware.backend: none`` skips: they say so."""
+    reason = "hardware.backend is none; set it to fake_fez (local) or an IBM backend name to run"
+    metrics = {"skipped": True, "reason": reason, "backend": config.backend, "hardware": config.to_dict()}
+    return HardwareRun({}, pd.DataFrame(columns=list(STEP_COLUMNS)), metrics)

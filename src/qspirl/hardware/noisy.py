@@ -1,0 +1,169 @@
+"""The noisy evaluation (``hardware.noisy_eval``): the Q-table realised on the backend, over all test seeds.
+
+It asks what the one episode cannot: how the backend's noise moves SR, SPL, PL and TR over all test
+seeds. The greedy policy only ever reads the 2560-state Q-table, so the 2560 circuits (one per
+state, the state's fixed rates as inputs) run once per condition, batched: one PUB of 256 parameter
+sets per job on a local simulator (ten jobs), a single job on an IBM backend. The conditions: shot
+noise alone (noiseless Aer) and the configured backend (device noise plus shot noise). Each state's
+measured ⟨Z⟩ goes through the classical head into a noisy Q-table, and that table is played on the
+test seeds like the exact one. That is one noisy draw per state frozen into a table, not fresh
+noise at every visit as the online episode has.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from qiskit.providers import BackendV2
+
+from .. import state as state_codec
+from ..env import EnvConfig
+from ..evaluate import evaluate_policy
+from ..metrics import summarize
+from ..models import QSNN, QNetwork
+from ..names import NOISELESS_BACKEND
+from ..qtable import greedy_policy
+from .backends import open_backend
+from .config import HardwareConfig
+from .exact import head_qs
+from .runner import circuit_runner, set_up
+
+#: States per batched job on a local simulator: a job holds all its bound circuits at once, ~2 MB
+#: each on FakeFez's 156 qubits, so the 2560 in one job would take ~5 GB. IBM backends take one job.
+LOCAL_JOB_STATES: int = 256
+#: Conditions of the noisy evaluation, in table order: the Q-table itself, shot noise alone
+#: (noiseless Aer), and the configured backend (its device noise plus shot noise).
+NOISY_CONDITIONS: tuple[str, ...] = ("exact", "shot_noise", "device_noise")
+#: How the LaTeX table names each condition.
+NOISY_LABELS: dict[str, str] = {"exact": "Exact (Q-table)", "shot_noise": "Shot noise", "device_noise": "Device noise"}
+#: Columns of ``results/tables/noisy_eval.parquet``, one row per condition. ``shots`` is 0 for the
+#: exact ⟨Z⟩; ``n_states`` counts the states whose circuit ran (2560 in the pipeline) and
+#: ``changed_actions`` is the share of them whose greedy action differs from the exact table's.
+NOISY_COLUMNS: tuple[str, ...] = (
+    "condition", "backend", "backend_name", "shots", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se",
+    "tr", "tr_se", "n_episodes", "n_success", "n_states", "changed_actions", "mean_abs_z_error",
+    "job_ids", "seconds",
+)  # fmt: skip
+#: What the noisy evaluation did, in words, for its outputs' metadata.
+NOISY_METHOD: str = (
+    "per condition, the circuit of every state (its fixed spike rates from the encoding seed as inputs) ran "
+    "once, in batched Estimator jobs (one PUB of many states each); the measured <Z> went through the "
+    "classical head into a noisy Q-table, which was played greedily on the test seeds: one noisy draw per "
+    "state frozen into a table, not fresh noise at every visit"
+)
+#: The ``backend`` of the exact condition: the Q-table's own simulator, no circuit run.
+EXACT_BACKEND: str = "exact"
+
+
+@dataclass(frozen=True)
+class NoisyTable:
+    """One condition's Q-table: each state's ⟨Z⟩ measured once and frozen (not re-drawn at each visit)."""
+
+    condition: str
+    backend: str
+    backend_name: str
+    shots: int  # 0: exact expectation values
+    z: np.ndarray  # (2560, q)
+    q: np.ndarray  # (2560, 5)
+    states: np.ndarray  # indices of the states whose circuit ran; the other rows are the exact ones
+    job_ids: tuple[str, ...] = ()
+    seconds: float = 0.0  # the batched jobs, from binding the parameters to the results
+    circuit: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class NoisyEval:
+    """The noisy evaluation: each condition's table, its test episodes, and one summary row each."""
+
+    tables: dict[str, NoisyTable]
+    episodes: dict[str, pd.DataFrame]
+    summary: pd.DataFrame
+    rates: np.ndarray  # (2560, q) circuit inputs of every state
+
+
+def batch_seed(seed: int, condition: str, job: int) -> int:
+    """Simulator seed of one batched job of a condition; Aer derives each circuit's own seed from it."""
+    entropy = [seed, NOISY_CONDITIONS.index(condition), job]
+    return int(np.random.SeedSequence(entropy, spawn_key=(1,)).generate_state(1, np.uint32)[0]) + 1
+
+
+def job_chunks(states: np.ndarray, config: HardwareConfig) -> list[np.ndarray]:
+    """The states of each batched job: :data:`LOCAL_JOB_STATES` at most on a local simulator, else all."""
+    size = LOCAL_JOB_STATES if config.local else max(states.size, 1)
+    return [states[start : start + size] for start in range(0, states.size, size)]
+
+
+def backend_table(
+    network: QSNN,
+    rates: np.ndarray,
+    exact: NoisyTable,
+    states: np.ndarray,
+    backend: BackendV2,
+    config: HardwareConfig,
+    condition: str,
+    threads: int = 1,
+) -> NoisyTable:
+    """The Q-table whose rows ``states`` come from ``backend``: their circuits in one PUB per job (see job_chunks)."""
+    with circuit_runner(network, backend, config, threads) as (runner, circuit):
+        started = time.perf_counter()
+        jobs = [runner.expvals(rates[chunk], batch_seed(config.seed, condition, job))
+                for job, chunk in enumerate(job_chunks(states, config))]  # fmt: skip
+        seconds = time.perf_counter() - started
+    z_states = np.concatenate([evs for evs, _, _ in jobs])
+    z, q = exact.z.copy(), exact.q.copy()
+    z[states], q[states] = z_states, head_qs(network, z_states)
+    job_ids = tuple(job_id for _, job_id, _ in jobs)
+    return NoisyTable(condition, config.backend, backend.name, jobs[0][2], z, q, states, job_ids, seconds, circuit)
+
+
+def noisy_summary_row(noisy: NoisyTable, exact: NoisyTable, episodes: pd.DataFrame) -> dict[str, Any]:
+    """One condition's summary: SR, SPL, PL, TR ± SE, and how far its table lies from the exact one."""
+    states = noisy.states
+    changed = greedy_policy(noisy.q[states]) != greedy_policy(exact.q[states])
+    return {
+        "condition": noisy.condition, "backend": noisy.backend, "backend_name": noisy.backend_name,
+        "shots": noisy.shots, **summarize(episodes), "n_states": int(states.size),
+        "changed_actions": float(changed.mean()),
+        "mean_abs_z_error": float(np.abs(noisy.z[states] - exact.z[states]).mean()),
+        "job_ids": list(noisy.job_ids), "seconds": noisy.seconds,
+    }  # fmt: skip
+
+
+def run_noisy_eval(
+    network: QNetwork,
+    table: np.ndarray,
+    env_config: EnvConfig,
+    config: HardwareConfig,
+    encoding_seed: int,
+    seeds: Iterable[int],
+    threads: int = 1,
+    states: Iterable[int] | None = None,
+    mask_invalid: bool = True,
+) -> NoisyEval:
+    """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``.
+
+    Every noisy table holds one measured realisation per state, frozen (see the module docstring).
+    ``states`` is for tests only (the pipeline runs all 2560): it restricts the circuits run to
+    those state indices, the other rows keeping their exact values.
+    """
+    setup = set_up(network, table, config, encoding_seed)
+    network, rates = setup.network, setup.rates
+    every = np.arange(state_codec.NUM_STATES)
+    chosen = every if states is None else np.unique(np.fromiter(states, dtype=int))
+    exact = NoisyTable("exact", EXACT_BACKEND, "qspirl.vqc", 0, setup.z_exact, np.asarray(table, dtype=float), every)
+    noiseless = replace(config, backend=NOISELESS_BACKEND)
+    tables = {
+        "exact": exact,
+        "shot_noise": backend_table(network, rates, exact, chosen, open_backend(noiseless), noiseless,
+                                    "shot_noise", threads),
+        "device_noise": backend_table(network, rates, exact, chosen, setup.backend, config, "device_noise", threads),
+    }  # fmt: skip
+    seeds = [int(seed) for seed in seeds]
+    episodes = {name: evaluate_policy(noisy.q, env_config, seeds, mask_invalid) for name, noisy in tables.items()}
+    rows = [noisy_summary_row(tables[name], exact, episodes[name]) for name in NOISY_CONDITIONS]
+    return NoisyEval(tables, episodes, pd.DataFrame(rows, columns=list(NOISY_COLUMNS)), rates)
