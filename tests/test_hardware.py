@@ -2,9 +2,11 @@
 and the noisy Q-table over the test set (batched circuits, shot-noise bound, outputs)."""
 
 import copy
+import importlib
 import json
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +21,7 @@ from qiskit_ibm_runtime.fake_provider import FakeManilaV2
 from qspirl import hardware
 from qspirl.artefacts import parquet_meta, read_parquet
 from qspirl.env import EnvConfig
-from qspirl.errors import ArtefactError, ConfigError, CredentialsError
+from qspirl.errors import ArtefactError, ConfigError, CredentialsError, MissingExtraError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy
 from qspirl.hardware import (
     LOCAL_JOB_STATES,
@@ -103,6 +105,16 @@ def test_config_defaults_and_errors():
         HardwareConfig(optimization_level=4)
     with pytest.raises(ConfigError, match="channel='ibm_quantum'"):
         HardwareConfig(channel="ibm_quantum")
+
+
+@pytest.mark.parametrize("module", ["qiskit", "qiskit_aer", "qiskit_ibm_runtime"])
+def test_without_qiskit_the_package_names_the_extra_to_install(monkeypatch, module):
+    for name in [name for name in sys.modules if name.startswith("qspirl.hardware")]:
+        monkeypatch.delitem(sys.modules, name)  # restored afterwards, as the other tests use them
+    monkeypatch.setitem(sys.modules, module, None)  # as if it were not installed
+    with pytest.raises(MissingExtraError, match=re.escape(f"needs {module}: pip install 'qspirl[hardware]'")):
+        importlib.import_module("qspirl.hardware")
+    assert not [name for name in sys.modules if name.startswith("qspirl.hardware")]  # nothing half-imported
 
 
 def test_precision_gives_exactly_the_shots_and_seeds_are_never_zero():

@@ -13,8 +13,15 @@ seed. The rooms, one idea each:
 - :mod:`.noisy`: the noisy Q-table over the test set (:func:`run_noisy_eval`);
 - :mod:`.outputs`: Parquet, JSON, LaTeX and the figure.
 
-Every public name of those modules is importable from here.
+Every public name of those modules is importable from here. The package needs the ``hardware``
+extra: without Qiskit, importing it is a MissingExtraError naming ``pip install 'qspirl[hardware]'``.
 """
+
+from ..errors import import_extra
+
+for _module in ("qiskit", "qiskit_aer", "qiskit_ibm_runtime"):  # before any module below imports them
+    import_extra(_module, "hardware", "the hardware run (qspirl.hardware)")
+del _module
 
 from .backends import (
     DENSITY_MATRIX_MAX_QUBITS,
