@@ -4,6 +4,7 @@ and the noisy Q-table over the test set (batched circuits, shot-noise bound, out
 import copy
 import importlib
 import json
+import logging
 import math
 import re
 import sys
@@ -242,6 +243,24 @@ def test_fake_fez_runs_an_episode_end_to_end(trained, tmp_path):
     assert paths["pdf_path"].read_bytes()[:4] == b"%PDF" and paths["png_path"].stat().st_size > 0
 
 
+def test_the_episode_logs_every_step_and_each_job_id_as_it_is_submitted(trained, caplog, capsys):
+    network, table = trained
+    with caplog.at_level(logging.INFO, logger="qspirl.hardware"):
+        run = run_hardware_episode(network, table, ENV20, HardwareConfig(shots=128, max_steps=3), ENCODING_SEED,
+                                   progress=True)  # fmt: skip
+    messages = [record.getMessage() for record in caplog.records]
+    assert len(run.steps) >= 1
+    for row in run.steps.to_dict("records"):
+        z_error = np.abs(np.subtract(row["z_backend"], row["z_exact"])).mean()
+        step = (f"step {row['step']}: state {row['state_index']}, action {row['action_backend']} on the backend, "
+                f"{row['action_exact']} on the exact branch ({'agree' if row['agree'] else 'differ'}), "
+                f"mean |Δ⟨Z⟩| {z_error:.4f}, ")  # fmt: skip
+        submitted = messages.index(f"step {row['step']}: job {row['job_id']} submitted")
+        assert submitted < next(i for i, message in enumerate(messages) if message.startswith(step))
+    assert any(message.startswith("episode over: ") for message in messages)
+    assert "hardware fake_fez" in capsys.readouterr().err  # the progress bar
+
+
 def test_the_restricted_noise_model_is_the_fake_devices_on_the_kept_qubits():
     fake = FakeManilaV2()
     full = fake._get_noise_model_from_backend_v2()  # private: how FakeBackendV2 builds its own model
@@ -442,6 +461,25 @@ def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_p
         assert data["rates"].shape == (2560, 8) and "method" in json.loads(str(data["meta"]))
     tex = paths["tex_path"].read_text()
     assert r"Device noise & \texttt{fake\_fez} & 256 &" in tex and "one noisy draw per state" in tex
+
+
+def test_the_noisy_evaluation_logs_each_batch_and_its_job_id(trained, monkeypatch, caplog, capsys):
+    network, table = trained
+    monkeypatch.setattr(hardware.noisy, "LOCAL_JOB_STATES", 16)  # 32 states: 2 batches per condition
+    with caplog.at_level(logging.INFO, logger="qspirl.hardware"):
+        result = run_noisy_eval(network, table, ENV20, HardwareConfig(shots=128), ENCODING_SEED, [2000],
+                                states=np.arange(0, 2560, 80), progress=True)  # fmt: skip
+    messages = [record.getMessage() for record in caplog.records]
+    for condition in ("shot_noise", "device_noise"):
+        job_ids = result.tables[condition].job_ids
+        assert len(job_ids) == 2
+        for batch, job_id in enumerate(job_ids, start=1):
+            label = f"{condition} batch {batch}/2"
+            submitted = messages.index(f"{label}: job {job_id} submitted")
+            done = next(i for i, message in enumerate(messages) if message.startswith(f"{label}: 16 states done"))
+            assert submitted < done
+    bars = capsys.readouterr().err
+    assert "shot_noise" in bars and "device_noise" in bars and "2/2" in bars
 
 
 def test_noisy_eval_on_ibm_without_credentials_fails_before_any_circuit(trained, monkeypatch):

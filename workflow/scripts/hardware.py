@@ -1,6 +1,7 @@
 """Rule hardware: the selected QSNN's test episode with its VQC on a Qiskit backend (paper §IV-E)."""
 
 import logging
+import sys
 
 from rule_setup import start
 
@@ -9,7 +10,8 @@ from qspirl.env import EnvConfig
 from qspirl.hardware import HardwareConfig, load_selected, run_hardware_episode, skipped_run, write_outputs
 
 log = start(snakemake, torch_threads=True)
-logging.getLogger("qiskit").setLevel(logging.WARNING)  # not every transpiler pass in the log
+for chatty in ("qiskit", "qiskit_ibm_runtime"):  # not every transpiler pass, nor a second line per job, in the log
+    logging.getLogger(chatty).setLevel(logging.WARNING)
 config = HardwareConfig.from_dict(snakemake.params.hardware)
 env_config = EnvConfig.from_dict(snakemake.params.env_config)
 meta = {"hardware": config.to_dict(), "env": env_config.to_dict()}
@@ -17,8 +19,9 @@ if config.skipped:
     run = skipped_run(config)
 else:
     chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
+    # every step and job id is logged into the rule's log (see start); a progress bar only on a terminal
     run = run_hardware_episode(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, snakemake.threads,
-                               mask_invalid=snakemake.params.mask_invalid)
+                               mask_invalid=snakemake.params.mask_invalid, progress=sys.stderr.isatty())
     meta.update(model=chosen.model, table=snakemake.input.table, encoding_seed=chosen.encoding_seed)
 out = snakemake.output
 write_outputs(run, env_config, provenance(meta, seed=config.seed), out.episode, out.metrics, out.tex, out.pdf, out.png)

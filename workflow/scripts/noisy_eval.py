@@ -1,6 +1,7 @@
 """Rule noisy_eval: the selected QSNN's Q-table realised on the backends, played on every test seed."""
 
 import logging
+import sys
 
 from rule_setup import start
 
@@ -9,13 +10,15 @@ from qspirl.env import EnvConfig
 from qspirl.hardware import NOISY_CONDITIONS, HardwareConfig, load_selected, run_noisy_eval, write_noisy_outputs
 
 log = start(snakemake, torch_threads=True)
-logging.getLogger("qiskit").setLevel(logging.WARNING)  # not every transpiler pass in the log
+for chatty in ("qiskit", "qiskit_ibm_runtime"):  # not every transpiler pass, nor a second line per job, in the log
+    logging.getLogger(chatty).setLevel(logging.WARNING)
 config = HardwareConfig.from_dict(snakemake.params.hardware)
 env_config = EnvConfig.from_dict(snakemake.params.env_config)
 chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
 seeds = snakemake.params.seeds
+# every batch and job id is logged into the rule's log (see start); a progress bar only on a terminal
 result = run_noisy_eval(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, seeds, snakemake.threads,
-                        mask_invalid=snakemake.params.mask_invalid)
+                        mask_invalid=snakemake.params.mask_invalid, progress=sys.stderr.isatty())
 meta = {"hardware": config.to_dict(), "env": env_config.to_dict(), "model": chosen.model, "table": snakemake.input.table,
         "encoding_seed": chosen.encoding_seed, "seeds": list(seeds)}  # fmt: skip
 out = snakemake.output

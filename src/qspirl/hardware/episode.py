@@ -3,10 +3,12 @@
 The classical layers run on the CPU; at every step the circuit runs on the backend (1024 shots by
 default) and the action is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online.
 Beside it every step records the exact branch (the Q-table's row), so the two can be compared.
+Every step is logged (both actions, |Δ⟨Z⟩|) as it is taken, with an optional progress bar.
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -14,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from ..env import EnvConfig, GridNavEnv
 from ..evaluate import masked_argmax, run_episode
@@ -21,6 +24,8 @@ from ..models import QSNN, QNetwork
 from .config import HardwareConfig
 from .exact import head_q
 from .runner import CircuitRunner, circuit_runner, set_up
+
+log = logging.getLogger(__name__)
 
 #: Columns of ``results/hardware/episode.parquet``, one row per step.
 STEP_COLUMNS: tuple[str, ...] = (
@@ -31,7 +36,7 @@ STEP_COLUMNS: tuple[str, ...] = (
 
 @dataclass
 class HardwarePolicy:
-    """The greedy online policy on backend ⟨Z⟩; records every step beside the exact branch."""
+    """The greedy online policy on backend ⟨Z⟩; records (and logs) every step beside the exact branch."""
 
     network: QSNN
     rates: np.ndarray
@@ -40,6 +45,7 @@ class HardwarePolicy:
     runner: CircuitRunner
     mask_invalid: bool = True
     rows: list[dict[str, Any]] = field(default_factory=list)
+    bar: tqdm | None = None  # advanced by one at every step
 
     def __call__(self, state_index: int, valid: list[bool]) -> int:
         """Run the circuit for this state's rates; return the greedy action of the resulting Q-values
@@ -57,7 +63,20 @@ class HardwarePolicy:
             "action_backend": action, "action_exact": exact, "agree": action == exact,
             "job_id": job_id, "shots": shots, "seconds": time.perf_counter() - start,
         })  # fmt: skip
+        self._report(self.rows[-1])
         return action
+
+    def _report(self, row: Mapping[str, Any]) -> None:
+        """Log one recorded step, and advance the progress bar."""
+        z_error = float(np.abs(np.subtract(row["z_backend"], row["z_exact"])).mean())
+        agree = "agree" if row["agree"] else "differ"
+        log.info("step %d: state %d, action %d on the backend, %d on the exact branch (%s), mean |Δ⟨Z⟩| %.4f, "
+                 "%.2f s", row["step"], row["state_index"], row["action_backend"], row["action_exact"], agree,
+                 z_error, row["seconds"])  # fmt: skip
+        if self.bar is not None:
+            agreed = sum(step["agree"] for step in self.rows)
+            self.bar.update(1)
+            self.bar.set_postfix(agree=f"{agreed}/{len(self.rows)}", dz=f"{z_error:.3f}")
 
     def frame(self) -> pd.DataFrame:
         """The recorded steps, one row each, columns :data:`STEP_COLUMNS`."""
@@ -88,16 +107,26 @@ def run_hardware_episode(
     encoding_seed: int,
     threads: int = 1,
     mask_invalid: bool = True,
+    progress: bool = False,
 ) -> HardwareRun:
-    """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it."""
+    """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it.
+
+    Each step is logged as it is taken, each job's id as it is submitted; ``progress`` shows a bar.
+    """
     started = time.perf_counter()
     setup = set_up(network, table, config, encoding_seed)
-    env = GridNavEnv(episode_env(env_config, config), training=False)
-    with circuit_runner(setup.network, setup.backend, config, threads) as (runner, circuit):
-        policy = HardwarePolicy(setup.network, setup.rates, setup.z_exact, setup.q_exact, runner, mask_invalid)
+    test_env = episode_env(env_config, config)
+    env, limit = GridNavEnv(test_env, training=False), test_env.max_steps
+    log.info("hardware episode: test seed %d on %s, %d shots per circuit, at most %d steps", config.seed,
+             config.backend, config.shots, limit)  # fmt: skip
+    bar = tqdm(total=limit, disable=not progress, desc=f"hardware {config.backend}", unit="step")
+    with circuit_runner(setup.network, setup.backend, config, threads) as (runner, circuit), bar:
+        policy = HardwarePolicy(setup.network, setup.rates, setup.z_exact, setup.q_exact, runner, mask_invalid, bar=bar)
         setup_seconds = time.perf_counter() - started
         episode = run_episode(policy, env, config.seed)
     steps = policy.frame()
+    log.info("episode over: %s after %d steps, %d of them with the exact branch's action", episode["outcome"],
+             len(steps), int(steps["agree"].sum()))  # fmt: skip
     metrics = episode_metrics(episode, steps, config, setup.backend.name) | circuit
     seconds = steps["seconds"]
     metrics["encoding_seed"] = encoding_seed

@@ -7,11 +7,13 @@ sets per job on a local simulator (ten jobs), a single job on an IBM backend. Th
 noise alone (noiseless Aer) and the configured backend (device noise plus shot noise). Each state's
 measured ⟨Z⟩ goes through the classical head into a noisy Q-table, and that table is played on the
 test seeds like the exact one. That is one noisy draw per state frozen into a table, not fresh
-noise at every visit as the online episode has.
+noise at every visit as the online episode has. Each batch is logged (and its job id as it is
+submitted), with an optional progress bar per condition.
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from qiskit.providers import BackendV2
+from tqdm.auto import tqdm
 
 from .. import state as state_codec
 from ..env import EnvConfig
@@ -32,6 +35,8 @@ from .backends import open_backend
 from .config import HardwareConfig
 from .exact import head_qs
 from .runner import circuit_runner, set_up
+
+log = logging.getLogger(__name__)
 
 #: States per batched job on a local simulator: a job holds all its bound circuits at once, ~2 MB
 #: each on FakeFez's 156 qubits, so the 2560 in one job would take ~5 GB. IBM backends take one job.
@@ -107,12 +112,22 @@ def backend_table(
     config: HardwareConfig,
     condition: str,
     threads: int = 1,
+    progress: bool = False,
 ) -> NoisyTable:
-    """The Q-table whose rows ``states`` come from ``backend``: their circuits in one PUB per job (see job_chunks)."""
+    """The Q-table whose rows ``states`` come from ``backend``: their circuits in one PUB per job (see job_chunks).
+
+    Each batch is logged when done; ``progress`` shows a bar over the batches.
+    """
+    chunks = job_chunks(states, config)
+    log.info("%s on %s: %d states in %d batched job(s)", condition, config.backend, states.size, len(chunks))
     with circuit_runner(network, backend, config, threads) as (runner, circuit):
         started = time.perf_counter()
-        jobs = [runner.expvals(rates[chunk], batch_seed(config.seed, condition, job))
-                for job, chunk in enumerate(job_chunks(states, config))]  # fmt: skip
+        jobs = []
+        for job, chunk in enumerate(tqdm(chunks, disable=not progress, desc=condition, unit="job")):
+            label = f"{condition} batch {job + 1}/{len(chunks)}"
+            jobs.append(runner.expvals(rates[chunk], batch_seed(config.seed, condition, job), label))
+            elapsed = time.perf_counter() - started
+            log.info("%s: %d states done (%.1f s since the first batch)", label, chunk.size, elapsed)
         seconds = time.perf_counter() - started
     z_states = np.concatenate([evs for evs, _, _ in jobs])
     z, q = exact.z.copy(), exact.q.copy()
@@ -144,12 +159,14 @@ def run_noisy_eval(
     threads: int = 1,
     states: Iterable[int] | None = None,
     mask_invalid: bool = True,
+    progress: bool = False,
 ) -> NoisyEval:
     """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``.
 
     Every noisy table holds one measured realisation per state, frozen (see the module docstring).
     ``states`` is for tests only (the pipeline runs all 2560): it restricts the circuits run to
-    those state indices, the other rows keeping their exact values.
+    those state indices, the other rows keeping their exact values. Each batched job is logged;
+    ``progress`` shows a bar per condition.
     """
     setup = set_up(network, table, config, encoding_seed)
     network, rates = setup.network, setup.rates
@@ -160,10 +177,15 @@ def run_noisy_eval(
     tables = {
         "exact": exact,
         "shot_noise": backend_table(network, rates, exact, chosen, open_backend(noiseless), noiseless,
-                                    "shot_noise", threads),
-        "device_noise": backend_table(network, rates, exact, chosen, setup.backend, config, "device_noise", threads),
+                                    "shot_noise", threads, progress),
+        "device_noise": backend_table(network, rates, exact, chosen, setup.backend, config, "device_noise", threads,
+                                      progress),
     }  # fmt: skip
     seeds = [int(seed) for seed in seeds]
+    log.info("playing the %d tables greedily on %d test seeds", len(tables), len(seeds))
     episodes = {name: evaluate_policy(noisy.q, env_config, seeds, mask_invalid) for name, noisy in tables.items()}
     rows = [noisy_summary_row(tables[name], exact, episodes[name]) for name in NOISY_CONDITIONS]
+    for row in rows:
+        log.info("%s: SR %.3f, changed actions %.3f, mean |Δ⟨Z⟩| %.4f", row["condition"], row["sr"],
+                 row["changed_actions"], row["mean_abs_z_error"])  # fmt: skip
     return NoisyEval(tables, episodes, pd.DataFrame(rows, columns=list(NOISY_COLUMNS)), rates)

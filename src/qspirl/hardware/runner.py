@@ -2,7 +2,7 @@
 
 Every run (the episode, the noisy evaluation) first opens its backend and checks that the exact
 branch is the Q-table (:func:`set_up`), then transpiles the VQC and runs it through an Estimator
-(:func:`circuit_runner`).
+(:func:`circuit_runner`). Each submitted job's id is logged as soon as it is submitted.
 
 Circuits run through qiskit-ibm-runtime's ``EstimatorV2`` (deprecated in 0.50 in favour of the
 client-side ``executor_estimator.Estimator``, whose defaults add twirling and readout mitigation;
@@ -12,6 +12,7 @@ the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import warnings
 from collections.abc import Iterator, Mapping
@@ -28,6 +29,8 @@ from ..vqc import QiskitVQC, qiskit_circuit, z_observables
 from .backends import execution_mode, layout_of, open_backend, transpile_vqc, two_qubit_gate_count
 from .config import HardwareConfig
 from .exact import check_matches_table, check_qsnn, circuit_inputs, exact_outputs, network_angles
+
+log = logging.getLogger(__name__)
 
 
 def precision_for(shots: int) -> float:
@@ -67,15 +70,15 @@ class CircuitRunner:
     def expval(self, x: np.ndarray, step: int) -> tuple[np.ndarray, str, int]:
         """Measured ⟨Z_i⟩ (q,), the job id and the shots it took, for circuit input x (q,)."""
         values = self.vqc.parameter_values(x, *self.angles)
-        evs, job_id, shots = self._run(values, shot_seed(self.config.seed, step))
+        evs, job_id, shots = self._run(values, shot_seed(self.config.seed, step), f"step {step}")
         return evs.reshape(-1), job_id, shots
 
-    def expvals(self, xs: np.ndarray, seed: int) -> tuple[np.ndarray, str, int]:
+    def expvals(self, xs: np.ndarray, seed: int, label: str = "batch") -> tuple[np.ndarray, str, int]:
         """Measured ⟨Z_i⟩ (n, q) for inputs xs (n, q): one job, one PUB of n parameter sets × q observables."""
         values = self.vqc.parameter_values(np.atleast_2d(xs), *self.angles)[:, None, :]  # broadcasts to (n, q)
-        return self._run(values, seed)
+        return self._run(values, seed, label)
 
-    def _run(self, values: np.ndarray, seed: int) -> tuple[np.ndarray, str, int]:
+    def _run(self, values: np.ndarray, seed: int, label: str) -> tuple[np.ndarray, str, int]:
         """Run one PUB of parameter ``values``; ``seed`` seeds a local simulator (IBM backends ignore it)."""
         if self.config.local:
             self.estimator.options.simulator.seed_simulator = seed
@@ -83,9 +86,11 @@ class CircuitRunner:
         else:
             pub = (self.isa, self.observables, values)
         job = self.estimator.run([pub])
+        job_id = str(job.job_id())
+        log.info("%s: job %s submitted", label, job_id)
         result = job.result()[0]
         shots = int(result.metadata.get("shots", self.config.shots))
-        return np.asarray(result.data.evs, dtype=float), str(job.job_id()), shots
+        return np.asarray(result.data.evs, dtype=float), job_id, shots
 
 
 def circuit_metrics(isa: QuantumCircuit, layout: Mapping[str, list[int]]) -> dict[str, Any]:
@@ -119,6 +124,8 @@ def set_up(network: QNetwork, table: np.ndarray, config: HardwareConfig, encodin
     rates = circuit_inputs(network, encoding_seed)
     z_exact, q_exact = exact_outputs(network, rates)
     check_matches_table(q_exact, table)
+    log.info("%s opened as %s; the exact branch (encoding seed %d) is the Q-table", config.backend, backend.name,
+             encoding_seed)  # fmt: skip
     return Setup(backend, network, rates.double().numpy(), z_exact, q_exact)
 
 
@@ -134,5 +141,8 @@ def circuit_runner(
     vqc = qiskit_circuit(hp.n_qubits, hp.n_layers)
     isa = transpile_vqc(vqc.circuit, backend, config)
     layout = layout_of(isa, hp.n_qubits)
+    metrics = circuit_metrics(isa, layout)
+    log.info("VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s", backend.name,
+             metrics["transpiled_depth"], metrics["two_qubit_gates"], layout["physical_qubits"])  # fmt: skip
     with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
-        yield CircuitRunner(vqc, isa, network_angles(network), mode, config), circuit_metrics(isa, layout)
+        yield CircuitRunner(vqc, isa, network_angles(network), mode, config), metrics
