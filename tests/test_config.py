@@ -189,8 +189,7 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"agents": ["qtable", "qsnm"]}, r"agents\[1\]='qsnm' is unknown; choose one of qtable, mlp, snn, qmlp, qsnn"),
-        ({"candidates.qsnm": [{}]}, r"candidates.qsnm names an unknown agent; choose one of qtable, mlp"),
+        ({"agents": ["qtable", "qsnn"], "candidates": {"qtable": [{}]}}, r"candidates has no entry for agent 'qsnn'"),
         ({"envs": [20, 25]}, r"envs: size 25 .*env_by_size: \{25: \{n_static: N, n_dynamic: M\}\}"),
         ({"env_by_size": {40: {"n_static": 3}}, "envs": [20]}, r"env_by_size.40 names a size that is not in envs"),
         (
@@ -225,14 +224,7 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
             {"seeds.train": [0], "train.episodes": 1500, "seeds.validation": {"first": 5000, "count": 100}},
             r"seeds.train: training seed 0 uses environment seeds 0..1499, which overlap the reserved seeds 1000..1099",
         ),
-        ({"train.episodes": -1}, r"train.episodes=-1 is a negative or empty budget; it must be ≥ 1"),
-        ({"train.learning_starts": -5}, r"train.learning_starts=-5 is a negative or empty budget; it must be ≥ 0"),
-        ({"train.warmup": 3}, r"train key\(s\) \['warmup'\] are unknown; allowed: episodes, gamma"),
-        (
-            {"resources.train.qsnn": {"mem_mb": 1000, "runtime": -1}},
-            r"resources.train.qsnn.runtime=-1 must be a positive",
-        ),
-        ({"hardware.shots": 0}, r"hardware.shots=0 must be ≥ 1"),
+        ({"train.warmup": 3}, r"train keys \['warmup'\] are unknown; allowed: \['batch_size', 'bootstrap_on_timeout'"),
         ({"hardware.seed": 1000}, r"hardware.seed=1000 is not a test seed; choose one of 2000..2099"),
         (
             {"candidates.mlp": [{"activation": "gelu"}]},
@@ -240,13 +232,11 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
         ),
         ({"candidates.mlp": [{"activation": ["relu", "relu"]}]}, r"candidates.mlp lists config act-relu twice"),
         ({"candidates.snn": [{"envs": [20], "f_max": 100}]}, r"candidates.snn has no candidate for env 30"),
-        ({"selection.threshold": 1.5}, r"selection.threshold=1.5 must lie in \[0, 1\]"),
         (
             {"figures.trajectory_agent": "snn", "agents": ["qtable", "qsnn"]},
             r"figures.trajectory_agent='snn' is not a configured agent",
         ),
-        ({"statistics.n_resamples": 0}, r"statistics: n_resamples=0 must be ≥ 1"),
-        ({"report.engine": "pdflatex"}, r"report.engine='pdflatex' is unknown; choose one of auto, latexmk"),
+        ({"hardware.backend": "fake_nowhere"}, r"hardware.backend='fake_nowhere' is not a fake device"),
     ],
 )
 def test_validate_config_rejects(default, changes, message):
@@ -265,7 +255,22 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
     ("changes", "message"),
     [
         ({"agents": ["qtable", "qsnm"]}, r"config\['agents'\]\[1\]: 'qsnm' is not one of \['qtable', 'mlp'"),
+        ({"agents": ["qtable", "qtable"]}, r"config\['agents'\]: \['qtable', 'qtable'\] has non-unique elements"),
+        ({"candidates.qsnm": [{}]}, r"config\['candidates'\]: 'qsnm' is not one of \['qtable', 'mlp'"),
         ({"train.episodes": -1}, r"config\['train'\]\['episodes'\]: -1 is less than the minimum of 1"),
+        ({"train.learning_starts": -5}, r"config\['train'\]\['learning_starts'\]: -5 is less than the minimum of 0"),
+        ({"train.warmup": 3}, r"config\['train'\]: 'warmup' is not one of \['episodes', 'gamma'"),
+        (
+            {"resources.train.qsnn": {"mem_mb": 1000, "runtime": -1}},
+            r"config\['resources'\]\['train'\]\['qsnn'\]\['runtime'\]: -1 is less than the minimum of 1",
+        ),
+        ({"hardware.shots": 0}, r"config\['hardware'\]\['shots'\]: 0 is less than the minimum of 1"),
+        ({"selection.threshold": 1.5}, r"config\['selection'\]\['threshold'\]: 1.5 is greater than the maximum of 1"),
+        ({"statistics.n_resamples": 0}, r"config\['statistics'\]\['n_resamples'\]: 0 is less than the minimum of 1"),
+        ({"seeds.train": [1, -1]}, r"config\['seeds'\]\['train'\]\[1\]: -1 is less than the minimum of 0"),
+        ({"env.size": 30}, r"config\['env'\]: 'size' is not one of \['n_static'"),
+        ({"candidates.mlp": [{"activation": []}]}, r"config\['candidates'\]\['mlp'\]\[0\]\['activation'\]: .*should be non-empty"),
+        ({"hardware.max_steps": 0}, r"config\['hardware'\]\['max_steps'\]: .*0 is less than the minimum of 1"),
         (
             {"resources.train.mlp": {"mem_mb": -1, "runtime": 5}},
             r"config\['resources'\]\['train'\]\['mlp'\]\['mem_mb'\]",
@@ -279,6 +284,17 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
 def test_schema_rejects(default, changes, message):
     with pytest.raises(ConfigError, match=message):
         apply_schema(broken(default, **changes), SCHEMA)
+
+
+def test_load_config_always_checks_the_schema(tmp_path):
+    """A config outside config/ is checked against the source tree's schema; a missing schema is refused."""
+    broken_train = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    broken_train["train"]["episodes"] = 0
+    (tmp_path / "mine.yaml").write_text(yaml.safe_dump(broken_train))
+    with pytest.raises(ConfigError, match=r"config\['train'\]\['episodes'\]: 0 is less than the minimum of 1"):
+        load_config(tmp_path / "mine.yaml")
+    with pytest.raises(ConfigError, match=r"no config schema at .*missing.yaml; pass load_config\(\.\.\., schema="):
+        load_config(CONFIG / "config.yaml", schema=tmp_path / "missing.yaml")
 
 
 def test_schema_fills_defaults():

@@ -1,12 +1,13 @@
 """The pipeline configuration: load, validate and expand it, with or without Snakemake.
 
-A config is a plain mapping (see ``config/config.yaml``). :func:`validate_config` does the checks a
-JSON schema cannot: agents and hyperparameters against the library, every size against
-:class:`~qspirl.env.EnvConfig`, seed sets against each other and against the training seeds
-``train_config.env_seed(r, k)`` (k < episodes), and budgets that must not be negative. Candidates are grids:
-a list value in a candidate is the list of values to search, so one entry can stand for 540
-configurations; :func:`candidates` expands them into readable, stable config ids such as
-``fmax100-T10-dt0.2-tm0.02-ts0.01``, ``act-relu`` or ``tabular``.
+A config is a plain mapping (see ``config/config.yaml``; every key is listed in ``config/README.md``).
+Its types, ranges, enums and known keys are the JSON schema's (``config/schema/config.schema.yaml``,
+:func:`apply_schema`); :func:`validate_config` does the checks a schema cannot: agents and
+hyperparameters against the library, every size against :class:`~qspirl.env.EnvConfig`, seed sets
+against each other and against the training seeds ``train_config.env_seed(r, k)`` (k < episodes).
+Candidates are grids: a list value in a candidate is the list of values to search, so one entry can
+stand for 540 configurations; :func:`candidates` expands them into readable, stable config ids such
+as ``fmax100-T10-dt0.2-tm0.02-ts0.01``, ``act-relu`` or ``tabular``.
 """
 
 from __future__ import annotations
@@ -19,13 +20,11 @@ import itertools
 import os
 import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import yaml
 
-from .document import ENGINE_CHOICES
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
 from .models import AGENTS, build_params
@@ -35,22 +34,17 @@ from .train import TrainConfig
 if TYPE_CHECKING:
     from .ablation import Variant
 
-#: Top-level sections every config has.
-SECTIONS: tuple[str, ...] = (
-    "envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "evaluate", "qtable",
-    "candidates", "figures", "resources", "hardware", "statistics", "report", "ablation",
-)  # fmt: skip
 #: Short names of hyperparameters in config ids, in the order they appear there.
 ID_NAMES: dict[str, str] = {
     "f_max": "fmax", "num_steps": "T", "dt": "dt", "tau_mem": "tm", "tau_syn": "ts",
     "activation": "act", "hidden": "h", "quantum_backend": "qb", "n_qubits": "q", "n_layers": "L",
 }  # fmt: skip
+#: The JSON schema of every config, relative to the repository root.
+SCHEMA_PATH: Path = Path("config/schema/config.schema.yaml")
 #: Config id of a candidate without hyperparameters (the tabular agent).
 EMPTY_ID: str = "tabular"
 #: The key of a candidate entry that restricts it to some environment sizes.
 ENVS_KEY: str = "envs"
-#: Numeric budgets under ``train`` that must be at least 1 (the rest must be ≥ 0).
-POSITIVE_TRAIN_KEYS: tuple[str, ...] = ("episodes", "buffer_size", "batch_size", "target_sync", "checkpoint_every")
 #: How IBM Quantum backends are named (ibm_fez, ibm_torino, …); their names are checked by form only.
 IBM_BACKEND = re.compile(r"ibm_[a-z]+")
 #: The environment variables that hold the IBM Quantum credentials.
@@ -86,12 +80,18 @@ def merge_configs(base: Mapping[str, Any], *overlays: Mapping[str, Any]) -> dict
 
 
 def default_schema_path(config_path: str | Path) -> Path:
-    """The schema beside a config file: ``<config dir>/schema/config.schema.yaml``."""
-    return Path(config_path).parent / "schema" / "config.schema.yaml"
+    """The schema beside a config file, ``<config dir>/schema/config.schema.yaml``, else the source
+    tree's (``config/schema/`` of the checkout this module lies in), which the caller checks exists."""
+    beside = Path(config_path).parent / SCHEMA_PATH.relative_to("config")
+    return beside if beside.exists() else Path(__file__).resolve().parents[2] / SCHEMA_PATH
 
 
 def load_config(*paths: str | Path, schema: str | Path | None = None) -> dict[str, Any]:
-    """Read and merge YAML config files in order, fill schema defaults, and validate the result."""
+    """Read and merge YAML config files in order, fill the schema's defaults, and validate the result.
+
+    The schema is ``schema`` or :func:`default_schema_path` of the first file; without one the config
+    is refused, as its types and ranges would go unchecked.
+    """
     if not paths:
         raise ConfigError("load_config needs at least one config file, e.g. config/config.yaml")
     layers = []
@@ -102,8 +102,11 @@ def load_config(*paths: str | Path, schema: str | Path | None = None) -> dict[st
         layers.append(yaml.safe_load(path.read_text()) or {})
     config = merge_configs(*layers)
     schema_path = Path(schema) if schema is not None else default_schema_path(paths[0])
-    if schema_path.exists():
-        apply_schema(config, schema_path)
+    if not schema_path.exists():
+        raise ConfigError(
+            f"no config schema at {schema_path}; pass load_config(..., schema=<the repository's {SCHEMA_PATH}>)"
+        )
+    apply_schema(config, schema_path)
     validate_config(config)
     return config
 
@@ -130,20 +133,26 @@ def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
         validator.validate(config)
     except jsonschema.ValidationError as exc:
         where = "".join(f"[{part!r}]" for part in exc.absolute_path) or " (top level)"
-        raise ConfigError(f"config{where}: {exc.message}") from exc
+        # oneOf/anyOf: say why each alternative fails, e.g. "0 is less than the minimum of 1; … 'null'"
+        reasons = "; ".join(dict.fromkeys(error.message for error in exc.context))
+        raise ConfigError(f"config{where}: {exc.message}" + (f" ({reasons})" if reasons else "")) from exc
 
 
 # ----------------------------------------------------------------------------------------------
 # Validation
 # ----------------------------------------------------------------------------------------------
+# One layer per check: the schema holds every type, range, enum and unknown key; the code below only
+# what relates fields to each other or to the library (dataclasses keep their own invariants).
 
 
 def validate_config(config: Mapping[str, Any]) -> None:
-    """Reject a config no pipeline can run, naming the bad key and the allowed values."""
-    _check_sections(config)
+    """Reject a config no pipeline can run, naming the bad key and the fix.
+
+    ``config`` has passed the schema (:func:`apply_schema`, or Snakemake's ``validate``), so its
+    types, ranges and enums are right and every section is present; this checks what a schema cannot.
+    """
     agents = _check_agents(config)
     sizes = _check_envs(config)
-    _check_budgets(config)
     train_config = train_config_of(config)
     _check_seed_sets(config, train_config)
     for size in sizes:
@@ -154,39 +163,14 @@ def validate_config(config: Mapping[str, Any]) -> None:
                     f"'{ENVS_KEY}' or one whose '{ENVS_KEY}' lists {size}"
                 )
     _check_figures(config, agents)
-    _check_selection(config)
-    _check_statistics(config)
-    _check_report(config)
     ablation_variants(config)
     check_backend(config["hardware"]["backend"])
 
 
-def _check_sections(config: Mapping[str, Any]) -> None:
-    """Every section present, none unknown."""
-    if not isinstance(config, Mapping):
-        raise ConfigError(f"a config is a mapping of sections {', '.join(SECTIONS)}; got {type(config).__name__}")
-    unknown = sorted(set(config) - set(SECTIONS))
-    if unknown:
-        raise ConfigError(f"config key(s) {unknown} are unknown; allowed: {', '.join(SECTIONS)}")
-    missing = [name for name in SECTIONS if name not in config]
-    if missing:
-        raise ConfigError(f"config lacks section(s) {missing}; see config/config.yaml for each one")
-
-
 def _check_agents(config: Mapping[str, Any]) -> list[str]:
-    """Agents and candidate keys are known agents; every configured agent has resources."""
+    """Every configured agent has candidates and a training budget."""
     agents = list(config["agents"])
-    if not agents:
-        raise ConfigError(f"agents is empty; list some of {', '.join(AGENTS)}")
-    for index, agent in enumerate(agents):
-        if agent not in AGENTS:
-            raise ConfigError(f"agents[{index}]={agent!r} is unknown; choose one of {', '.join(AGENTS)}")
-    if len(set(agents)) != len(agents):
-        raise ConfigError(f"agents {agents} lists an agent twice; list each once")
     for section, mapping in (("candidates", config["candidates"]), ("resources.train", config["resources"]["train"])):
-        for agent in mapping:
-            if agent not in AGENTS:
-                raise ConfigError(f"{section}.{agent} names an unknown agent; choose one of {', '.join(AGENTS)}")
         for agent in agents:
             if agent not in mapping:
                 raise ConfigError(f"{section} has no entry for agent {agent!r}; add {section}.{agent}")
@@ -196,10 +180,7 @@ def _check_agents(config: Mapping[str, Any]) -> list[str]:
 def _check_envs(config: Mapping[str, Any]) -> list[int]:
     """Every size builds an EnvConfig; per-size overrides name configured sizes."""
     sizes = [int(size) for size in config["envs"]]
-    if not sizes or len(set(sizes)) != len(sizes):
-        raise ConfigError(f"envs={config['envs']} must list at least one grid size, each once (the paper: 20, 30, 40)")
-    by_size = {int(size): value for size, value in (config["env_by_size"] or {}).items()}
-    for size in by_size:
+    for size in (int(size) for size in config["env_by_size"]):
         if size not in sizes:
             raise ConfigError(
                 f"env_by_size.{size} names a size that is not in envs {sizes}; add it or remove the entry"
@@ -207,27 +188,6 @@ def _check_envs(config: Mapping[str, Any]) -> list[int]:
     for size in sizes:
         env_config_of(config, size)
     return sizes
-
-
-def _check_budgets(config: Mapping[str, Any]) -> None:
-    """No negative (or zero, where one is needed) episode, buffer, seed, resource or shot count."""
-    for key, value in config["train"].items():
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            continue
-        floor = 1 if key in POSITIVE_TRAIN_KEYS else 0
-        if value < floor:
-            raise ConfigError(f"train.{key}={value} is a negative or empty budget; it must be ≥ {floor}")
-    for agent, budget in config["resources"]["train"].items():
-        for key in ("mem_mb", "runtime"):
-            if key not in budget or budget[key] <= 0:
-                raise ConfigError(f"resources.train.{agent}.{key}={budget.get(key)} must be a positive number")
-    hardware = config["hardware"]
-    for key in ("shots", "max_steps"):
-        value = hardware.get(key)
-        if value is not None and value < 1:
-            raise ConfigError(f"hardware.{key}={value} must be ≥ 1")
-    if config["qtable"]["encoding_seed"] < 0:
-        raise ConfigError(f"qtable.encoding_seed={config['qtable']['encoding_seed']} must be ≥ 0")
 
 
 def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> None:
@@ -239,13 +199,8 @@ def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> No
     seeds = config["seeds"]
     named: list[tuple[str, range]] = [("seeds.validation", seed_range(seeds, "validation")),
                                       ("seeds.test", seed_range(seeds, "test"))]  # fmt: skip
-    run_seeds = list(seeds["train"])
-    if not run_seeds or len(set(run_seeds)) != len(run_seeds):
-        raise ConfigError(f"seeds.train={run_seeds} must list at least one training seed, each once")
     training: dict[range, list[int]] = {}
-    for seed in run_seeds:
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"seeds.train has {seed!r}; training seeds are integers ≥ 0")
+    for seed in seeds["train"]:
         first = train_config.env_seed(seed, 0)
         training.setdefault(range(first, first + train_config.episodes), []).append(seed)
     for episodes, runs in training.items():
@@ -257,7 +212,7 @@ def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> No
                 f"{name_a} and {name_b} overlap in {len(both)} seed(s) ({_span(both)}); choose disjoint seed "
                 f"sets (training episode k of run r uses environment seed {_seed_rule(train_config)})"
             )
-    for seed in run_seeds:  # the library also keeps the paper's validation and test seeds free
+    for seed in seeds["train"]:  # the library also keeps the paper's validation and test seeds free
         try:
             train_config.check_seeds(seed)
         except ConfigError as exc:
@@ -281,31 +236,6 @@ def _check_figures(config: Mapping[str, Any], agents: Sequence[str]) -> None:
         raise ConfigError(
             f"figures.trajectory_agent={agent!r} is not a configured agent; choose one of {', '.join(agents)}"
         )
-    if config["figures"]["rolling_window"] < 1:
-        raise ConfigError(f"figures.rolling_window={config['figures']['rolling_window']} must be ≥ 1")
-
-
-def _check_selection(config: Mapping[str, Any]) -> None:
-    """The success-rate threshold is a rate."""
-    threshold = config["selection"]["threshold"]
-    if not 0.0 <= threshold <= 1.0:
-        raise ConfigError(f"selection.threshold={threshold} must lie in [0, 1] (the paper: 0.95)")
-
-
-def _check_statistics(config: Mapping[str, Any]) -> None:
-    """At least one bootstrap resample, drawn from a seed ≥ 0."""
-    statistics = config["statistics"]
-    if statistics["n_resamples"] < 1 or statistics["seed"] < 0:
-        raise ConfigError(
-            f"statistics: n_resamples={statistics['n_resamples']} must be ≥ 1 and seed={statistics['seed']} ≥ 0"
-        )
-
-
-def _check_report(config: Mapping[str, Any]) -> None:
-    """The report's TeX engine is one the report knows (whether it is installed is checked when planning)."""
-    engine = config["report"]["engine"]
-    if engine not in ENGINE_CHOICES:
-        raise ConfigError(f"report.engine={engine!r} is unknown; choose one of {', '.join(ENGINE_CHOICES)}")
 
 
 def _span(seeds: range) -> str:
@@ -323,8 +253,6 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
     ``env_by_size.<size>``."""
     by_size = {int(key): value for key, value in (config.get("env_by_size") or {}).items()}
     overrides = {**(config.get("env") or {}), **(by_size.get(int(size)) or {})}
-    if "size" in overrides:
-        raise ConfigError("env.size is set by envs, not by env or env_by_size; remove the 'size' key")
     try:
         return EnvConfig.from_dict({"size": int(size), **overrides})
     except ConfigError as exc:
@@ -336,24 +264,12 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
 
 def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
     """The training hyperparameters: the defaults (README "Deviations and choices") overridden by ``train``."""
-    values = dict(config.get("train") or {})
-    known = [field.name for field in fields(TrainConfig)]
-    unknown = sorted(set(values) - set(known))
-    if unknown:
-        raise ConfigError(f"train key(s) {unknown} are unknown; allowed: {', '.join(known)}")
-    try:
-        return TrainConfig.from_dict(values)
-    except TypeError as exc:
-        raise ConfigError(f"train section is invalid ({exc}); allowed keys: {', '.join(known)}") from exc
+    return TrainConfig.from_dict(dict(config.get("train") or {}))
 
 
 def seed_range(seeds: Mapping[str, Any], name: str) -> range:
     """The seeds of set ``name`` ('validation' or 'test'): ``first`` … ``first + count − 1``."""
-    spec = seeds[name]
-    first, count = spec["first"], spec["count"]
-    if first < 0 or count < 1:
-        raise ConfigError(f"seeds.{name}: first={first} must be ≥ 0 and count={count} ≥ 1")
-    return range(first, first + count)
+    return range(seeds[name]["first"], seeds[name]["first"] + seeds[name]["count"])
 
 
 def seed_list(config: Mapping[str, Any], name: str) -> list[int]:
@@ -399,9 +315,6 @@ def expand_entry(entry: Mapping[str, Any]) -> list[dict[str, Any]]:
     grid = {key: value for key, value in entry.items() if key != ENVS_KEY}
     names = list(grid)
     axes = [value if isinstance(value, list) else [value] for value in grid.values()]
-    for name, axis in zip(names, axes, strict=True):
-        if not axis:
-            raise ConfigError(f"candidate value list for {name!r} is empty; give at least one value")
     return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*axes)]
 
 
