@@ -139,6 +139,32 @@ def test_schema_names_the_library_fields():
     assert sorted(hardware_keys) == sorted(f.name for f in fields(HardwareConfig))
 
 
+def test_schema_enums_are_the_library_choices():
+    """Each enum the schema checks is the tuple the library acts on, and every key has its own entry
+    (so config/README.md describes it): the schema and the library cannot drift apart."""
+    from qspirl import ablation, document, env, models, select, train
+    from qspirl.hardware import CHANNELS
+
+    schema = yaml.safe_load(SCHEMA.read_text())
+    defs, props = schema["$defs"], schema["properties"]
+    env_props, train_props = defs["env_overrides"]["properties"], props["train"]["properties"]
+    assert tuple(defs["agent"]["enum"]) == models.AGENTS
+    assert tuple(env_props["layout"]["enum"]) == env.LAYOUTS
+    assert tuple(env_props["obstacle_distance"]["enum"]) == env.OBSTACLE_DISTANCES
+    for key, choices in (("tau_schedule", train.TAU_SCHEDULES), ("episode_seeds", train.EPISODE_SEEDS),
+                         ("spike_replay", train.SPIKE_REPLAYS)):  # fmt: skip
+        assert tuple(train_props[key]["enum"]) == choices
+    assert tuple(props["selection"]["properties"]["unit"]["enum"]) == select.UNITS
+    assert tuple(props["report"]["properties"]["engine"]["enum"]) == document.ENGINE_CHOICES
+    assert tuple(props["hardware"]["properties"]["channel"]["enum"]) == CHANNELS
+    switch = props["ablation"]["properties"]["variants"]["items"]["properties"]["switch"]["pattern"]
+    assert switch == "^(" + "|".join(ablation.SECTIONS) + ")[.][a-z_]+$"
+    assert set(train_props) == set(props["train"]["propertyNames"]["enum"])
+    assert set(env_props) == set(defs["env_overrides"]["propertyNames"]["enum"])
+    hyperparameters = {field.name for params in models.PARAMS.values() for field in fields(params)}
+    assert set(defs["candidate"]["properties"]) - {"envs"} == hyperparameters
+
+
 # ----------------------------------------------------------------------------------------------
 # Config ids and grids
 # ----------------------------------------------------------------------------------------------

@@ -2,8 +2,10 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: qspirl pipeline configuration
 description: >
   Validated by the Snakefile at start-up (snakemake.utils.validate) and by
-  qspirl.config.load_config outside Snakemake. Cross-field rules (seed sets disjoint, every size
-  buildable, hyperparameters known to the library) live in qspirl.config.validate_config.
+  qspirl.config.load_config outside Snakemake. This schema holds every type, range, enum and known
+  key; cross-field rules (seed sets disjoint, every size buildable, hyperparameters known to the
+  library) live in qspirl.config.validate_config. config/README.md lists every key, generated from
+  this file by python -m qspirl.configdoc.
 type: object
 propertyNames:
   enum: [envs, agents, env, env_by_size, train, seeds, selection, evaluate, qtable, candidates, figures, resources,
@@ -27,9 +29,11 @@ $defs:
     required: [first, count]
     properties:
       first:
+        description: the first environment seed of the set
         type: integer
         minimum: 0
       count:
+        description: how many consecutive seeds the set has (one episode each)
         $ref: "#/$defs/count"
   env_overrides:
     description: constants of qspirl.env.EnvConfig (the size comes from envs)
@@ -57,25 +61,54 @@ $defs:
         - cell_size_m
     properties:
       n_static:
+        description: "randomized static obstacles (paper section III-A; sizes 20, 30, 40: 6, 9, 12); the training-only diagonal obstacle comes on top"
         type: integer
         minimum: 0
       n_dynamic:
+        description: "dynamic obstacles (paper section III-A; sizes 20, 30, 40: 1, 1, 3)"
         type: integer
         minimum: 0
       start:
+        description: "start cell [x, y] (the paper: a fixed cell)"
         $ref: "#/$defs/cell"
       goal:
+        description: "goal cell [x, y] (the paper: a fixed cell); by default the corner [g-1, g-1]"
         $ref: "#/$defs/cell"
       max_steps:
+        description: "T_max, the step limit of an episode (paper section III-A: 300); the last step is a timeout"
         $ref: "#/$defs/count"
       sensor_radius:
+        description: "D_o reports the nearest obstacle's motion only if it is dynamic and at most this far, in cells (the paper: \"nearby\")"
         type: number
         minimum: 0
       diagonal_prob:
+        description: probability that a training episode places the diagonal obstacle at start + (n, n), n uniform in 1..g-3
         type: number
         minimum: 0
         maximum: 1
+      beta1:
+        description: "reward coefficient of the goal-distance progress d_{t-1} - d_t"
+        type: number
+      beta2:
+        description: "reward coefficient in exp(beta2 (d°_{t-1} - d°_t)), the obstacle term (the paper: beta2 < 0)"
+        type: number
+      beta3:
+        description: reward coefficient of sin(alpha_t), the angle between goal and obstacle directions
+        type: number
+      step_penalty:
+        description: "subtracted from every step's reward (the paper: \"a small per-step penalty\")"
+        type: number
+      goal_reward:
+        description: added to the reward of the step that reaches the goal
+        type: number
+      collision_reward:
+        description: the reward of a step that hits an obstacle or leaves the grid, instead of the shaped reward
+        type: number
+      timeout_penalty:
+        description: added to the reward of the step that reaches max_steps
+        type: number
       dynamic_period:
+        description: "dynamic obstacles move one cell every this many agent steps (the paper: every 2)"
         $ref: "#/$defs/count"
       layout:
         description: "layout sampler: paper (the authors' procedure; seeds 2000-2099 are the paper's test layouts) or uniform"
@@ -92,8 +125,6 @@ $defs:
         description: length of one cell in metres; path lengths (PL) are reported in metres (default 24.6/(28*sqrt 2))
         type: number
         exclusiveMinimum: 0
-    additionalProperties:
-      type: number
   cell:
     type: array
     items:
@@ -111,15 +142,56 @@ $defs:
           type: [number, string, boolean]
   candidate:
     description: >
-      hyperparameters of qspirl.models (f_max, num_steps, dt, tau_mem, tau_syn, activation, ...);
-      a list value searches every value; 'envs' restricts the entry to some sizes
+      hyperparameters of qspirl.models (the fields of its dataclass for the agent; the library checks
+      them); a list value searches every value; 'envs' restricts the entry to some sizes
     type: object
     properties:
       envs:
+        description: "the grid sizes this entry applies to (default: every size in envs)"
         type: array
         minItems: 1
         items:
           $ref: "#/$defs/size"
+      activation:
+        description: "mlp, qmlp: the hidden layers' activation: relu, tanh or sigmoid (the paper's grid)"
+        $ref: "#/$defs/hparam_value"
+      hidden:
+        description: "hidden width (paper Table fixed_hyperparams: 30 classical, 35 quantum)"
+        $ref: "#/$defs/hparam_value"
+      f_max:
+        description: "snn, qsnn: the Poisson encoder's rate f_max in Hz: p = 1 - exp(-f_max x dt) (grid 20, 100, 200)"
+        $ref: "#/$defs/hparam_value"
+      num_steps:
+        description: "snn, qsnn: T, the time steps of one forward pass (grid 5, 10, 15, 20, 30)"
+        $ref: "#/$defs/hparam_value"
+      dt:
+        description: "snn, qsnn: the encoder's step Δt in seconds (grid 0.01, 0.05, 0.1, 0.2)"
+        $ref: "#/$defs/hparam_value"
+      tau_mem:
+        description: "snn, qsnn: membrane time constant τ_mem in seconds (grid 0.01, 0.02, 0.04)"
+        $ref: "#/$defs/hparam_value"
+      tau_syn:
+        description: "snn, qsnn: synaptic time constant τ_syn in seconds (grid 0.005, 0.01, 0.02)"
+        $ref: "#/$defs/hparam_value"
+      neuron:
+        description: >
+          snn, qsnn: the LIF model: norse (the authors' Norse LIFCell, an Euler step of 1 ms whatever
+          dt) or exact (snnTorch Synaptic with decays exp(-dt/τ))
+        $ref: "#/$defs/hparam_value"
+      init:
+        description: >
+          snn, qsnn: the spiking layers' initialisation: firing (rescaled so every layer fires) or
+          torch (PyTorch's default, the authors')
+        $ref: "#/$defs/hparam_value"
+      quantum_backend:
+        description: "qmlp, qsnn: the circuit's simulator: torch (batched, trains) or pennylane (the reference)"
+        $ref: "#/$defs/hparam_value"
+      n_qubits:
+        description: "qmlp, qsnn: qubits q of the circuit (the paper: 8)"
+        $ref: "#/$defs/hparam_value"
+      n_layers:
+        description: "qmlp, qsnn: variational layers L of the circuit (the paper: 3)"
+        $ref: "#/$defs/hparam_value"
     additionalProperties:
       $ref: "#/$defs/hparam_value"
   candidate_list:
@@ -151,6 +223,7 @@ properties:
     items:
       $ref: "#/$defs/size"
   agents:
+    description: the agents to train, evaluate and report (paper section III-B)
     type: array
     minItems: 1
     uniqueItems: true
@@ -195,30 +268,64 @@ properties:
         - checkpoint_every
     properties:
       episodes:
+        description: "training episodes of one run (the paper: 800)"
         $ref: "#/$defs/count"
+      gamma:
+        description: "discount factor γ of the TD target (the paper: 0.9)"
+        type: number
+        minimum: 0
+        maximum: 1
       buffer_size:
+        description: "replay buffer capacity in transitions (the paper: 10^5)"
         $ref: "#/$defs/count"
       batch_size:
+        description: "transitions per gradient step (the paper: 128)"
         $ref: "#/$defs/count"
       target_sync:
+        description: "environment steps between copies of the online network into the target network (the paper: 500)"
         $ref: "#/$defs/count"
-      checkpoint_every:
-        $ref: "#/$defs/count"
-      seed_stride:
-        $ref: "#/$defs/count"
+      lr:
+        description: "Adam's learning rate (the paper: 0.005)"
+        type: number
+        minimum: 0
+      grad_clip:
+        description: "gradient-norm clip of every update (the paper: 1.0)"
+        type: number
+        minimum: 0
       learning_starts:
+        description: "environment steps before the first gradient step (the paper: 1000)"
         type: integer
         minimum: 0
-      gamma:
+      tau0:
+        description: "initial Boltzmann temperature T_0; τ_t = max(tau_min, tau0 tau_decay^t) (the paper: 1.0)"
+        type: number
+        exclusiveMinimum: 0
+      tau_decay:
+        description: "temperature decay factor λ_T per step or episode, as tau_schedule says (the paper: 0.999)"
         type: number
         minimum: 0
-        maximum: 1
+      tau_min:
+        description: "temperature floor T_min (the paper: 0.05)"
+        type: number
+        exclusiveMinimum: 0
       epsilon:
+        description: "probability of a uniformly random valid action instead of the Boltzmann draw (the paper: 0.01)"
         type: number
         minimum: 0
         maximum: 1
+      tabular_lr:
+        description: TD(0) step size of the Q-table agent (default 0.005, the paper's learning rate, as the authors' tabular update uses it)
+        type: number
+        minimum: 0
+      seed_stride:
+        description: "with episode_seeds per_run, episode k of run r uses environment seed seed_stride r + k"
+        $ref: "#/$defs/count"
       bootstrap_on_timeout:
+        description: "whether the TD target of the step that reaches max_steps bootstraps from the next state (false: a timeout is terminal)"
         type: boolean
+      checkpoint_every:
+        description: episodes between checkpoints of a training run (a killed run resumes from the last one)
+        $ref: "#/$defs/count"
       tau_schedule:
         description: "Boltzmann temperature decayed per environment step (per_step, the authors' code) or per episode"
         enum: [per_step, per_episode]
@@ -231,10 +338,8 @@ properties:
       spike_replay:
         description: "spiking agents replay each visited state's one stored spike train (stored, the authors' code) or draw afresh (fresh)"
         enum: [stored, fresh]
-    additionalProperties:
-      type: number
-      minimum: 0
   seeds:
+    description: "the run seeds and the environment seeds of validation and test (paper section III-E: test 2000..2099)"
     type: object
     propertyNames:
       enum: [train, validation, test]
@@ -249,10 +354,13 @@ properties:
           type: integer
           minimum: 0
       validation:
+        description: the layouts candidates are selected on (paper section III-C)
         $ref: "#/$defs/seed_set"
       test:
+        description: the held-out layouts of the reported metrics (paper section III-E)
         $ref: "#/$defs/seed_set"
   selection:
+    description: how the reported candidate of each env and agent is chosen (paper section III-C)
     type: object
     propertyNames:
       enum: [threshold, unit]
@@ -271,6 +379,7 @@ properties:
         default: config
     default: {}
   evaluate:
+    description: the greedy episodes of validation, test and hardware (paper section III-E)
     type: object
     propertyNames:
       enum: [mask_invalid]
@@ -281,6 +390,7 @@ properties:
         default: true
     default: {}
   qtable:
+    description: the Q-table conversion (paper section III-D)
     type: object
     propertyNames:
       enum: [encoding_seed]
@@ -299,11 +409,13 @@ properties:
     additionalProperties:
       $ref: "#/$defs/candidate_list"
   figures:
+    description: the trajectory figure and the training curves
     type: object
     propertyNames:
       enum: [trajectory_agent, rolling_window]
     properties:
       trajectory_agent:
+        description: the agent whose test trajectories the trajectory figure draws (a configured agent)
         $ref: "#/$defs/agent"
         default: qsnn
       rolling_window:
@@ -312,6 +424,7 @@ properties:
         default: 50
     default: {}
   resources:
+    description: cluster budgets of the jobs (the other rules' budgets are in profiles/)
     type: object
     propertyNames:
       enum: [train]
@@ -356,12 +469,13 @@ properties:
   ablation:
     description: >
       the reproduction ledger (config/ablation.yaml): each variant flips one switch from the default and
-      retrains the configured agents on every training seed; empty - no ledger
+      retrains the configured agents on every training seed; empty: no ledger
     type: object
     propertyNames:
       enum: [variants]
     properties:
       variants:
+        description: the variants, one switch value each
         type: array
         items:
           type: object
@@ -374,9 +488,10 @@ properties:
               type: string
               pattern: "^(env|train|hparams|evaluate|selection)[.][a-z_]+$"
             value:
+              description: the value the switch takes in this variant (not its default)
               type: [number, string, boolean]
             agents:
-              description: the agents this switch applies to (default - every configured agent)
+              description: "the agents this switch applies to (default: every configured agent)"
               type: array
               minItems: 1
               items:
@@ -398,6 +513,7 @@ properties:
         pattern: "^[A-Za-z0-9_]+$"
         default: none
       shots:
+        description: "shots per circuit evaluation (paper section IV-D: 1024)"
         $ref: "#/$defs/count"
         default: 1024
       seed:
@@ -406,7 +522,7 @@ properties:
         minimum: 0
         default: 2000
       max_steps:
-        description: cap on the episode's steps (null - the environment's max_steps)
+        description: "cap on the episode's steps (null: the environment's max_steps)"
         oneOf:
           - $ref: "#/$defs/count"
           - type: "null"
@@ -422,7 +538,7 @@ properties:
         type: integer
         minimum: 0
       initial_layout:
-        description: physical qubit of each logical qubit, pinning the layout (default null - the transpiler's)
+        description: "physical qubit of each logical qubit, pinning the layout (default null: the transpiler's)"
         oneOf:
           - type: array
             uniqueItems: true
@@ -437,7 +553,7 @@ properties:
         description: run an IBM backend's steps in one Session (default true; false submits plain jobs)
         type: boolean
       resilience_level:
-        description: Estimator resilience level on an IBM backend (default 0 - raw estimates, as simulated)
+        description: "Estimator resilience level on an IBM backend (default 0: raw estimates, as simulated)"
         type: integer
         minimum: 0
         maximum: 2
@@ -445,7 +561,7 @@ properties:
         description: >
           also evaluate the Q-table realised on the backend over every test seed (rule noisy_eval: the
           2560 circuits in batched jobs per condition, shot noise alone and the backend); null (the
-          default) - on for fake_fez and aer, off for an IBM backend, where it would spend ~15 min of QPU time
+          default): on for fake_fez and aer, off for an IBM backend, where it would spend ~15 min of QPU time
         oneOf:
           - type: boolean
           - type: "null"
