@@ -195,6 +195,7 @@ $defs:
     additionalProperties:
       $ref: "#/$defs/hparam_value"
   candidate_list:
+    description: the agent's candidate entries; each stands for the grid of its list values
     type: array
     minItems: 1
     items:
