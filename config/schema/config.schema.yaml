@@ -36,7 +36,7 @@ $defs:
         description: how many consecutive seeds the set has (one episode each)
         $ref: "#/$defs/count"
   env_overrides:
-    description: constants of qspirl.env.EnvConfig (the size comes from envs)
+    description: constants of qspirl.env.EnvConfig (the size comes from envs; docs/environment.md, docs/reward.md)
     type: object
     propertyNames:
       enum:
@@ -231,7 +231,7 @@ properties:
     items:
       $ref: "#/$defs/agent"
   env:
-    description: environment constants for every size
+    description: environment constants for every size (fields of qspirl.env.EnvConfig; docs/environment.md, docs/reward.md)
     $ref: "#/$defs/env_overrides"
     default: {}
   env_by_size:
@@ -243,7 +243,7 @@ properties:
       $ref: "#/$defs/env_overrides"
     default: {}
   train:
-    description: fields of qspirl.train.TrainConfig (its defaults are the paper's, README "Deviations and choices" where it is silent)
+    description: "fields of qspirl.train.TrainConfig: the paper's values and, where it is silent, the authors' code's (docs/training.md)"
     type: object
     propertyNames:
       enum:

@@ -1,0 +1,73 @@
+"""docs/ and CITATION.cff: links that resolve, config keys that exist, a citation of this version."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+import yaml
+
+import qspirl
+from qspirl.paper import PAPER_SOURCE
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+PAGES = sorted(DOCS.glob("*.md"))
+TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md")]
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+SECTIONS = ("envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "evaluate", "qtable",
+            "candidates", "figures", "resources", "statistics", "report", "ablation", "hardware", "hparams")  # fmt: skip
+KEY = re.compile(r"`((?:" + "|".join(SECTIONS) + r")(?:\.[A-Za-z_0-9<>\[\]]+)+)`")
+
+
+def test_citation_cites_this_version_and_the_paper():
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert citation["cff-version"] == "1.2.0" and citation["title"] == "qspirl" and citation["license"] == "MIT"
+    assert citation["version"] == version == qspirl.__version__
+    assert citation["message"] and citation["authors"]
+    paper = citation["preferred-citation"]
+    assert paper["title"] == PAPER_SOURCE.split(",")[0] and paper["type"] == "article" and isinstance(paper["year"], int)
+    assert [author["family-names"] for author in paper["authors"]] == [
+        "Altrabulsi", "Innan", "Marchisio", "Kashif", "Shafique"
+    ]  # fmt: skip
+    assert all(re.fullmatch(r"https://orcid\.org/\d{4}-\d{4}-\d{4}-\d{3}[\dX]", a["orcid"]) for a in paper["authors"])
+
+
+def test_every_page_is_in_the_index_and_names_its_section():
+    index = (DOCS / "README.md").read_text()
+    for page in PAGES:
+        if page.name != "README.md":
+            assert f"]({page.name})" in index, f"docs/README.md does not link {page.name}"
+    for page in TOPICS:
+        assert re.search(r"^Paper: §I[IV]+-[A-F]", page.read_text(), flags=re.MULTILINE), page.name
+        assert "## Where the paper is silent" in page.read_text(), page.name
+
+
+@pytest.mark.parametrize("page", [*PAGES, ROOT / "config" / "README.md"], ids=lambda page: page.name)
+def test_links_resolve_inside_the_repository(page):
+    text = page.read_text()
+    for target in LINK.findall(text):
+        assert not target.startswith(("http:", "https:", "/")), f"{page.name} links outside the repository: {target}"
+        assert (page.parent / target).resolve().exists(), f"{page.name} links {target}, which does not exist"
+    assert "SPEC" not in text and "/work/" not in text
+
+
+def test_config_keys_named_in_the_docs_exist():
+    """Every `section.key` a page names is a row of config/README.md (a switch `hparams.x` is the
+    hyperparameter `candidates.<agent>[].x`; `env_by_size.<size>.x` is `env.x`)."""
+    keys = set(re.findall(r"^\| `([^`]+)` \|", (ROOT / "config" / "README.md").read_text(), flags=re.MULTILINE))
+    for page in PAGES:
+        for key in KEY.findall(page.read_text()):
+            key = re.sub(r"^hparams\.", "candidates.<agent>[].", key)
+            key = re.sub(r"^env_by_size\.<size>\.", "env.", key)
+            assert key in keys, f"{page.name} names `{key}`, which no config has"
+
+
+def test_the_ledger_page_lists_every_shipped_switch():
+    page = (DOCS / "ledger.md").read_text()
+    for name in ("ablation.yaml", "ablation_quick.yaml", "smoke.yaml"):
+        for variant in yaml.safe_load((ROOT / "config" / name).read_text())["ablation"]["variants"]:
+            assert f"| `{variant['switch']}`" in page, f"docs/ledger.md lacks {variant['switch']}"
