@@ -141,8 +141,7 @@ def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
 # ----------------------------------------------------------------------------------------------
 # Validation
 # ----------------------------------------------------------------------------------------------
-# One layer per check: the schema holds every type, range, enum and unknown key; the code below only
-# what relates fields to each other or to the library (dataclasses keep their own invariants).
+# The schema checks types, ranges, enums and keys; below only what relates fields (dataclasses keep their own).
 
 
 def validate_config(config: Mapping[str, Any]) -> None:
