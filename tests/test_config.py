@@ -295,7 +295,10 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
         ({"statistics.n_resamples": 0}, r"config\['statistics'\]\['n_resamples'\]: 0 is less than the minimum of 1"),
         ({"seeds.train": [1, -1]}, r"config\['seeds'\]\['train'\]\[1\]: -1 is less than the minimum of 0"),
         ({"env.size": 30}, r"config\['env'\]: 'size' is not one of \['n_static'"),
-        ({"candidates.mlp": [{"activation": []}]}, r"config\['candidates'\]\['mlp'\]\[0\]\['activation'\]: .*should be non-empty"),
+        (
+            {"candidates.mlp": [{"activation": []}]},
+            r"config\['candidates'\]\['mlp'\]\[0\]\['activation'\]: .*should be non-empty",
+        ),
         ({"hardware.max_steps": 0}, r"config\['hardware'\]\['max_steps'\]: .*0 is less than the minimum of 1"),
         (
             {"resources.train.mlp": {"mem_mb": -1, "runtime": 5}},

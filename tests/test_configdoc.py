@@ -37,8 +37,10 @@ def test_the_defaults_are_the_library_ones():
     page = (ROOT / OUT).read_text()
     assert "| `train.tau_decay` | number ≥ 0 | `0.999` |" in page
     assert "| `env.n_static` | integer ≥ 0 | 20: `6`, 30: `9`, 40: `12` |" in page
-    assert "| `candidates.<agent>[].hidden` | number, string or boolean, or a list of them | `30` (mlp, snn); `35` (qmlp, qsnn) |" in page
-    assert "| `hardware.backend` | string matching `^[A-Za-z0-9_]+$` | `none` | `fake_fez` |" in page  # schema default, shipped value
+    hidden = "| `candidates.<agent>[].hidden` | number, string or boolean, or a list of them |"
+    assert f"{hidden} `30` (mlp, snn); `35` (qmlp, qsnn) |" in page
+    backend = "| `hardware.backend` | string matching `^[A-Za-z0-9_]+$` |"
+    assert f"{backend} `none` | `fake_fez` |" in page  # the schema's default, config.yaml's value
 
 
 def test_check_says_whether_the_page_is_current(tmp_path, capsys):

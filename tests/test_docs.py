@@ -17,8 +17,8 @@ DOCS = ROOT / "docs"
 PAGES = sorted(DOCS.glob("*.md"))
 TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md")]
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
-SECTIONS = ("envs", "agents", "env", "env_by_size", "train", "seeds", "selection", "evaluate", "qtable",
-            "candidates", "figures", "resources", "statistics", "report", "ablation", "hardware", "hparams")  # fmt: skip
+#: A config key in backticks: a top-level section of the schema (or a ledger switch's hparams.) and a dotted path.
+SECTIONS = [*yaml.safe_load((ROOT / "config/schema/config.schema.yaml").read_text())["properties"], "hparams"]
 KEY = re.compile(r"`((?:" + "|".join(SECTIONS) + r")(?:\.[A-Za-z_0-9<>\[\]]+)+)`")
 
 
@@ -29,7 +29,8 @@ def test_citation_cites_this_version_and_the_paper():
     assert citation["version"] == version == qspirl.__version__
     assert citation["message"] and citation["authors"]
     paper = citation["preferred-citation"]
-    assert paper["title"] == PAPER_SOURCE.split(",")[0] and paper["type"] == "article" and isinstance(paper["year"], int)
+    assert paper["title"] == PAPER_SOURCE.split(",")[0]
+    assert paper["type"] == "article" and isinstance(paper["year"], int)
     assert [author["family-names"] for author in paper["authors"]] == [
         "Altrabulsi", "Innan", "Marchisio", "Kashif", "Shafique"
     ]  # fmt: skip

@@ -23,9 +23,11 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from .config import SCHEMA_PATH
+
 #: Where the page is written, and what it is made from (relative to the repository root).
 OUT: Path = Path("config/README.md")
-SCHEMA: Path = Path("config/schema/config.schema.yaml")
+SCHEMA: Path = SCHEMA_PATH
 CONFIG: Path = Path("config/config.yaml")
 HEADER = """\
 # Configuration keys
@@ -116,7 +118,8 @@ class Schema:
             if combinator in node:
                 options = [self.resolve(option) for option in node[combinator]]
                 texts = [self.values(option) for option in options]
-                if len(options) == 2 and options[1].get("type") == "array" and self.values(options[1]["items"]) == texts[0]:
+                grid = options[-1]
+                if len(options) == 2 and grid.get("type") == "array" and self.values(grid["items"]) == texts[0]:
                     return f"{texts[0]}, or a list of them"  # one value, or the values to search
                 return " or ".join(texts)
         kinds = node.get("type")
@@ -153,7 +156,7 @@ def _bounds(node: Mapping[str, Any]) -> str:
     return ""
 
 
-def _placeholder(schema: Schema, node: Mapping[str, Any]) -> str:
+def _placeholder(node: Mapping[str, Any]) -> str:
     """The stand-in for a mapping's keys: ``<agent>`` for agent names, ``<size>`` for sizes."""
     names = node.get("propertyNames", {})
     if "$ref" in names:
@@ -236,10 +239,11 @@ def section_rows(
         rows += section_rows(schema, child, (*path, name), value, defaults, expanded, needed)
     extra = node.get("additionalProperties")
     if isinstance(extra, dict) and "properties" not in node:
-        child_path = (*path, _placeholder(schema, node))
+        child_path = (*path, _placeholder(node))
         child_ref = extra.get("$ref")
         if child_ref in expanded:
-            rows.append(Row(".".join(child_path), "mapping", "", "", f"the keys of `{expanded[child_ref]}`, for one size"))
+            what = f"the keys of `{expanded[child_ref]}`, for one {child_path[-1].strip('<>')}"
+            rows.append(Row(".".join(child_path), "mapping", "", "", what))
         else:
             rows += section_rows(schema, extra, child_path, None, defaults, expanded)
     return rows
