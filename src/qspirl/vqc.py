@@ -12,7 +12,7 @@ outputs ⟨Z_i⟩ for i = 0 … q−1.
   measured forward+backward of a batch of 128 at 6.7 ms against 70 ms for PennyLane's broadcasting
   (10×), and a single-state forward at 0.5 ms against 17 ms (34×); training takes one such
   gradient step per environment step, and the Q-table conversion 2560 forwards.
-- :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (paper §IV-E).
+- :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (paper §IV-D).
 
 PennyLane and Qiskit are imported inside the functions that use them: training needs neither.
 """
@@ -320,7 +320,7 @@ def expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> t
 
 
 # ----------------------------------------------------------------------------------------------
-# 3. Qiskit circuit (hardware run, paper §IV-E)
+# 3. Qiskit circuit (hardware run, paper §IV-D)
 # ----------------------------------------------------------------------------------------------
 
 

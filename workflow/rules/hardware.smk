@@ -1,4 +1,4 @@
-# The hardware episode (paper §IV-E): the selected 20×20 QSNN plays one test seed with its VQC run on
+# The hardware episode (paper §IV-D): the selected 20×20 QSNN plays one test seed with its VQC run on
 # a Qiskit backend at every step (config `hardware`; backend `none` skips it). The Snakefile
 # includes this file when it exists, and `rule all` asks for HARDWARE_OUTPUTS through
 # hardware_outputs() of common.smk. The selected run's model is picked from the candidates' models

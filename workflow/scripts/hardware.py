@@ -1,4 +1,4 @@
-"""Rule hardware: the selected QSNN's test episode with its VQC on a Qiskit backend (paper §IV-E)."""
+"""Rule hardware: the selected QSNN's test episode with its VQC on a Qiskit backend (paper §IV-D)."""
 
 import logging
 import sys

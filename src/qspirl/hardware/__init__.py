@@ -1,4 +1,4 @@
-"""The hardware run (paper §IV-E): one test episode of a QSNN with its VQC on a Qiskit backend.
+"""The hardware run (paper §IV-D): one test episode of a QSNN with its VQC on a Qiskit backend.
 
 The classical layers run on the CPU; at every step the circuit runs on the backend and the action
 is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online, beside the exact branch

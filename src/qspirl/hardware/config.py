@@ -1,4 +1,4 @@
-"""The ``hardware`` section of the pipeline config (paper §IV-E), as one validated dataclass."""
+"""The ``hardware`` section of the pipeline config (paper §IV-D), as one validated dataclass."""
 
 from __future__ import annotations
 

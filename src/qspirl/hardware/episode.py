@@ -1,4 +1,4 @@
-"""The hardware episode (paper §IV-E): one test episode with the circuit run on the backend at every step.
+"""The hardware episode (paper §IV-D): one test episode with the circuit run on the backend at every step.
 
 The classical layers run on the CPU; at every step the circuit runs on the backend (1024 shots by
 default) and the action is the argmax of the Q-values computed from the measured ⟨Z_i⟩, online.
