@@ -1,6 +1,6 @@
 # The reproduction ledger without the QSNN, for a laptop: config/ablation.yaml's switches on the 20×20
-# Q-table and SNN with three training seeds (6 default + 45 variant trainings, about 40 minutes on two
-# cores; the full ledger with the QSNN takes about 2.5 hours). An overlay on the default config;
+# Q-table and SNN with three training seeds (6 default + 48 variant trainings, about 40 minutes on two
+# cores; the full ledger with the QSNN takes about 2 hours more). An overlay on the default config;
 # build only the ledger (the main tables stay the default run's):
 #   snakemake --cores 2 results/tables/ledger.parquet results/paper/ledger.tex --configfile config/ablation_quick.yaml
 
