@@ -62,10 +62,6 @@ include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/render.smk"
 include: "workflow/rules/compare.smk"
-include: "workflow/rules/report.smk"
 include: "workflow/rules/ablation.smk"
-
-
-if HARDWARE_RULES.exists():
-
-    include: "workflow/rules/hardware.smk"
+include: "workflow/rules/hardware.smk"
+include: "workflow/rules/report.smk"

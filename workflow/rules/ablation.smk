@@ -32,7 +32,7 @@ rule ablation_train:
 
 rule ablation_qtable:
     input:
-        model=f"{ABLATION_RUN}/model.pt",
+        model=rules.ablation_train.output.model,
     output:
         table=f"{ABLATION_RUN}/qtable.npz",
     log:

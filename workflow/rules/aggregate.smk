@@ -28,9 +28,9 @@ rule seed_summary:
 
 rule aggregate:
     input:
-        episodes=per_pair("results/eval/{env}/{agent}.parquet"),
-        selections=per_pair("results/selected/{env}/{agent}.json"),
-        seeds="results/tables/seed_summary.parquet",
+        episodes=per_pair(rules.evaluate.output.episodes),
+        selections=per_pair(rules.select.output.selection),
+        seeds=rules.seed_summary.output.summary,
     output:
         table="results/tables/main_results.parquet",
     log:

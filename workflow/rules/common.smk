@@ -1,11 +1,11 @@
 # Values derived once from the validated config, and the input functions every rule file uses.
 # The config is expanded here, once: candidates of every env × agent, the environment of every size.
+# The functions run as the DAG is built, once every rule file is read, so they name what a rule
+# consumes as rules.<rule>.output (the rule files are included after this one).
 
 import re
 from dataclasses import asdict
 from pathlib import Path
-
-from snakemake.logging import logger
 
 from qspirl.ablation import (
     BASELINE,
@@ -52,38 +52,10 @@ RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
 # The ledger's variants (config ablation.variants) by name, and where their runs live.
 VARIANTS = {variant.name: variant for variant in ablation_variants(config)}
 ABLATION_RUN = "results/ablation/{variant}/{env}/{agent}/{cfg}/seed{seed}"
-HARDWARE_RULES = Path(workflow.basedir) / "workflow" / "rules" / "hardware.smk"
 HARDWARE_BACKEND = config["hardware"]["backend"]
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 # Found when the DAG is built, where Snakemake runs: the report rules are local rules.
 REPORT_ENGINE = find_engine(config["report"]["engine"])
-# What the report source reads (results/paper/): always, and per optional section.
-REPORT_FILES = {
-    name: f"results/paper/{name}.tex"
-    for name in (
-        "numbers",
-        "main_results",
-        "seed_summary",
-        "agent_comparison",
-        "vs_paper",
-        "paper_claims",
-    )
-} | {"trajectories": "results/paper/trajectories.pdf"}
-REPORT_OPTIONAL = {
-    "hyperparams": ["results/paper/hyperparams.tex"],
-    "hardware": [
-        f"results/paper/hardware_{HARDWARE_BACKEND}.tex",
-        f"results/paper/hardware_trajectory_{HARDWARE_BACKEND}.pdf",
-    ],
-    "noisy": [f"results/paper/noisy_eval_{HARDWARE_BACKEND}.tex"],
-    "ledger": ["results/paper/ledger.tex"],
-}
-
-if config["hardware"]["backend"] != "none" and not HARDWARE_RULES.exists():
-    logger.warning(
-        f"hardware.backend is {config['hardware']['backend']!r} but {HARDWARE_RULES} does not "
-        "exist yet; the hardware outputs are skipped"
-    )
 
 
 wildcard_constraints:
@@ -105,54 +77,82 @@ def hardware_params(wildcards):
     return hardware_for(config["hardware"], wildcards.backend)
 
 
-def runs_of(env, agent):
-    """(config id, training seed) of every candidate run of an env × agent, in a stable order."""
+def runs_of(env, agent, seed=None):
+    """(config id, training seed) of every candidate run of an env × agent, in a stable order.
+
+    With ``seed``, only the candidate configs' runs with that training seed.
+    """
     return [
-        (cid, seed) for cid in CANDIDATES[(int(env), agent)] for seed in TRAIN_SEEDS
+        (cid, run_seed)
+        for cid in CANDIDATES[(int(env), agent)]
+        for run_seed in TRAIN_SEEDS
+        if seed is None or run_seed == int(seed)
     ]
 
 
-def candidate_files(env, agent, name):
-    """File ``name`` of every candidate run of an env × agent, aligned with ``runs_of``."""
+def candidate_files(env, agent, pattern, seed=None):
+    """``pattern`` (a run's output, e.g. rules.train.output.model) of every candidate run, aligned with ``runs_of``."""
     return [
-        f"{RUN}/{name}".format(env=env, agent=agent, cfg=cid, seed=seed)
-        for cid, seed in runs_of(env, agent)
+        pattern.format(env=env, agent=agent, cfg=cid, seed=run_seed)
+        for cid, run_seed in runs_of(env, agent, seed)
     ]
 
 
-def run_files(name):
-    """Input function: file ``name`` of every candidate run of the job's env × agent."""
-    return lambda wildcards: candidate_files(wildcards.env, wildcards.agent, name)
+def run_files(pattern):
+    """Input function: ``pattern`` of every candidate run of the job's env × agent."""
+    return lambda wildcards: candidate_files(wildcards.env, wildcards.agent, pattern)
 
 
-def candidate_runs(wildcards):
-    """Params: [config id, seed] of every candidate run, aligned with ``run_files``."""
-    return [[cid, seed] for cid, seed in runs_of(wildcards.env, wildcards.agent)]
+def candidate_runs(env=None, agent=None):
+    """Params: [config id, seed] of the candidate runs of an env × agent (the job's where not given).
+
+    Aligned with ``run_files`` and ``selected``: of the job's training seed when it has one.
+    """
+
+    def runs(wildcards):
+        return [
+            [cid, run_seed]
+            for cid, run_seed in runs_of(
+                wildcards.env if env is None else env,
+                wildcards.agent if agent is None else agent,
+                wildcards.get("seed"),
+            )
+        ]
+
+    return runs
 
 
-def seed_run_files(name):
-    """Input function: file ``name`` of every candidate config's run with the job's training seed."""
-    return lambda wildcards: [
-        f"{RUN}/{name}".format(
-            env=wildcards.env, agent=wildcards.agent, cfg=cid, seed=wildcards.seed
-        )
-        for cid in CANDIDATES[(int(wildcards.env), wildcards.agent)]
-    ]
+def selected(pattern, key, env=None, agent=None, suffix=""):
+    """Input function: what a rule needs to take the selected run's ``pattern`` of an env × agent.
 
+    The one place that names the winner's files. The winner is known only once the select rule
+    has run, so the job gets, as named inputs, ``selection<suffix>`` (the select rule's record)
+    and ``<key><suffix>`` (``pattern`` of every candidate run, aligned with ``candidate_runs``; of
+    the job's training seed when it has one), and its script picks the winner's file by the
+    record. ``env`` and ``agent`` default to the job's; qtable, seed_qtable,
+    render_training_curves and hardware use it.
+    """
 
-def seed_candidate_runs(wildcards):
-    """Params: [config id, seed] of every candidate run with the job's seed, aligned with ``seed_run_files``."""
-    return [
-        [cid, int(wildcards.seed)]
-        for cid in CANDIDATES[(int(wildcards.env), wildcards.agent)]
-    ]
+    def inputs(wildcards):
+        env_ = wildcards.env if env is None else env
+        agent_ = wildcards.agent if agent is None else agent
+        return {
+            f"selection{suffix}": rules.select.output.selection.format(
+                env=env_, agent=agent_
+            ),
+            f"{key}{suffix}": candidate_files(
+                env_, agent_, pattern, wildcards.get("seed")
+            ),
+        }
+
+    return inputs
 
 
 def seed_episodes(env, agent, seed):
-    """Test episodes of the selected config's run with training ``seed`` (the reported one: eval/{env}/{agent})."""
+    """Test episodes of the selected config's run with training ``seed`` (the reported one: rule evaluate's)."""
     if REPORTED_SEED is not None and int(seed) == REPORTED_SEED:
-        return f"results/eval/{env}/{agent}.parquet"
-    return f"results/eval/{env}/{agent}/seed{seed}.parquet"
+        return rules.evaluate.output.episodes.format(env=env, agent=agent)
+    return rules.evaluate_seed.output.episodes.format(env=env, agent=agent, seed=seed)
 
 
 def seed_keys():
@@ -219,15 +219,15 @@ def curve_inputs(wildcards):
     """Named inputs of one env's training curves: each agent's selection and its runs' logs."""
     named = {}
     for agent in AGENT_NAMES:
-        named[f"selection_{agent}"] = f"results/selected/{wildcards.env}/{agent}.json"
-        named[f"logs_{agent}"] = candidate_files(
-            wildcards.env, agent, "train_log.parquet"
+        logs = selected(
+            rules.train.output.train_log, "logs", agent=agent, suffix=f"_{agent}"
         )
+        named |= logs(wildcards)
     return named
 
 
 def curve_runs(wildcards):
-    """Params: agent → run ids aligned with its ``logs_<agent>`` input."""
+    """Params: agent → run ids aligned with its ``logs_<agent>`` input (``selected``)."""
     return {
         agent: [run_id(cid, seed) for cid, seed in runs_of(wildcards.env, agent)]
         for agent in AGENT_NAMES
@@ -237,30 +237,35 @@ def curve_runs(wildcards):
 def final_outputs(wildcards):
     """What ``all`` builds: the tables (Parquet and LaTeX), the hyperparameters, the figures."""
     outputs = [
-        "results/tables/main_results.parquet",
-        "results/paper/main_results.tex",
-        "results/paper/trajectories.pdf",
-        "results/paper/trajectories.png",
+        rules.aggregate.output.table,
+        rules.render_main_table.output.tex,
+        rules.render_trajectories.output.pdf,
+        rules.render_trajectories.output.png,
+        rules.seed_summary.output.summary,
+        rules.seed_summary.output.tex,
     ]
-    for table in ("seed_summary", "agent_comparison", "vs_paper", "paper_claims"):
-        outputs += [f"results/tables/{table}.parquet", f"results/paper/{table}.tex"]
+    for table in (rules.compare_agents, rules.versus_paper, rules.paper_claims):
+        outputs += [table.output.table, table.output.tex]
     if any(agent in AGENT_NAMES for agent in family_agents()):
-        outputs.append("results/paper/hyperparams.tex")
+        outputs.append(rules.render_hyperparams.output.tex)
     for env in ENVS:
-        outputs += [
-            f"results/paper/training_curves_{env}.pdf",
-            f"results/paper/training_curves_{env}.png",
-        ]
+        curves = rules.render_training_curves.output
+        outputs += [curves.pdf.format(env=env), curves.png.format(env=env)]
     if VARIANTS:
-        outputs += ["results/tables/ledger.parquet", "results/paper/ledger.tex"]
+        outputs += [rules.ledger.output.table, rules.ledger.output.tex]
     return outputs
 
 
 def ablation_table(wildcards):
     """Input of a variant's test episodes: its own Q-table if it retrains, else the default run's."""
     variant = VARIANTS.get(wildcards.variant)
-    pattern = ABLATION_RUN if variant is not None and variant.trains else RUN
-    return f"{pattern}/qtable.npz".format(**wildcards)
+    retrained = variant is not None and variant.trains
+    table = (
+        rules.ablation_qtable.output.table
+        if retrained
+        else rules.run_qtable.output.table
+    )
+    return table.format(**wildcards)
 
 
 def ablation_mask(wildcards):
@@ -289,7 +294,7 @@ def ledger_inputs(wildcards):
     """Named inputs of the ledger: test episodes of every variant's runs, validation of the default's."""
     keys = ledger_keys()
     test = [
-        f"{ABLATION_RUN}/test_episodes.parquet".format(
+        rules.ablation_test.output.episodes.format(
             variant=name,
             env=env,
             agent=agent,
@@ -299,7 +304,7 @@ def ledger_inputs(wildcards):
         for name, env, agent, seed in keys["test"]
     ]
     validation = [
-        f"{RUN}/val_episodes.parquet".format(
+        rules.validate.output.episodes.format(
             env=env, agent=agent, cfg=subject(config, env, agent)[0], seed=seed
         )
         for env, agent, seed in keys["validation"]
@@ -307,44 +312,80 @@ def ledger_inputs(wildcards):
     return {"test": test, "validation": validation}
 
 
+def hardware_inputs(wildcards):
+    """Named inputs of the hardware rules (hardware.smk): the selected QSNN's Q-table and selection, and
+    every candidate's model; none when skipped."""
+    if not HARDWARE_CONFIGURED or HARDWARE_BACKEND == "none":
+        return {}
+    models = selected(rules.train.output.model, "models", HARDWARE_ENV, HARDWARE_AGENT)
+    table = rules.qtable.output.table.format(env=HARDWARE_ENV, agent=HARDWARE_AGENT)
+    return {"table": table, **models(wildcards)}
+
+
 def hardware_outputs(wildcards):
-    """The hardware rules' outputs (the list HARDWARE_OUTPUTS of hardware.smk) unless backend is none."""
-    if config["hardware"]["backend"] == "none":
-        return []
-    return list(globals().get("HARDWARE_OUTPUTS", []))
+    """The hardware rules' outputs (HARDWARE_OUTPUTS of hardware.smk) unless backend is none."""
+    return [] if HARDWARE_BACKEND == "none" else HARDWARE_OUTPUTS
+
+
+def report_files():
+    """What the report source always reads (results/paper/): input name → file."""
+    return {
+        "numbers": rules.numbers.output.tex,
+        "main_results": rules.render_main_table.output.tex,
+        "seed_summary": rules.seed_summary.output.tex,
+        "agent_comparison": rules.compare_agents.output.tex,
+        "vs_paper": rules.versus_paper.output.tex,
+        "paper_claims": rules.paper_claims.output.tex,
+        "trajectories": rules.render_trajectories.output.pdf,
+    }
+
+
+def report_optional():
+    """The report's optional sections: name → the files it reads, there when ``all`` builds them."""
+    backend = {"backend": HARDWARE_BACKEND}
+    return {
+        "hyperparams": [rules.render_hyperparams.output.tex],
+        "hardware": [
+            EPISODE_OUTPUTS["tex"].format(**backend),
+            EPISODE_OUTPUTS["pdf"].format(**backend),
+        ],
+        "noisy": [NOISY_OUTPUTS["tex"].format(**backend)],
+        "ledger": [rules.ledger.output.tex],
+    }
 
 
 def report_sections(wildcards):
     """Params: the optional report sections (qspirl.document) whose files ``all`` builds."""
     built = set(final_outputs(wildcards)) | set(hardware_outputs(wildcards))
-    return [name for name, files in REPORT_OPTIONAL.items() if set(files) <= built]
+    return [name for name, files in report_optional().items() if set(files) <= built]
 
 
 def report_inputs(wildcards):
     """Named inputs of the report source: the source, and every file it reads in this run."""
-    named = {"source": "workflow/report/reproduction.tex", **REPORT_FILES}
+    named = {"source": "workflow/report/reproduction.tex", **report_files()}
+    optional = report_optional()
     for section in report_sections(wildcards):
-        named |= {Path(path).stem: path for path in REPORT_OPTIONAL[section]}
+        named |= {Path(path).stem: path for path in optional[section]}
     return named
 
 
 def number_inputs(wildcards):
     """Named inputs of the report's macros: the tables, and the hardware ones when reported."""
     named = {
-        "main": "results/tables/main_results.parquet",
-        "comparison": "results/tables/agent_comparison.parquet",
-        "versus": "results/tables/vs_paper.parquet",
-        "claims": "results/tables/paper_claims.parquet",
+        "main": rules.aggregate.output.table,
+        "comparison": rules.compare_agents.output.table,
+        "versus": rules.versus_paper.output.table,
+        "claims": rules.paper_claims.output.table,
     }
     sections = report_sections(wildcards)
     if "hardware" in sections:
-        named["hardware"] = f"results/hardware/{HARDWARE_BACKEND}/metrics.json"
+        named["hardware"] = EPISODE_OUTPUTS["metrics"].format(backend=HARDWARE_BACKEND)
     if "noisy" in sections:
-        named["noisy"] = f"results/tables/noisy_eval_{HARDWARE_BACKEND}.parquet"
+        named["noisy"] = NOISY_OUTPUTS["summary"].format(backend=HARDWARE_BACKEND)
     return named
 
 
 def report_outputs(wildcards):
     """What ``all`` asks of the report: its source and status, and the PDF when a TeX engine was found."""
-    outputs = ["results/paper/report.tex", "results/paper/report_status.json"]
-    return outputs + (["results/paper/report.pdf"] if REPORT_ENGINE else [])
+    outputs = [rules.report_source.output.tex, rules.report_source.output.status]
+    return outputs + ([rules.report_pdf.output.pdf] if REPORT_ENGINE else [])

@@ -29,7 +29,7 @@ rule compare_agents:
 
 rule versus_paper:
     input:
-        table="results/tables/main_results.parquet",
+        table=rules.aggregate.output.table,
     output:
         table="results/tables/vs_paper.parquet",
         tex=report(
@@ -51,7 +51,7 @@ rule versus_paper:
 
 rule paper_claims:
     input:
-        table="results/tables/main_results.parquet",
+        table=rules.aggregate.output.table,
     output:
         table="results/tables/paper_claims.parquet",
         tex=report(

@@ -3,7 +3,7 @@
 
 rule evaluate:
     input:
-        table="results/qtables/{env}/{agent}.npz",
+        table=rules.qtable.output.table,
     output:
         episodes="results/eval/{env}/{agent}.parquet",
     log:
@@ -26,7 +26,7 @@ rule evaluate:
 # The same test episodes for the selected config's other training seeds (seed statistics).
 rule evaluate_seed:
     input:
-        table="results/qtables/{env}/{agent}/seed{seed}.npz",
+        table=rules.seed_qtable.output.table,
     output:
         episodes="results/eval/{env}/{agent}/seed{seed}.parquet",
     log:

@@ -1,8 +1,8 @@
 # The hardware episode (paper §IV-E): the selected 20×20 QSNN plays one test seed with its VQC run on
-# a Qiskit backend at every step (config `hardware`; backend `none` skips it). The Snakefile
-# includes this file when it exists, and `rule all` asks for HARDWARE_OUTPUTS through
-# hardware_outputs() of common.smk. The selected run's model is picked from the candidates' models
-# by the selection record, as the qtable rule picks its table.
+# a Qiskit backend at every step (config `hardware`; backend `none` skips it: `rule all` asks for
+# HARDWARE_OUTPUTS through hardware_outputs() of common.smk, which is empty then). The selected
+# run's model is picked from the candidates' models by the selection record (common.smk's
+# `selected`), as the qtable rule picks its table.
 # The noisy evaluation (rule noisy_eval, config `hardware.noisy_eval`; null: on for the local
 # backends, off for IBM ones): the same QSNN's Q-table realised on the backend, every state's
 # circuit run once in batched jobs (and once with shot noise alone), played on every test seed.
@@ -11,6 +11,8 @@
 # builds and the report shows. The backend's name and, for an IBM backend, its credentials are
 # checked by the params function hardware_params (common.smk) while the DAG is built: a refusal
 # comes before any job starts, and Snakemake removes no output.
+
+from snakemake.logging import logger
 
 from qspirl.config import noisy_eval_enabled
 
@@ -48,23 +50,12 @@ if not HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none":
         f"{HARDWARE_AGENT} at env {HARDWARE_ENV}; the hardware outputs are skipped"
     )
 
-# The selected QSNN's Q-table and selection, and every candidate's model; none when skipped.
-HARDWARE_INPUTS = (
-    {
-        "table": f"results/qtables/{HARDWARE_ENV}/{HARDWARE_AGENT}.npz",
-        "selection": f"results/selected/{HARDWARE_ENV}/{HARDWARE_AGENT}.json",
-        "models": candidate_files(HARDWARE_ENV, HARDWARE_AGENT, "model.pt"),
-    }
-    if HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none"
-    else {}
-)
-
 
 if HARDWARE_CONFIGURED:
 
     rule hardware:
         input:
-            **HARDWARE_INPUTS,
+            unpack(hardware_inputs),
         output:
             episode=EPISODE_OUTPUTS["episode"],
             metrics=EPISODE_OUTPUTS["metrics"],
@@ -83,7 +74,7 @@ if HARDWARE_CONFIGURED:
             "../envs/qspirl.yaml"
         threads: 1
         params:
-            runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
+            runs=candidate_runs(HARDWARE_ENV, HARDWARE_AGENT),
             hardware=hardware_params,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
             mask_invalid=config["evaluate"]["mask_invalid"],
@@ -96,7 +87,7 @@ if NOISY_EVAL:
 
     rule noisy_eval:
         input:
-            **HARDWARE_INPUTS,
+            unpack(hardware_inputs),
         output:
             summary=NOISY_OUTPUTS["summary"],
             tables=NOISY_OUTPUTS["tables"],
@@ -116,7 +107,7 @@ if NOISY_EVAL:
             "../envs/qspirl.yaml"
         threads: 2
         params:
-            runs=[[cid, seed] for cid, seed in runs_of(HARDWARE_ENV, HARDWARE_AGENT)],
+            runs=candidate_runs(HARDWARE_ENV, HARDWARE_AGENT),
             hardware=hardware_params,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
             seeds=TEST_SEEDS,

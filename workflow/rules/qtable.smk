@@ -6,7 +6,7 @@
 
 rule run_qtable:
     input:
-        model=f"{RUN}/model.pt",
+        model=rules.train.output.model,
     output:
         table=f"{RUN}/qtable.npz",
     log:
@@ -25,8 +25,7 @@ rule run_qtable:
 
 rule qtable:
     input:
-        selection="results/selected/{env}/{agent}.json",
-        tables=run_files("qtable.npz"),
+        unpack(selected(rules.run_qtable.output.table, "tables")),
     output:
         table="results/qtables/{env}/{agent}.npz",
     log:
@@ -36,7 +35,7 @@ rule qtable:
     conda:
         "../envs/qspirl.yaml"
     params:
-        runs=candidate_runs,
+        runs=candidate_runs(),
         code=library_code("export_qtable.py"),
     script:
         "../scripts/export_qtable.py"
@@ -46,8 +45,7 @@ rule qtable:
 # rule's): the seed statistics evaluate every seed of the winning config.
 rule seed_qtable:
     input:
-        selection="results/selected/{env}/{agent}.json",
-        tables=seed_run_files("qtable.npz"),
+        unpack(selected(rules.run_qtable.output.table, "tables")),
     output:
         table="results/qtables/{env}/{agent}/seed{seed}.npz",
     log:
@@ -57,7 +55,7 @@ rule seed_qtable:
     conda:
         "../envs/qspirl.yaml"
     params:
-        runs=seed_candidate_runs,
+        runs=candidate_runs(),
         code=library_code("export_qtable.py"),
     script:
         "../scripts/export_qtable.py"

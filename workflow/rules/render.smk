@@ -3,7 +3,7 @@
 
 rule render_main_table:
     input:
-        table="results/tables/main_results.parquet",
+        table=rules.aggregate.output.table,
     output:
         tex=report(
             "results/paper/main_results.tex",
@@ -25,7 +25,7 @@ rule render_main_table:
 
 rule render_hyperparams:
     input:
-        selections=per_pair("results/selected/{env}/{agent}.json", family_agents()),
+        selections=per_pair(rules.select.output.selection, family_agents()),
     output:
         tex=report(
             "results/paper/hyperparams.tex",
@@ -51,7 +51,7 @@ rule render_hyperparams:
 rule render_trajectories:
     input:
         episodes=expand(
-            "results/eval/{env}/{agent}.parquet",
+            rules.evaluate.output.episodes,
             env=ENVS,
             agent=config["figures"]["trajectory_agent"],
         ),

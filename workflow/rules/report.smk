@@ -5,6 +5,8 @@
 # common.smk, config report.engine), and runs where Snakemake runs, where the engine was found;
 # otherwise report_status.json says how to compile by hand.
 
+REPORT_PDF = "results/paper/report.pdf"
+
 
 rule numbers:
     input:
@@ -50,7 +52,7 @@ rule report_source:
     params:
         sections=report_sections,
         engine=REPORT_ENGINE,
-        pdf="results/paper/report.pdf",
+        pdf=REPORT_PDF,
         code=library_code("report_source.py"),
     script:
         "../scripts/report_source.py"
@@ -63,11 +65,11 @@ if REPORT_ENGINE:
 
     rule report_pdf:
         input:
-            tex="results/paper/report.tex",
-            sections="results/paper/report_sections.tex",
+            tex=rules.report_source.output.tex,
+            sections=rules.report_source.output.sections,
         output:
             pdf=report(
-                "results/paper/report.pdf",
+                REPORT_PDF,
                 caption="../report/report_pdf.rst",
                 category="Report",
             ),

@@ -3,7 +3,7 @@
 
 rule select:
     input:
-        episodes=run_files("val_episodes.parquet"),
+        episodes=run_files(rules.validate.output.episodes),
     output:
         selection="results/selected/{env}/{agent}.json",
     log:
@@ -13,7 +13,7 @@ rule select:
     conda:
         "../envs/qspirl.yaml"
     params:
-        runs=candidate_runs,
+        runs=candidate_runs(),
         hparams=candidate_hparams,
         threshold=config["selection"]["threshold"],
         unit=config["selection"]["unit"],

@@ -3,7 +3,7 @@
 
 rule validate:
     input:
-        table=f"{RUN}/qtable.npz",
+        table=rules.run_qtable.output.table,
     output:
         episodes=f"{RUN}/val_episodes.parquet",
     log:
