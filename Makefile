@@ -23,20 +23,19 @@ help: ## List the targets.
 	@grep -E '^[a-z.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z.-]+):.*## /  make \1\t/'
 
 # A changed lock rebuilds the venv from nothing, so no package outlives its removal from the lock.
+# The lock pins torch by version only: pip takes the CPU build where one is on offer (an index or
+# find-links folder with torch 2.13.0+cpu), else the CUDA build with its nvidia-* packages; both
+# run the pipeline on the CPU. The next step says which one it got, and artefacts record it.
 $(LOCK_STAMP): environment.lock
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
 	$(VENV_BIN)/pip install -r environment.lock
-	@if $(VENV_BIN)/pip freeze | grep -i '^nvidia-' >&2; then \
-	  echo "error: CUDA packages (nvidia-*) were installed; pip found a CUDA torch instead of the CPU build." >&2; \
-	  echo "fix: point pip at an index or folder that holds the CPU build (torch 2.13.0+cpu, e.g. with PIP_FIND_LINKS or PIP_EXTRA_INDEX_URL), then run make again." >&2; \
-	  rm -rf $(VENV); exit 1; \
-	fi
 	touch $@
 
 # A changed pyproject.toml only reinstalls the package itself (entry points, metadata).
 $(STAMP): $(LOCK_STAMP) pyproject.toml
 	$(VENV_BIN)/pip install --no-deps -e .
+	@$(VENV_BIN)/python -c 'from qspirl.artefacts import torch_build, torch_notice; print(torch_notice(torch_build()))'
 	touch $@
 
 venv: $(STAMP) ## Build .venv from environment.lock (only if missing or out of date).
@@ -66,19 +65,17 @@ bench: $(STAMP) ## Run every benchmarks/*.py.
 	done
 
 # Resolves pyproject.toml with every extra (workflow, hardware, reference, dev) in a scratch venv,
-# so the lock pins the library, the pipeline and the tests alike; CPU torch only.
+# so the lock pins the library, the pipeline and the tests alike. torch is pinned by version alone
+# (its local tag, +cpu or +cu..., dropped) and the CUDA build's own packages (nvidia-*, cuda-*,
+# triton) are left out, so the lock installs either build (see $(LOCK_STAMP)).
 # --all keeps setuptools (a runtime dependency of torch) pinned; pip itself stays out.
 lock: ## Regenerate environment.lock from pyproject.toml.
 	@scratch=$$(mktemp -d); trap 'rm -rf "$$scratch"' EXIT; \
 	$(PYTHON) -m venv "$$scratch/venv"; \
 	"$$scratch/venv/bin/pip" install -e '.[workflow,hardware,reference,dev]'; \
 	"$$scratch/venv/bin/pip" freeze --all --exclude-editable \
-	  | { grep -v '^pip==' || true; } \
-	  | sed -E 's/^(torch==[^+]+)\+cpu$$/\1/' > "$$scratch/environment.lock"; \
-	if grep -qi '^nvidia-' "$$scratch/environment.lock"; then \
-	  echo "error: the resolved lock contains nvidia-* packages; torch must be the CPU build." >&2; \
-	  grep -i '^nvidia-' "$$scratch/environment.lock" >&2; exit 1; \
-	fi; \
+	  | { grep -v -i -E '^(pip|triton)==|^(nvidia|cuda)-' || true; } \
+	  | sed -E 's/^(torch==[^+]+)\+.*$$/\1/' > "$$scratch/environment.lock"; \
 	cp "$$scratch/environment.lock" environment.lock.tmp; mv environment.lock.tmp environment.lock; \
 	echo "environment.lock: $$(wc -l < environment.lock) packages"
 

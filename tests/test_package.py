@@ -100,6 +100,12 @@ def test_the_lock_pins_the_core_and_every_extra():
     assert "'.[workflow,hardware,reference,dev]'" in (ROOT / "Makefile").read_text()
 
 
+def test_the_lock_pins_torch_by_version_alone_so_either_build_installs():
+    lock = [line.strip() for line in (ROOT / "environment.lock").read_text().splitlines() if "==" in line]
+    assert "torch==2.13.0" in lock  # no local tag: pip takes +cpu where on offer, else the CUDA build
+    assert [line for line in lock if "+" in line or re.match(r"(nvidia|cuda)-|triton==", line, re.IGNORECASE)] == []
+
+
 def test_the_licence_is_an_spdx_expression_with_its_file():
     project = PYPROJECT["project"]
     assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]

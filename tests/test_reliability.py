@@ -6,8 +6,10 @@ whose errors name the corrupt or foreign artefact and the rule that rebuilds it.
 from __future__ import annotations
 
 import os
+import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -128,6 +130,44 @@ def test_package_data_counts_for_the_module_that_reads_it(tmp_path):
     csv = package / "data" / "paper_results.csv"
     csv.write_text(csv.read_text() + "\n")
     assert code_digest(["qspirl.paper"], package) != before[0] and code_digest(["qspirl.train"], package) == before[1]
+
+
+# ----------------------------------------------------------------------------------------------
+# Provenance: the torch build (issue 13: whichever build pip found, CPU or CUDA)
+# ----------------------------------------------------------------------------------------------
+
+
+def test_provenance_records_the_torch_build_that_is_imported():
+    block = artefacts.provenance()
+    assert block["torch"]["version"] == torch.__version__ and block["torch"]["cuda"] == torch.version.cuda
+    cuda, hip = torch.version.cuda, torch.version.hip
+    assert block["torch"]["build"] == (f"CUDA {cuda}" if cuda else f"ROCm {hip}" if hip else "CPU")
+    # The distribution's version may lack the local tag (PyPI's CUDA wheels): the build says which.
+    assert torch.__version__.split("+")[0] == block["versions"]["torch"].split("+")[0]
+
+
+def test_the_torch_build_is_read_from_its_file_without_importing_torch(monkeypatch):
+    imported = artefacts.torch_build()
+    monkeypatch.delitem(sys.modules, "torch.version")
+    assert artefacts.torch_build() == imported
+
+
+@pytest.mark.parametrize(
+    "source,build",
+    [("__version__ = '2.13.0+cpu'\ncuda: Optional[str] = None\nhip: Optional[str] = None\n",
+      {"version": "2.13.0+cpu", "cuda": None, "hip": None, "build": "CPU"}),
+     ("__version__ = '2.13.0+cu130'\ndebug = False\ncuda: Optional[str] = '13.0'\nhip: Optional[str] = None\n",
+      {"version": "2.13.0+cu130", "cuda": "13.0", "hip": None, "build": "CUDA 13.0"})],
+)  # fmt: skip
+def test_either_torch_build_is_recorded_and_announced(tmp_path, monkeypatch, source, build):
+    (tmp_path / "torch").mkdir()
+    (tmp_path / "torch" / "version.py").write_text("from typing import Optional\n" + source)
+    monkeypatch.delitem(sys.modules, "torch.version")
+    monkeypatch.setattr(artefacts.metadata, "distribution", lambda name: SimpleNamespace(locate_file=tmp_path.joinpath))
+    assert artefacts.torch_build() == build
+    notice = artefacts.torch_notice(build)
+    assert "\n" not in notice and notice.startswith(f"notice: torch {build['version']}, the {build['build']} build")
+    assert ("no CPU build on offer" in notice) == (build["cuda"] is not None)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -27,9 +27,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 import yaml
 
-from qspirl.artefacts import read_json, read_parquet
+from qspirl.artefacts import parquet_meta, read_json, read_parquet
 from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
 from qspirl.evaluate import EPISODE_COLUMNS
 from qspirl.ledger import LEDGER_COLUMNS
@@ -153,7 +154,9 @@ def test_every_run_has_its_artefacts(smoke):
         assert (run / "model.pt").stat().st_size > 0 and not (run / "checkpoint.pt").exists()
         log = read_parquet(run / "train_log.parquet")
         assert list(log.columns) == list(LOG_COLUMNS) and len(log) == SMOKE["train"]["episodes"]
-        assert {"config", "seed", "versions", "git_commit"} <= set(read_json(run / "meta.json"))
+        meta = read_json(run / "meta.json")
+        assert {"config", "seed", "versions", "torch", "git_commit"} <= set(meta)
+        assert meta["torch"]["version"] == torch.__version__ and meta["torch"]["cuda"] == torch.version.cuda
         table, meta = load_qtable(run / "qtable.npz")
         assert table.shape == (2560, 5) and meta["encoding_seed"] == 0
         episodes = read_parquet(run / "val_episodes.parquet")
@@ -199,8 +202,9 @@ def test_selected_tables_and_test_episodes(smoke):
         )
         assert np.array_equal(table, source)
         assert meta["encoding_seed"] == 0 and meta["selection"]["config"] == record["config"]
-        assert {"versions", "git_commit"} <= set(meta)
+        assert {"versions", "torch", "git_commit"} <= set(meta)
         episodes = read_parquet(smoke / f"results/eval/{ENV}/{agent}.parquet")
+        assert parquet_meta(smoke / f"results/eval/{ENV}/{agent}.parquet")["torch"] == meta["torch"]
         assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
 
 

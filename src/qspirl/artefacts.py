@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import platform
@@ -10,7 +11,7 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Mapping
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -180,12 +181,64 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
+def torch_build() -> dict[str, str | None] | None:
+    """The installed torch build: ``version`` with its local tag (``2.13.0+cpu``, ``2.13.0+cu130``),
+    the ``cuda`` (or ``hip``) version it was built for, None for the CPU build, and ``build`` in words.
+
+    Read from the imported ``torch.version`` when a job has imported torch, else from that module's
+    file without importing torch (a rule that never uses torch stays light); None without torch.
+    The lock pins torch by version only, so either build of it may be installed (``make venv``).
+    """
+    module = sys.modules.get("torch.version")
+    if module is not None:
+        fields = {key: getattr(module, key, None) for key in ("__version__", "cuda", "hip")}
+    else:
+        try:
+            source = metadata.distribution("torch").locate_file("torch/version.py")
+            fields = _version_fields(Path(os.fspath(source)).read_text(encoding="utf-8"))
+        except (metadata.PackageNotFoundError, OSError, SyntaxError):
+            return None
+    version, cuda, hip = fields.get("__version__"), fields.get("cuda"), fields.get("hip")
+    build = f"CUDA {cuda}" if cuda else f"ROCm {hip}" if hip else "CPU"
+    return {"version": version, "cuda": cuda, "hip": hip, "build": build}
+
+
+def _version_fields(source: str) -> dict[str, Any]:
+    """The constants that ``torch/version.py`` assigns (``__version__ = '2.13.0+cpu'``, ``cuda = None``)."""
+    fields: dict[str, Any] = {}
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1:
+            target, value = node.targets[0], node.value
+        elif isinstance(node, ast.AnnAssign) and node.value is not None:
+            target, value = node.target, node.value
+        else:
+            continue
+        if isinstance(target, ast.Name):
+            with suppress(ValueError):
+                fields[target.id] = ast.literal_eval(value)
+    return fields
+
+
+def torch_notice(build: Mapping[str, str | None] | None) -> str:
+    """One line on the torch build that is installed (``make venv`` prints it)."""
+    if build is None:
+        return "notice: torch is not installed"
+    line = f"notice: torch {build['version']}, the {build['build']} build"
+    if build["build"] == "CPU":
+        return line
+    return (
+        f"{line}: pip found no CPU build on offer (it runs on the CPU as well; for the CPU build: "
+        "PIP_EXTRA_INDEX_URL=https://download.pytorch.org/whl/cpu make clean-venv venv)"
+    )
+
+
 def provenance(config: Mapping[str, Any] | None = None, seed: int | None = None) -> dict[str, Any]:
-    """Config, seed, versions, git commit and time: what every artefact records about its making."""
+    """Config, seed, versions, torch build, git commit and time: what every artefact records about its making."""
     return {
         "config": dict(config or {}),
         "seed": seed,
         "versions": package_versions(),
+        "torch": torch_build(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "git_commit": git_commit(),
