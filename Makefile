@@ -53,9 +53,14 @@ test: $(STAMP) ## Run the test suite (fails when no tests are collected).
 	fi; \
 	exit $$status
 
-lint: $(STAMP) ## Lint the workflow (snakemake --lint, snakefmt --check).
-	$(IN_VENV) $(VENV_BIN)/snakemake --lint
-	$(IN_VENV) $(VENV_BIN)/snakefmt --check Snakefile workflow/
+# Every check runs, and the target fails if any did: the workflow's (snakemake --lint, snakefmt
+# for the Snakefile and workflow/rules) and the Python files' (ruff, configured in pyproject.toml).
+lint: $(STAMP) ## Lint: snakemake --lint, snakefmt --check, ruff check, ruff format --check.
+	@status=0; \
+	for check in "snakemake --lint" "snakefmt --check Snakefile workflow/" "ruff check ." "ruff format --check ."; do \
+	  echo "== $$check"; $(IN_VENV) $(VENV_BIN)/$$check || status=1; \
+	done; \
+	exit $$status
 
 bench: $(STAMP) ## Run every benchmarks/*.py.
 	@shopt -s nullglob; scripts=(benchmarks/*.py); \

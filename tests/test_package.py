@@ -106,6 +106,18 @@ def test_the_lock_pins_torch_by_version_alone_so_either_build_installs():
     assert [line for line in lock if "+" in line or re.match(r"(nvidia|cuda)-|triton==", line, re.IGNORECASE)] == []
 
 
+def test_ruff_is_pinned_alike_in_the_lock_and_the_dev_extra_and_make_lint_runs_both_checks():
+    dev = [r for r in PYPROJECT["project"]["optional-dependencies"]["dev"] if name(r) == "ruff"]
+    locked = [line.strip() for line in (ROOT / "environment.lock").read_text().splitlines() if name(line) == "ruff"]
+    assert len(locked) == 1 and "==" in locked[0] and dev == locked
+    ruff = PYPROJECT["tool"]["ruff"]
+    assert ruff["line-length"] == 120 and ruff["target-version"] == "py311"
+    assert {"E", "F", "W", "I", "B", "UP"} <= set(ruff["lint"]["select"])
+    lint = re.search(r"^lint:.*?(?=^\S)", (ROOT / "Makefile").read_text() + "\n.", re.M | re.S).group()
+    assert all(check in lint for check in ("snakemake --lint", "snakefmt --check", "ruff check", "ruff format --check"))
+    assert "make lint" in (ROOT / ".ci" / "run").read_text()
+
+
 def test_the_licence_is_an_spdx_expression_with_its_file():
     project = PYPROJECT["project"]
     assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]

@@ -101,6 +101,7 @@ dependencies:
       - requests==2.34.2
       - requests_ntlm==1.3.0
       - rpds-py==2026.9.1
+      - ruff==0.17.7
       - rustworkx==0.18.1
       - samplomatic==0.21.0
       - scipy-openblas32==0.3.34.481.6
