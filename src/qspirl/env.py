@@ -4,25 +4,27 @@ The agent keeps a heading that is always a multiple of 45°, stored as an intege
 heading→step map is exact. The hot path (``step``) is plain Python over small tuples: numpy per
 call costs more than the arithmetic here, and training must never wait for the environment.
 
-Two layout samplers exist (``EnvConfig.layout``): ``"paper"``, the authors' procedure (rejection
-sampling of cells, then the training-only diagonal obstacle, then the dynamic obstacles), and
-``"uniform"``, which picks the static obstacles uniformly among the free cells. Two reward details
-of the authors' environment are switches too (``obstacle_distance``, ``goal_step_penalty``).
+Two layout samplers exist (``EnvConfig.layout``, :mod:`qspirl.layout`): ``"paper"``, the authors'
+procedure (rejection sampling of cells, then the training-only diagonal obstacle, then the dynamic
+obstacles), and ``"uniform"``, which picks the static obstacles uniformly among the free cells.
+Two reward details of the authors' environment are switches too (``obstacle_distance``,
+``goal_step_penalty``). The actions are those of :mod:`qspirl.names`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, fields, replace
-from functools import lru_cache
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
 from . import state as state_codec
 from .errors import ConfigError, reject_unknown_keys
+# The samplers stay importable from here too (``from qspirl.env import paper_layout``).
+from .layout import LAYOUT_SAMPLERS, LAYOUTS, Cell, Layout, paper_layout, uniform_layout
+from .names import ACTION_TURNS, FORWARD_ACTION, NUM_ACTIONS
 
 #: Static and dynamic obstacle counts per grid size (paper §III-A).
 OBSTACLE_COUNTS: dict[int, tuple[int, int]] = {20: (6, 1), 30: (9, 1), 40: (12, 3)}
@@ -32,22 +34,12 @@ OUTCOMES: tuple[str, ...] = ("goal", "static", "dynamic", "out_of_bounds", "time
 MOVE_OFFSETS: tuple[tuple[int, int], ...] = (
     (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
 )  # fmt: skip
-#: Action index → heading change in 45° units: −90°, −45°, 0, +45°, +90°.
-ACTION_TURNS: tuple[int, ...] = (-2, -1, 0, 1, 2)
-FORWARD_ACTION: int = 2
-NUM_ACTIONS: int = len(ACTION_TURNS)
 #: Dynamic-obstacle directions, indexed by D_o − 1: +y, +x, −y, −x.
 DYNAMIC_DIRECTIONS: tuple[tuple[int, int], ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))
-#: Layout samplers (``EnvConfig.layout``): the authors' procedure, or uniform over free cells.
-LAYOUTS: tuple[str, ...] = ("paper", "uniform")
 #: Which obstacle positions d°_{t−1} is measured against (``EnvConfig.obstacle_distance``).
 OBSTACLE_DISTANCES: tuple[str, ...] = ("after_move", "before_move")
 #: Metres per cell in the authors' code: a 24.6 m diagonal over 28 cells (paper reports PL in m).
 CELL_SIZE_M: float = 24.6 / (28 * math.sqrt(2))
-#: Rejection sampling gives up after this many draws per grid cell.
-_DRAWS_PER_CELL = 100
-
-Cell = tuple[int, int]
 
 _SECTOR = math.pi / 4
 _HALF_SECTOR = math.pi / 8
@@ -181,107 +173,6 @@ def angle_bin(ax: float, ay: float, bx: float, by: float) -> tuple[int, float]:
     # Bins are half-open [kπ/8, (k+1)π/8); integer vectors can sit exactly on 45°, 90°, 135°, so a
     # tiny tolerance keeps those on the upper bin despite acos rounding.
     return min(int(alpha / _HALF_SECTOR + 1e-9), 7) + 1, math.sin(alpha)
-
-
-class Layout(NamedTuple):
-    """One episode's obstacles; ``static`` ends with ``diagonal`` when that one is placed."""
-
-    static: list[Cell]
-    diagonal: Cell | None
-    dynamic: list[Cell]
-    directions: list[int]
-
-
-def _draw_distinct(
-    draw: Callable[[int], Iterable[Cell]], count: int, forbidden: Iterable[Cell], limit: int, what: str
-) -> list[Cell]:
-    """``count`` cells, in draw order, skipping forbidden and already-kept ones; ``draw(k)`` gives
-    the stream's next k cells. Never draws past the ``count``-th kept cell, nor more than ``limit``."""
-    taken = set(forbidden)
-    kept: list[Cell] = []
-    draws = 0
-    while len(kept) < count:
-        if draws == limit:
-            raise ConfigError(
-                f"placed only {len(kept)} of {count} {what} obstacles after {limit} random draws; "
-                "lower env.n_static / env.n_dynamic or enlarge env.size"
-            )
-        batch = min(count - len(kept), limit - draws)
-        draws += batch
-        for cell in draw(batch):
-            if cell not in taken:
-                taken.add(cell)
-                kept.append(cell)
-    return kept
-
-
-@lru_cache(maxsize=16)
-def _free_cells(size: int, start: Cell, goal: Cell) -> tuple[Cell, ...]:
-    """Every cell but the start and the goal, column by column."""
-    return tuple((x, y) for x in range(size) for y in range(size) if (x, y) not in (start, goal))
-
-
-def uniform_layout(cfg: EnvConfig, rng: np.random.Generator, training: bool) -> Layout:
-    """Static obstacles uniform over the free cells (sorted), the diagonal's two draws, then dynamic ones.
-
-    The diagonal's two numbers are drawn in every mode, so training and test layouts of one seed
-    differ only by the diagonal obstacle (unless a test layout's dynamic obstacle lands on its cell).
-    """
-    free = _free_cells(cfg.size, cfg.start, cfg.goal)
-    picks = rng.choice(len(free), size=cfg.n_static, replace=False)
-    static = [free[i] for i in sorted(picks.tolist())]
-    n = int(rng.integers(1, cfg.size - 2))
-    placed = rng.random() < cfg.diagonal_prob
-    cell = (1 + n, 1 + n)
-    diagonal = cell if training and placed and cell not in static else None
-    if diagonal is not None:
-        static.append(cell)
-
-    def draw(k: int) -> list[Cell]:
-        return [free[i] for i in rng.integers(len(free), size=k).tolist()]
-
-    dynamic = _draw_distinct(draw, cfg.n_dynamic, static, _DRAWS_PER_CELL * len(free), "dynamic")
-    return Layout(static, diagonal, dynamic, [int(d) for d in rng.integers(0, 4, size=cfg.n_dynamic)])
-
-
-def paper_layout(cfg: EnvConfig, rng: np.random.Generator, training: bool) -> Layout:
-    """The authors' sampler of the paper's environment (§III-A): each cell is drawn x then y by
-    ``rng.integers(0, g)``.
-
-    1. static obstacles, rejecting the start, the goal and repeats; 2. if there are any, the
-    diagonal offset n ~ integers(1, g − 2) and, only when start + (n, n) is a free in-grid cell,
-    u ~ random(): a training env places that obstacle when u < diagonal_prob; 3. dynamic obstacles,
-    rejecting the start, the goal and every static obstacle (the diagonal one included when placed);
-    4. their directions ~ integers(0, 4), indices into :data:`DYNAMIC_DIRECTIONS`.
-    """
-    g = cfg.size
-    limit = _DRAWS_PER_CELL * g * g
-    reserved = (cfg.start, cfg.goal)
-
-    def draw(k: int) -> Iterable[Cell]:
-        # one array call gives exactly the numbers of 2k successive scalar calls x, y, x, y, …
-        values = rng.integers(0, g, size=2 * k).tolist()
-        return zip(values[0::2], values[1::2])
-
-    static = _draw_distinct(draw, cfg.n_static, reserved, limit, "static")
-    diagonal = None
-    if cfg.n_static > 0:
-        n = int(rng.integers(1, g - 2))
-        cell = (cfg.start[0] + n, cfg.start[1] + n)
-        if cell[0] < g and cell[1] < g and cell not in reserved and cell not in static:
-            placed = rng.random() < cfg.diagonal_prob
-            if training and placed:
-                diagonal = cell
-                static.append(cell)
-    dynamic = _draw_distinct(draw, cfg.n_dynamic, [*reserved, *static], limit, "dynamic")
-    return Layout(static, diagonal, dynamic, [int(d) for d in rng.integers(0, 4, size=cfg.n_dynamic)])
-
-
-#: ``EnvConfig.layout`` → sampler.
-LAYOUT_SAMPLERS: dict[str, Callable[[EnvConfig, np.random.Generator, bool], Layout]] = {
-    "paper": paper_layout,
-    "uniform": uniform_layout,
-}
 
 
 class GridNavEnv(gym.Env):
