@@ -4,8 +4,9 @@ Every network maps one-hot states x (B, 29) to Q-values (B, 5) with ``forward(x,
 Spiking networks draw their Poisson input from the explicit ``generator`` and refuse to run
 without one; dense networks ignore it. A spiking network's forward is
 ``forward_spikes(encode(x, generator))``, so stored input spike trains can be replayed.
-Hyperparameters are frozen dataclasses, one per agent, validated on construction;
-:func:`build_params` turns a config mapping into one and :func:`build_network` builds the network.
+Hyperparameters are frozen dataclasses, one per agent, validated on construction (they live in
+:mod:`qspirl.hparams`, which needs no torch); :func:`build_params` turns a config mapping into one
+and :func:`build_network` builds the network.
 The Q-table agent has no network and no hyperparameters.
 
 Spiking layers are ``nn.Linear`` followed by LIF neurons with a synaptic current and threshold 1
@@ -20,9 +21,7 @@ grid (see the comment above :func:`init_spiking_linear`); ``init: torch`` keeps 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
 from itertools import pairwise
 from typing import Any, ClassVar
 
@@ -30,188 +29,33 @@ import snntorch as snn
 import torch
 from torch import nn
 
-from qspirl.encoding import check_generator, poisson_encode, spike_probability
+from qspirl.encoding import check_generator, poisson_encode
 from qspirl.errors import ConfigError
-from qspirl.names import AGENTS
+
+# The hyperparameters live in the light qspirl.hparams (planning validates them without torch);
+# they stay importable from here (``models.build_params``, ``models.SpikingParams``).
+from qspirl.hparams import (
+    ACTIVATION_NAMES,
+    INITS,
+    NETWORK_AGENTS,
+    NEURONS,
+    PARAMS,
+    DenseParams,
+    QuantumDenseParams,
+    QuantumMixin,
+    QuantumSpikingParams,
+    SpikingParams,
+    TableParams,
+    build_params,
+    check_agent,
+)
+from qspirl.names import AGENTS, NUM_ACTIONS
 from qspirl.spiking import THRESHOLD, NorseLIF, fast_sigmoid_spike, norse_gain, run_synaptic, synaptic_gain
 from qspirl.state import COMPONENT_SIZES, NUM_STATES, ONE_HOT_DIM
-from qspirl.vqc import BACKENDS, VQC
+from qspirl.vqc import VQC
 
-NETWORK_AGENTS: tuple[str, ...] = ("mlp", "snn", "qmlp", "qsnn")
-N_ACTIONS: int = 5
-ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "sigmoid": nn.Sigmoid}
-#: Spiking neuron models (see :mod:`qspirl.spiking`): the authors' Norse LIF, or snnTorch's Synaptic.
-NEURONS: tuple[str, ...] = ("norse", "exact")
-#: Initialisations of the spiking layers' Linears: rescaled to fire, or PyTorch's default.
-INITS: tuple[str, ...] = ("firing", "torch")
-
-
-# ----------------------------------------------------------------------------------------------
-# Hyperparameters
-# ----------------------------------------------------------------------------------------------
-
-
-def _invalid(params: object, name: str, requirement: str) -> ConfigError:
-    """The error for a hyperparameter value that breaks ``requirement``."""
-    value = getattr(params, name)
-    return ConfigError(f"hyperparameter {name}={value!r} is invalid for {params.agent}: {requirement}")
-
-
-def _check_choice(params: object, name: str, choices: Sequence[str]) -> None:
-    """Raise ConfigError unless the field is one of ``choices``."""
-    if getattr(params, name) not in choices:
-        raise _invalid(params, name, f"choose one of {', '.join(choices)}")
-
-
-def _check_int(params: object, name: str, minimum: int) -> None:
-    """Raise ConfigError unless the field is an int >= ``minimum``."""
-    value = getattr(params, name)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _invalid(params, name, f"must be an integer >= {minimum}")
-
-
-def _check_positive(params: object, name: str) -> None:
-    """Raise ConfigError unless the field is a finite number > 0; store it as a float."""
-    value = getattr(params, name)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < math.inf:
-        raise _invalid(params, name, "must be a finite number > 0")
-    object.__setattr__(params, name, float(value))
-
-
-@dataclass(frozen=True, kw_only=True)
-class TableParams:
-    """The Q-table agent has no network hyperparameters (its TD learning rate is a training value)."""
-
-    agent: ClassVar[str] = "qtable"
-
-    def to_dict(self) -> dict[str, Any]:
-        """The config mapping that rebuilds these hyperparameters."""
-        return asdict(self)
-
-
-@dataclass(frozen=True, kw_only=True)
-class DenseParams(TableParams):
-    """MLP hyperparameters: the hidden activation (grid: relu, tanh, sigmoid) and width."""
-
-    agent: ClassVar[str] = "mlp"
-    activation: str = "relu"
-    hidden: int = 30
-
-    def __post_init__(self) -> None:
-        """Validate every field."""
-        _check_choice(self, "activation", tuple(ACTIVATIONS))
-        _check_int(self, "hidden", 1)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SpikingParams(TableParams):
-    """SNN hyperparameters: Poisson f_max (Hz), T steps of Δt (s), time constants τ_mem, τ_syn (s),
-    width, the neuron model (one of :data:`NEURONS`) and the spiking layers' init (one of :data:`INITS`)."""
-
-    agent: ClassVar[str] = "snn"
-    f_max: float = 100.0
-    num_steps: int = 10
-    dt: float = 0.2
-    tau_mem: float = 0.02
-    tau_syn: float = 0.01
-    hidden: int = 30
-    neuron: str = "norse"
-    init: str = "firing"
-
-    def __post_init__(self) -> None:
-        """Validate every field; numbers are stored as floats."""
-        for name in ("f_max", "dt", "tau_mem", "tau_syn"):
-            _check_positive(self, name)
-        _check_int(self, "num_steps", 1)
-        _check_int(self, "hidden", 1)
-        _check_choice(self, "neuron", NEURONS)
-        _check_choice(self, "init", INITS)
-
-    @property
-    def alpha(self) -> float:
-        """Synaptic decay per step of the ``exact`` neuron, exp(−Δt/τ_syn): the solution of dI/dt = −I/τ_syn."""
-        return math.exp(-self.dt / self.tau_syn)
-
-    @property
-    def beta(self) -> float:
-        """Membrane decay per step of the ``exact`` neuron, exp(−Δt/τ_mem): the solution of dU/dt = −U/τ_mem."""
-        return math.exp(-self.dt / self.tau_mem)
-
-    @property
-    def spike_probability(self) -> float:
-        """Per-step spike probability of an active input channel (x_j = 1)."""
-        return float(spike_probability(torch.tensor(1.0, dtype=torch.float64), self.f_max, self.dt))
-
-
-@dataclass(frozen=True, kw_only=True)
-class QuantumMixin:
-    """The VQC's settings (paper: q = 8 qubits, L = 3 layers) and its simulator backend."""
-
-    quantum_backend: str = "torch"
-    n_qubits: int = 8
-    n_layers: int = 3
-
-    def check_quantum(self) -> None:
-        """Validate the VQC fields."""
-        _check_choice(self, "quantum_backend", BACKENDS)
-        _check_int(self, "n_qubits", 2)
-        _check_int(self, "n_layers", 1)
-
-
-@dataclass(frozen=True, kw_only=True)
-class QuantumDenseParams(DenseParams, QuantumMixin):
-    """QMLP hyperparameters: the MLP ones with 35 hidden units, plus the VQC's."""
-
-    agent: ClassVar[str] = "qmlp"
-    hidden: int = 35
-
-    def __post_init__(self) -> None:
-        """Validate every field."""
-        super().__post_init__()
-        self.check_quantum()
-
-
-@dataclass(frozen=True, kw_only=True)
-class QuantumSpikingParams(SpikingParams, QuantumMixin):
-    """QSNN hyperparameters: the SNN ones with 35 hidden units, plus the VQC's."""
-
-    agent: ClassVar[str] = "qsnn"
-    hidden: int = 35
-
-    def __post_init__(self) -> None:
-        """Validate every field."""
-        super().__post_init__()
-        self.check_quantum()
-
-
-PARAMS: dict[str, type[TableParams]] = {
-    "qtable": TableParams,
-    "mlp": DenseParams,
-    "snn": SpikingParams,
-    "qmlp": QuantumDenseParams,
-    "qsnn": QuantumSpikingParams,
-}
-
-
-def check_agent(agent: object) -> str:
-    """Return ``agent`` if it names an agent, else raise ConfigError listing the choices."""
-    if agent not in AGENTS:
-        raise ConfigError(f"agent {agent!r} is unknown; choose one of {', '.join(AGENTS)}")
-    return str(agent)
-
-
-def build_params(agent: str, hparams: Mapping[str, Any] | None = None) -> TableParams:
-    """The validated hyperparameter dataclass of ``agent``; missing keys take their defaults."""
-    cls = PARAMS[check_agent(agent)]
-    hparams = {} if hparams is None else dict(hparams)
-    allowed = [field.name for field in fields(cls)]
-    for key in hparams:
-        if key not in allowed:
-            raise ConfigError(
-                f"hyperparameter {key!r} is unknown for {agent}; allowed: {', '.join(allowed) or '(none)'}"
-            )
-    return cls(**hparams)
-
+#: Hidden activation name → its module.
+ACTIVATIONS: dict[str, type[nn.Module]] = dict(zip(ACTIVATION_NAMES, (nn.ReLU, nn.Tanh, nn.Sigmoid), strict=True))
 
 # ----------------------------------------------------------------------------------------------
 # Initialisation of spiking layers
@@ -299,7 +143,7 @@ class QNetwork(nn.Module):
 
 def _dense_head(width_in: int, hidden: int, activation: str) -> nn.Sequential:
     """Linear width_in → hidden, activation, Linear hidden → 5."""
-    return nn.Sequential(nn.Linear(width_in, hidden), ACTIVATIONS[activation](), nn.Linear(hidden, N_ACTIONS))
+    return nn.Sequential(nn.Linear(width_in, hidden), ACTIVATIONS[activation](), nn.Linear(hidden, NUM_ACTIONS))
 
 
 class MLP(QNetwork):
@@ -309,7 +153,7 @@ class MLP(QNetwork):
         super().__init__(hparams)
         h = hparams.hidden
         act = ACTIVATIONS[hparams.activation]
-        self.layers = nn.Sequential(nn.Linear(ONE_HOT_DIM, h), act(), nn.Linear(h, h), act(), nn.Linear(h, N_ACTIONS))
+        self.layers = nn.Sequential(nn.Linear(ONE_HOT_DIM, h), act(), nn.Linear(h, h), act(), nn.Linear(h, NUM_ACTIONS))
 
     def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """Q-values (B, 5); ``generator`` is unused (the network is deterministic)."""
@@ -416,7 +260,7 @@ class SNN(SpikingNetwork):
         super().__init__(hparams)
         h = hparams.hidden
         self.stack = SpikingStack((ONE_HOT_DIM, h, h), hparams)
-        self.head = nn.Linear(h, N_ACTIONS)
+        self.head = nn.Linear(h, NUM_ACTIONS)
 
     def readout(self, rates: torch.Tensor) -> torch.Tensor:
         """Linear h → 5 on the rates."""
@@ -468,7 +312,7 @@ def count_parameters(module: nn.Module) -> int:
 
 def parameter_counts() -> dict[str, int]:
     """Trainable parameters of every agent at its default hyperparameters (Q-table: its entries)."""
-    counts = {"qtable": NUM_STATES * N_ACTIONS}
+    counts = {"qtable": NUM_STATES * NUM_ACTIONS}
     with torch.random.fork_rng(devices=[]):  # building draws weights: leave the caller's RNG alone
         for agent in NETWORK_AGENTS:
             counts[agent] = count_parameters(build_network(agent, {}))

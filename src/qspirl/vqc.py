@@ -29,17 +29,17 @@ import torch
 from torch import nn
 
 from qspirl.errors import ConfigError, import_extra
+from qspirl.names import N_LAYERS, N_QUBITS, VQC_BACKENDS
 
 if TYPE_CHECKING:
     from qiskit import QuantumCircuit
     from qiskit.circuit import ParameterExpression, ParameterVector
     from qiskit.quantum_info import SparsePauliOp
 
-N_QUBITS: int = 8
-N_LAYERS: int = 3
 #: Angles per CRot gate: (phi, theta, omega).
 N_ANGLES: int = 3
-BACKENDS: tuple[str, ...] = ("torch", "pennylane")
+#: The simulators of :class:`VQC` (the paper's q and L, ``N_QUBITS`` and ``N_LAYERS``, are in qspirl.names).
+BACKENDS: tuple[str, ...] = VQC_BACKENDS
 
 
 def ring(n_qubits: int) -> list[tuple[int, int]]:
