@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 import torch
 
+from qspirl.dqn import DQNLearner
 from qspirl.env import EnvConfig
-from qspirl.train import DQNLearner, TrainConfig, train
+from qspirl.train import TrainConfig, train
 
 SPIKING = {"f_max": 100, "num_steps": 20, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
 CASES = {

@@ -19,9 +19,10 @@ from .config import candidates, env_config_of, load_config, train_config_of
 from .env import EnvConfig
 from .errors import QspirlError
 from .evaluate import evaluate_policy
-from .models import AGENTS, parameter_counts
+from .models import parameter_counts
+from .names import AGENTS, TEST_SEEDS, VALIDATION_SEEDS
 from .qtable import build_qtable, load_qtable, save_qtable
-from .train import TEST_SEEDS, VALIDATION_SEEDS, TrainConfig, train
+from .train import TrainConfig, train
 
 SEED_SETS = {"validation": VALIDATION_SEEDS, "test": TEST_SEEDS}
 #: A pipeline run's directory under the results directory (workflow/rules/common.smk ``RUN``).

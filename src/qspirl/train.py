@@ -1,15 +1,19 @@
-"""Training: one DQN loop for the four networks and the tabular TD(0) loop, with the same exploration.
+"""Training: one loop for the four DQN agents and the tabular TD(0) agent, with the same exploration.
 
-Read top to bottom like CleanRL's ``dqn.py``: every hyperparameter lives in :class:`TrainConfig`,
-every random stream (exploration, replay sampling, Poisson spikes) is spawned from one
-``numpy.random.SeedSequence`` of the run seed, and the whole loop state is checkpointed at episode
-boundaries so that a killed run resumes to the same model, bit for bit.
+Read top to bottom like CleanRL's ``dqn.py``: every hyperparameter lives in :class:`TrainConfig`
+(:mod:`qspirl.train_config`), every random stream (exploration, replay sampling, Poisson spikes) is
+spawned from one ``numpy.random.SeedSequence`` of the run seed (:func:`run_streams`), each
+environment step acts, steps the environment, then lets the learner store, learn and sync its
+target (:class:`~qspirl.dqn.DQNLearner`, :class:`~qspirl.tabular.TabularLearner`), and the whole
+loop state is checkpointed at episode boundaries so that a killed run resumes to the same model,
+bit for bit.
 
 The defaults follow the paper (§III-C) and, where it is silent, the authors' public training code:
-Boltzmann exploration over the valid actions with a temperature decayed per environment step,
-episode k of every run on environment seed k, the tabular TD step size equal to the paper's
-learning rate, and spiking agents that encode each visited state once and replay that spike train.
-Each of these has a switch (the README's table of choices lists them).
+Boltzmann exploration over the valid actions with a temperature decayed per environment step
+(:mod:`qspirl.exploration`), episode k of every run on environment seed k, the tabular TD step size
+equal to the paper's learning rate, and spiking agents that encode each visited state once and
+replay that spike train (:mod:`qspirl.replay`). Each of these has a switch (the README's table of
+choices lists them).
 """
 
 from __future__ import annotations
@@ -18,211 +22,40 @@ import logging
 import math
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple, Protocol
+from typing import Any, Mapping, Protocol
 
 import numpy as np
 import pandas as pd
 import torch
-import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from . import state as state_codec
 from .artefacts import atomic_path, provenance, write_json, write_parquet
-from .env import NUM_ACTIONS, EnvConfig, GridNavEnv
-from .errors import ArtefactError, ConfigError, reject_unknown_keys
-from .models import AGENTS, build_network
+from .dqn import DQNLearner
+from .env import EnvConfig, GridNavEnv
+from .errors import ArtefactError, ConfigError
+from .exploration import TAU_SCHEDULES, boltzmann_action
+from .names import AGENTS
+from .replay import Observation, ReplayBuffer
+from .tabular import TabularLearner
+from .train_config import EPISODE_SEEDS, SPIKE_REPLAYS, TrainConfig, run_streams
+
+#: What ``from qspirl.train import ...`` has always given, wherever it now lives.
+__all__ = [
+    "CHECKPOINT_NAME", "EPISODE_SEEDS", "LOG_COLUMNS", "SPIKE_REPLAYS", "TAU_SCHEDULES", "DQNLearner",
+    "Learner", "Observation", "ReplayBuffer", "TabularLearner", "TrainConfig", "boltzmann_action",
+    "make_learner", "run_streams", "train",
+]  # fmt: skip
 
 log = logging.getLogger(__name__)
 
-#: Choices of the switches in :class:`TrainConfig` (the first is the default).
-TAU_SCHEDULES: tuple[str, ...] = ("per_step", "per_episode")
-EPISODE_SEEDS: tuple[str, ...] = ("shared", "per_run")
-SPIKE_REPLAYS: tuple[str, ...] = ("stored", "fresh")
-#: Environment seeds reserved for validation and test (paper §III-E); training never uses them.
-VALIDATION_SEEDS = range(1000, 1100)
-TEST_SEEDS = range(2000, 2100)
 CHECKPOINT_NAME = "checkpoint.pt"
 #: Columns of ``train_log.parquet``, one row per episode (``temperature``: at its first step).
 LOG_COLUMNS = (
     "episode", "env_seed", "return", "steps", "outcome", "success", "temperature",
     "mean_loss", "total_steps", "wall_time",
 )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """The fixed hyperparameters of the paper's Table fixed_hyperparams plus the chosen ones."""
-
-    episodes: int = 800
-    gamma: float = 0.9
-    buffer_size: int = 100_000
-    batch_size: int = 128
-    target_sync: int = 500
-    lr: float = 0.005
-    grad_clip: float = 1.0
-    learning_starts: int = 1000
-    tau0: float = 1.0
-    tau_decay: float = 0.999
-    tau_min: float = 0.05
-    tau_schedule: str = "per_step"
-    explore_valid_only: bool = True
-    epsilon: float = 0.01
-    tabular_lr: float = 0.005
-    episode_seeds: str = "shared"
-    seed_stride: int = 100_000
-    spike_replay: str = "stored"
-    bootstrap_on_timeout: bool = False
-    checkpoint_every: int = 50
-
-    def __post_init__(self) -> None:
-        for name in ("episodes", "buffer_size", "batch_size", "target_sync", "seed_stride", "checkpoint_every"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"train.{name}={getattr(self, name)} must be ≥ 1")
-        if self.learning_starts < 0:
-            raise ConfigError(f"train.learning_starts={self.learning_starts} must be ≥ 0")
-        if not 0.0 <= self.epsilon <= 1.0 or not 0.0 <= self.gamma <= 1.0:
-            raise ConfigError("train.epsilon and train.gamma must lie in [0, 1]")
-        if self.tau_min <= 0 or self.tau0 <= 0:
-            raise ConfigError("train.tau0 and train.tau_min must be > 0")
-        for name, choices in (("tau_schedule", TAU_SCHEDULES), ("episode_seeds", EPISODE_SEEDS),
-                              ("spike_replay", SPIKE_REPLAYS)):  # fmt: skip
-            if getattr(self, name) not in choices:
-                raise ConfigError(
-                    f"train.{name}={getattr(self, name)!r} is unknown; choose one of {', '.join(choices)}"
-                )
-
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> TrainConfig:
-        """Build from a config mapping, naming any unknown key."""
-        reject_unknown_keys("train", values, {f.name for f in fields(cls)})
-        return cls(**values)
-
-    def env_seed(self, run_seed: int, episode: int) -> int:
-        """Environment seed of training episode ``episode`` of run ``run_seed``.
-
-        ``shared`` (the authors' code): seed k for episode k of every run, so runs differ only in
-        their network initialisation and exploration draws; ``per_run``: ``seed_stride·r + k``.
-        """
-        if self.episode_seeds == "shared":
-            return episode
-        return self.seed_stride * run_seed + episode
-
-    def temperature(self, episode: int, step: int) -> float:
-        """Boltzmann temperature max(τ_min, τ0·λ^t), t the run's global step (1 at its first step)
-        for ``per_step`` (the authors' code), or the episode index for ``per_episode``."""
-        t = step if self.tau_schedule == "per_step" else episode
-        return max(self.tau_min, self.tau0 * self.tau_decay**t)
-
-    def check_seeds(self, run_seed: int, reserved: tuple[range, ...] = (VALIDATION_SEEDS, TEST_SEEDS)) -> None:
-        """Refuse a run whose training seeds would touch the validation or test seeds."""
-        first, last = self.env_seed(run_seed, 0), self.env_seed(run_seed, self.episodes - 1)
-        for seeds in reserved:
-            if first <= seeds[-1] and seeds[0] <= last:
-                raise ConfigError(
-                    f"training seed {run_seed} uses environment seeds {first}..{last}, which overlap the "
-                    f"reserved seeds {seeds[0]}..{seeds[-1]}; use fewer episodes or, with "
-                    "train.episode_seeds: per_run, a training seed ≥ 1"
-                )
-
-
-class ReplayBuffer:
-    """Ring buffer of transitions stored as state indices, with each state's spike train when the
-    agent replays stored spikes (bit-packed over the 29 channels: T·4 bytes a state)."""
-
-    FIELDS = ("states", "actions", "rewards", "next_states", "dones")
-    SPIKE_FIELDS = ("spikes", "next_spikes")
-
-    def __init__(self, capacity: int, spike_steps: int | None = None) -> None:
-        self.capacity = capacity
-        self.states = np.zeros(capacity, dtype=np.int16)
-        self.actions = np.zeros(capacity, dtype=np.int64)
-        self.rewards = np.zeros(capacity, dtype=np.float32)
-        self.next_states = np.zeros(capacity, dtype=np.int16)
-        self.dones = np.zeros(capacity, dtype=np.float32)
-        self.fields = self.FIELDS
-        if spike_steps is not None:
-            packed = (capacity, spike_steps, -(-state_codec.ONE_HOT_DIM // 8))
-            self.spikes = np.zeros(packed, dtype=np.uint8)
-            self.next_spikes = np.zeros(packed, dtype=np.uint8)
-            self.fields = self.FIELDS + self.SPIKE_FIELDS
-        self.size = 0
-        self.position = 0
-
-    def add(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
-        """Store one transition, overwriting the oldest when full."""
-        i = self.position
-        self.states[i], self.actions[i], self.rewards[i] = state.index, action, reward
-        self.next_states[i], self.dones[i] = next_state.index, float(done)
-        if state.spikes is not None:
-            self.spikes[i], self.next_spikes[i] = _pack(state.spikes), _pack(next_state.spikes)
-        self.position = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """Uniform sample with replacement; spike trains unpacked to (B, T, 29) booleans."""
-        idx = rng.integers(0, self.size, size=batch_size)
-        batch = {name: getattr(self, name)[idx] for name in self.fields}
-        for name in self.SPIKE_FIELDS:
-            if name in batch:
-                batch[name] = np.unpackbits(batch[name], axis=-1, count=state_codec.ONE_HOT_DIM).astype(bool)
-        return batch
-
-    def state_dict(self) -> dict[str, Any]:
-        n = self.size
-        arrays = {k: getattr(self, k)[:n].copy() for k in self.fields}
-        return {**arrays, "size": n, "position": self.position, "capacity": self.capacity}
-
-    def load_state_dict(self, data: Mapping[str, Any]) -> None:
-        n = data["size"]
-        for key in self.fields:
-            getattr(self, key)[:n] = data[key]
-        self.size, self.position = n, data["position"]
-
-
-def _pack(spikes: np.ndarray) -> np.ndarray:
-    """(T, 29) booleans → (T, 4) bytes."""
-    return np.packbits(spikes, axis=-1)
-
-
-class Observation(NamedTuple):
-    """A visited state: its index and, for agents that replay stored spikes, its one spike train (T, 29)."""
-
-    index: int
-    spikes: np.ndarray | None = None
-
-
-def boltzmann_action(
-    q_values: np.ndarray,
-    temperature: float,
-    epsilon: float,
-    valid: list[bool],
-    rng: np.random.Generator,
-    valid_only: bool = True,
-) -> int:
-    """With probability ε a uniformly random valid action, else a draw from softmax(Q/τ) over the valid
-    actions (``valid_only``, the authors' code) or over all five (paper §III-C)."""
-    choices = [a for a, ok in enumerate(valid) if ok] or list(range(NUM_ACTIONS))
-    if rng.random() < epsilon:
-        return int(choices[int(rng.integers(len(choices)))])
-    if not valid_only:
-        choices = list(range(NUM_ACTIONS))
-    logits = np.asarray(q_values, dtype=np.float64)[choices] / temperature
-    probs = np.exp(logits - logits.max())
-    probs /= probs.sum()
-    return int(choices[int(rng.choice(len(choices), p=probs))])
-
-
-def run_streams(seed: int) -> dict[str, np.random.SeedSequence]:
-    """The run's independent random streams, all spawned from ``SeedSequence(seed)``."""
-    names = ("explore", "replay", "spikes")
-    return dict(zip(names, np.random.SeedSequence(seed).spawn(len(names)), strict=True))
-
-
-def _torch_generator(sequence: np.random.SeedSequence) -> torch.Generator:
-    """A torch generator seeded from a SeedSequence (torch takes one 64-bit seed)."""
-    return torch.Generator().manual_seed(int(sequence.generate_state(1, dtype=np.uint64)[0]))
 
 
 class Learner(Protocol):
@@ -247,134 +80,6 @@ class Learner(Protocol):
 
     def model_payload(self) -> dict[str, Any]:
         """What ``model.pt`` stores besides the run configuration."""
-
-
-class TabularLearner:
-    """Q ∈ R^{2560×5}, zero-initialised, TD(0) with step size ``tabular_lr``."""
-
-    def __init__(self, config: TrainConfig) -> None:
-        self.config = config
-        self.table = np.zeros((state_codec.NUM_STATES, NUM_ACTIONS), dtype=np.float64)
-
-    def observe(self, state_index: int) -> Observation:
-        return Observation(state_index)
-
-    def q_values(self, state: Observation) -> np.ndarray:
-        return self.table[state.index]
-
-    def learn(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
-        s, s_next = state.index, next_state.index
-        target = reward if done else reward + self.config.gamma * self.table[s_next].max()
-        self.table[s, action] += self.config.tabular_lr * (target - self.table[s, action])
-        return None
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"table": self.table.copy()}
-
-    def load_state_dict(self, data: Mapping[str, Any]) -> None:
-        self.table[:] = data["table"]
-
-    def model_payload(self) -> dict[str, Any]:
-        return {"table": torch.from_numpy(self.table.copy())}
-
-
-class DQNLearner:
-    """Online and target networks, replay, Adam, Huber loss, gradient clipping (paper §III-C).
-
-    A spiking agent with ``spike_replay: stored`` draws one Poisson spike train per visited state
-    (:meth:`observe`), acts on it and replays that same train in every later update; with ``fresh``
-    every forward pass draws anew from the state index.
-    """
-
-    def __init__(self, agent: str, hparams: Mapping[str, Any], config: TrainConfig, seed: int) -> None:
-        self.config = config
-        streams = run_streams(seed)
-        torch.manual_seed(seed)
-        self.online = build_network(agent, hparams)
-        self.target = build_network(agent, hparams)
-        self.target.load_state_dict(self.online.state_dict())
-        self.target.requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr)
-        self.stored = self.online.is_spiking and config.spike_replay == "stored"
-        self.buffer = ReplayBuffer(config.buffer_size, self.online.hparams.num_steps if self.stored else None)
-        self.spikes = _torch_generator(streams["spikes"])
-        self.sampler = np.random.default_rng(streams["replay"])
-        self.one_hot = torch.from_numpy(np.array(state_codec.one_hot_table()))
-        self.steps = 0
-
-    def observe(self, state_index: int) -> Observation:
-        if not self.stored:
-            return Observation(state_index)
-        with torch.inference_mode():
-            spikes = self.online.encode(self.one_hot[[state_index]], self.spikes)[:, 0]
-        return Observation(state_index, spikes.numpy().astype(bool))
-
-    def q_values(self, state: Observation) -> np.ndarray:
-        with torch.inference_mode():  # lighter than no_grad for the many small ops of one state
-            if self.stored:
-                return self.online.forward_spikes(torch.from_numpy(state.spikes)[:, None])[0].numpy()
-            return self._forward(self.online, np.array([state.index]))[0].numpy()
-
-    def learn(
-        self, state: Observation, action: int, reward: float, next_state: Observation, done: bool
-    ) -> float | None:
-        """Store the transition; once past ``learning_starts``, one gradient step; sync the target every
-        ``target_sync`` steps."""
-        self.buffer.add(state, action, reward, next_state, done)
-        self.steps += 1
-        loss = None
-        if self.steps > self.config.learning_starts and self.buffer.size >= self.config.batch_size:
-            loss = self._update(self.buffer.sample(self.config.batch_size, self.sampler))
-        if self.steps % self.config.target_sync == 0:
-            self.target.load_state_dict(self.online.state_dict())
-        return loss
-
-    def _forward(self, network: torch.nn.Module, states: np.ndarray, spikes: np.ndarray | None = None) -> torch.Tensor:
-        """Q-values of a batch: from its stored spike trains (B, T, 29) if given, else its state indices."""
-        if spikes is not None:
-            return network.forward_spikes(torch.from_numpy(spikes).transpose(0, 1))
-        x = self.one_hot[torch.from_numpy(states.astype(np.int64))]
-        return network(x, generator=self.spikes)
-
-    def _update(self, batch: Mapping[str, np.ndarray]) -> float:
-        """One gradient step: Huber(Q(s,a), r + γ(1−d)·max_a' Q_target(s', a'))."""
-        with torch.no_grad():
-            next_q = self._forward(self.target, batch["next_states"], batch.get("next_spikes")).max(dim=1).values
-            not_done = 1 - torch.from_numpy(batch["dones"])
-            targets = torch.from_numpy(batch["rewards"]) + self.config.gamma * not_done * next_q
-        q = self._forward(self.online, batch["states"], batch.get("spikes"))
-        q = q.gather(1, torch.from_numpy(batch["actions"])[:, None])[:, 0]
-        loss = F.smooth_l1_loss(q, targets)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
-        self.optimizer.step()
-        return loss.item()
-
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "online": self.online.state_dict(),
-            "target": self.target.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "buffer": self.buffer.state_dict(),
-            "spikes": self.spikes.get_state(),
-            "sampler": self.sampler.bit_generator.state,
-            "torch_rng": torch.get_rng_state(),
-            "steps": self.steps,
-        }
-
-    def load_state_dict(self, data: Mapping[str, Any]) -> None:
-        self.online.load_state_dict(data["online"])
-        self.target.load_state_dict(data["target"])
-        self.optimizer.load_state_dict(data["optimizer"])
-        self.buffer.load_state_dict(data["buffer"])
-        self.spikes.set_state(data["spikes"])
-        self.sampler.bit_generator.state = data["sampler"]
-        torch.set_rng_state(data["torch_rng"])
-        self.steps = data["steps"]
-
-    def model_payload(self) -> dict[str, Any]:
-        return {"state_dict": self.online.state_dict()}
 
 
 def make_learner(agent: str, hparams: Mapping[str, Any], config: TrainConfig, seed: int) -> Learner:
@@ -482,7 +187,8 @@ def _run_episode(
         # Step the environment and observe the next state (its one spike train, if stored).
         reward, terminated, truncated = env.step_fast(action)
         next_state = learner.observe(env.state_index)
-        # Store and learn; the learner syncs its target network on its own step count.
+        # Store, learn, sync the target (DQNLearner.learn, on its own step count; the table: one TD(0)
+        # step). A timeout counts as done unless bootstrap_on_timeout.
         done = terminated or (truncated and not config.bootstrap_on_timeout)
         loss = learner.learn(state, action, reward, next_state, done)
         if loss is not None:
