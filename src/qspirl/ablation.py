@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 from .config import candidates, env_config_of, train_config_of
 from .errors import ConfigError, reject_unknown_keys
-from .models import build_params
+from .hparams import build_params
 
 #: The name of the default configuration's runs in the ledger and in results/ablation/.
 BASELINE: str = "default"

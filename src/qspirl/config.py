@@ -28,8 +28,9 @@ import yaml
 from .document import ENGINE_CHOICES
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
-from .models import AGENTS, build_params
-from .train import TrainConfig
+from .hparams import build_params
+from .names import AGENTS
+from .train_config import TrainConfig
 
 if TYPE_CHECKING:
     from .ablation import Variant

@@ -18,12 +18,11 @@ from typing import Any
 import pandas as pd
 
 from .compare import Z_AGREES, format_p, format_signed, latex_escape
-from .env import NUM_ACTIONS
+from .names import N_LAYERS, N_QUBITS, NUM_ACTIONS
 from .paper import PAPER_HARDWARE, load_paper_results
 from .report import AGENT_LABELS, METRICS, MISSING, env_label, format_interval, format_number
 from .state import NUM_STATES
 from .stats import CONFIDENCE
-from .vqc import N_LAYERS, N_QUBITS
 
 #: Significance level the report's counts of significant paired tests use.
 ALPHA: float = 0.05

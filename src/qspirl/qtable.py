@@ -16,9 +16,9 @@ import torch
 
 from . import state as state_codec
 from .artefacts import atomic_path, rebuild_hint
-from .env import NUM_ACTIONS
 from .errors import ArtefactError
 from .models import QNetwork, build_network
+from .names import NUM_ACTIONS
 
 TABLE_SHAPE = (state_codec.NUM_STATES, NUM_ACTIONS)
 

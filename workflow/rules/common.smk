@@ -24,7 +24,7 @@ from qspirl.config import (
     train_config_of,
 )
 from qspirl.document import find_engine
-from qspirl.models import AGENTS
+from qspirl.names import AGENTS
 from qspirl.provenance import script_digest
 from qspirl.report import FAMILIES
 from qspirl.select import run_id
