@@ -21,8 +21,11 @@ PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane")
 CORE_MODULES = (
     "env", "state", "models", "vqc", "train", "evaluate", "qtable", "metrics", "select", "stats", "report",
-    "figures", "config", "artefacts", "cli",
+    "figures", "config", "artefacts", "cli", "names", "layout", "hparams", "train_config", "exploration",
+    "replay", "tabular", "dqn",
 )  # fmt: skip
+#: What planning the workflow must not import: the networks' and the circuits' packages.
+HEAVY_MODULES = ("torch", "snntorch", "pennylane", "qiskit", "qiskit_aer", "qiskit_ibm_runtime")
 
 
 def run_python(code: str) -> subprocess.CompletedProcess:
@@ -45,6 +48,23 @@ def test_import_registers_the_env_without_torch_or_matplotlib_and_renders_withou
         "print(env.render().shape, 'torch' in sys.modules)\n"
     )
     assert result.stdout.splitlines() == ["[]", "(400, 400, 3) False"]
+
+
+def planner_modules() -> list[str]:
+    """The qspirl modules that the Snakefile and workflow/rules/*.smk import while the DAG is built."""
+    sources = [ROOT / "Snakefile", *sorted((ROOT / "workflow" / "rules").glob("*.smk"))]
+    pattern = re.compile(r"^(?:from|import) (qspirl[.\w]*)", re.MULTILINE)
+    return sorted({module for path in sources for module in pattern.findall(path.read_text())})
+
+
+def test_planning_the_workflow_imports_neither_torch_nor_the_quantum_packages():
+    modules = planner_modules()
+    assert {"qspirl.config", "qspirl.names"} <= set(modules)
+    result = run_python(
+        f"import sys\nimport {', '.join(modules)}\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY_MODULES!r})))\n"
+    )
+    assert result.stdout.splitlines() == ["[]"], f"importing {modules} loads {result.stdout.strip()}"
 
 
 def test_the_core_library_imports_and_runs_without_the_extras():
