@@ -1,11 +1,13 @@
 """Planning the workflow: ``snakemake -n`` wall time and what importing the planner's modules costs.
 
-Run: python benchmarks/bench_plan.py [--repeats N] [--configfile YAML ...]
+Run: python benchmarks/bench_plan.py [--repeats N] [--configfile YAML ...] [--baseline DIR]
 Each figure is the median of ``--repeats`` fresh processes. The import of ``qspirl.config`` (what
-the Snakefile imports first) is set against the import of ``torch`` measured in the same run, so
-the ratio holds on a slower or busier machine; planning should pay well under one torch import.
-``snakemake -n --quiet`` runs on the default config and on each ``--configfile`` overlay
-(default: config/smoke.yaml), in the repository root, with this interpreter's ``qspirl``.
+the Snakefile imports first) and each dry run are set against the import of ``torch`` measured in
+the same run, so the ratios hold on a slower or busier machine: planning should cost well under
+one torch import more than Snakemake's own start. ``snakemake -n --quiet`` runs on the default
+config and on each ``--configfile`` overlay (default: config/smoke.yaml). ``--baseline DIR``
+measures another checkout (e.g. ``git worktree add DIR <commit>``) in the same rounds, each round
+alternating the two, with ``DIR/src`` as its ``qspirl``; without it, this checkout's ``src``.
 """
 
 import argparse
@@ -17,60 +19,75 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The modules that the Snakefile and workflow/rules/*.smk import while the DAG is built.
-PLANNER_MODULES = (
-    "qspirl.config", "qspirl.ablation", "qspirl.document", "qspirl.names", "qspirl.provenance",
-    "qspirl.report", "qspirl.select",
-)  # fmt: skip
 HEAVY = ("torch", "snntorch", "pennylane", "qiskit")
+SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
 
 
-def median_seconds(command: list[str], repeats: int) -> float:
-    """Median wall time of ``command`` run ``repeats`` times in the repository root (it must succeed)."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        subprocess.run(command, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+def seconds(command: list[str], root: Path) -> float:
+    """Wall time of ``command`` in ``root`` with ``root/src`` first on the path (it must succeed)."""
+    env = {**os.environ, "PYTHONPATH": str(root / "src")}
+    start = time.perf_counter()
+    subprocess.run(command, cwd=root, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - start
 
 
-def import_seconds(modules: str, repeats: int) -> float:
-    """Median time of a fresh interpreter importing ``modules`` (comma-separated), less a bare start."""
-    code = f"import {modules}"
-    return median_seconds([sys.executable, "-c", code], repeats) - median_seconds([sys.executable, "-c", "pass"], repeats)
+def commands(overlays: list[str]) -> dict[str, list[str]]:
+    """Label → command of every figure (a bare interpreter start first, to subtract from the imports)."""
+    found = {
+        "python": [sys.executable, "-c", "pass"],
+        "import torch": [sys.executable, "-c", "import torch"],
+        "import qspirl.config": [sys.executable, "-c", "import qspirl.config"],
+        "snakemake -n, default config": [SNAKEMAKE, "-n", "--quiet"],
+    }
+    for overlay in overlays:
+        found[f"snakemake -n, {overlay}"] = [SNAKEMAKE, "-n", "--quiet", "--configfile", overlay]
+    return found
 
 
-def heavy_modules(modules: tuple[str, ...]) -> list[str]:
-    """The heavy packages that importing ``modules`` loads."""
-    code = (
-        f"import sys, {', '.join(modules)}; "
-        f"print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True, text=True)
+def heavy_modules(root: Path) -> list[str]:
+    """The heavy packages that importing ``qspirl.config`` (and through it the planner's library) loads."""
+    code = f"import sys, qspirl.config; print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
+    env = {**os.environ, "PYTHONPATH": str(root / "src")}
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, check=True, capture_output=True, text=True)
     return out.stdout.split()
+
+
+def figures(medians: dict[str, float]) -> dict[str, float]:
+    """The reported figures: imports less a bare interpreter start, dry runs as they are."""
+    start = medians["python"]
+    return {label: value - start if label.startswith("import") else value
+            for label, value in medians.items() if label != "python"}  # fmt: skip
+
+
+def report(name: str, root: Path, found: dict[str, float]) -> None:
+    """Print one checkout's figures and their ratios to ``import torch``."""
+    print(f"{name} ({root}): qspirl.config imports {', '.join(heavy_modules(root)) or 'no heavy package'}")
+    for label, value in found.items():
+        print(f"  {label + ':':38s}{value:7.2f} s  (ratio to import torch {value / found['import torch']:.2f})")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--configfile", action="append", help="overlay config (default config/smoke.yaml)")
+    parser.add_argument("--baseline", type=Path, help="another checkout, measured in the same rounds")
     args = parser.parse_args()
-    overlays = args.configfile or ["config/smoke.yaml"]
-    snakemake = str(Path(sys.executable).with_name("snakemake"))
-    env_note = os.environ.get("PYTHONPATH", "")
-    print(f"planning, median of {args.repeats} fresh processes" + (f" (PYTHONPATH={env_note})" if env_note else ""))
-    heavy = heavy_modules(PLANNER_MODULES)
-    print(f"  heavy packages the planner's modules import: {', '.join(heavy) or 'none'}")
-    torch_s = import_seconds("torch", args.repeats)
-    config_s = import_seconds("qspirl.config", args.repeats)
-    print(f"  import torch:          {torch_s:6.2f} s")
-    print(f"  import qspirl.config:  {config_s:6.2f} s  (ratio to torch {config_s / torch_s:.2f})")
-    default_s = median_seconds([snakemake, "-n", "--quiet"], args.repeats)
-    print(f"  snakemake -n, default config:    {default_s:6.2f} s  (ratio to import torch {default_s / torch_s:.2f})")
-    for overlay in overlays:
-        seconds = median_seconds([snakemake, "-n", "--quiet", "--configfile", overlay], args.repeats)
-        print(f"  snakemake -n, {overlay + ':':19s}{seconds:6.2f} s  (ratio to import torch {seconds / torch_s:.2f})")
+    roots = {"this checkout": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
+    todo = commands(args.configfile or ["config/smoke.yaml"])
+    times: dict[str, dict[str, list[float]]] = {name: {label: [] for label in todo} for name in roots}
+    for _ in range(args.repeats):
+        for label, command in todo.items():
+            for name, root in roots.items():
+                times[name][label].append(seconds(command, root))
+    print(f"planning, median of {args.repeats} fresh processes per figure")
+    found = {name: figures({label: statistics.median(values) for label, values in by_label.items()})
+             for name, by_label in times.items()}  # fmt: skip
+    for name, root in roots.items():
+        report(name, root, found[name])
+    if args.baseline:
+        print("this checkout / baseline:")
+        for label, value in found["this checkout"].items():
+            print(f"  {label + ':':38s}{value / found['baseline'][label]:7.2f}")
 
 
 if __name__ == "__main__":
