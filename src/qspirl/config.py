@@ -27,9 +27,9 @@ import yaml
 
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
-from .models import AGENTS, build_params
-from .names import NOISELESS_BACKEND
-from .train import TrainConfig
+from .hparams import build_params
+from .names import AGENTS, NOISELESS_BACKEND
+from .train_config import TrainConfig
 
 if TYPE_CHECKING:
     from .ablation import Variant
