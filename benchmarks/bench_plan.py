@@ -46,7 +46,9 @@ def commands(overlays: list[str]) -> dict[str, list[str]]:
 
 def heavy_modules(root: Path) -> list[str]:
     """The heavy packages that importing ``qspirl.config`` (and through it the planner's library) loads."""
-    code = f"import sys, qspirl.config; print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
+    code = (
+        f"import sys, qspirl.config; print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
+    )
     env = {**os.environ, "PYTHONPATH": str(root / "src")}
     out = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, check=True, capture_output=True, text=True)
     return out.stdout.split()

@@ -100,7 +100,9 @@ def main() -> None:
     for name, hparams in CASES.items():
         update, action = costs[name]
         agent = name.split("/")[0]
-        rate = float("nan") if "pennylane" in name else training_rate(agent, hparams, args.episodes, f"{args.out}/{name}")
+        rate = (
+            float("nan") if "pennylane" in name else training_rate(agent, hparams, args.episodes, f"{args.out}/{name}")
+        )
         print(f"{name:16s} {update:10.2f} {action:10.2f} {update + action:9.2f} {rate:14.0f}")
     for agent in ("qmlp", "qsnn"):
         ratio = sum(costs[f"{agent}/pennylane"]) / sum(costs[agent])

@@ -32,9 +32,7 @@ def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     return 1000 * statistics.median(wall), 1000 * statistics.median(cpu)
 
 
-def forward_backward(
-    simulate: Callable, x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor
-) -> None:
+def forward_backward(simulate: Callable, x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> None:
     """One training-style pass: outputs, a scalar loss, gradients into x, scaling and weights."""
     scaling.grad = weights.grad = x.grad = None
     simulate(x, scaling, weights).square().sum().backward()
@@ -65,12 +63,11 @@ def main() -> None:
     )
     print(f"{'':10s} {'fwd+bwd, batch ' + str(BATCH):>22s} {'single-state fwd':>22s}")
     for name, (batch_ms, single_ms) in results.items():
-        print(
-            f"{name:10s} {batch_ms[0]:10.2f} / {batch_ms[1]:8.2f} {single_ms[0]:10.2f} / {single_ms[1]:8.2f}"
-        )
+        print(f"{name:10s} {batch_ms[0]:10.2f} / {batch_ms[1]:8.2f} {single_ms[0]:10.2f} / {single_ms[1]:8.2f}")
     ratios = [results["pennylane"][k][m] / results["torch"][k][m] for k in (0, 1) for m in (0, 1)]
     print(
-        f"{'ratio':10s} {ratios[0]:9.1f}x / {ratios[1]:7.1f}x {ratios[2]:9.1f}x / {ratios[3]:7.1f}x  (pennylane / torch)"
+        f"{'ratio':10s} {ratios[0]:9.1f}x / {ratios[1]:7.1f}x {ratios[2]:9.1f}x / {ratios[3]:7.1f}x"
+        "  (pennylane / torch)"
     )
 
 

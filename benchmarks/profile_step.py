@@ -7,7 +7,6 @@ A quick probe for profiling work; benchmarks/bench_train.py gives the full table
 import argparse
 
 import torch
-
 from bench_train import SPIKING, ready_learner, step_costs
 
 

@@ -8,7 +8,15 @@ import pandas as pd
 import pytest
 from scipy import stats as scipy_stats
 
-from qspirl.ablation import BASELINE, Variant, default_value, parse_variants, variant_env, variant_hparams, variant_train
+from qspirl.ablation import (
+    BASELINE,
+    Variant,
+    default_value,
+    parse_variants,
+    variant_env,
+    variant_hparams,
+    variant_train,
+)
 from qspirl.config import load_config, merge_configs, validate_config
 from qspirl.errors import ConfigError
 from qspirl.ledger import ledger_latex, ledger_table

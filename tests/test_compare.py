@@ -255,9 +255,7 @@ def test_versus_paper_latex():
     assert text.startswith(r"\begin{tabular}") and text.rstrip().endswith(r"\end{tabular}")
     assert r"\toprule" in text and r"\bottomrule" in text and text.count(r"\midrule") == 3
     assert text.count(r"\\") == 61  # the header and 60 rows
-    assert (
-        r" & MLP & SR & 0.970 $\pm$ 0.0171 & 0.770 $\pm$ 0.0423 & $+0.2000$ & $+4.38$ & differs \\" in text
-    )
+    assert r" & MLP & SR & 0.970 $\pm$ 0.0171 & 0.770 $\pm$ 0.0423 & $+0.2000$ & $+4.38$ & differs \\" in text
     assert r"20$\times$20 & Q-Table & SR & 0.930 $\pm$ 0.0256" in text
 
 

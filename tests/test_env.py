@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from qspirl import ENV_ID
 from qspirl.env import (
     LAYOUTS,
     EnvConfig,
@@ -18,7 +19,6 @@ from qspirl.env import (
     paper_layout,
     sector_code,
 )
-from qspirl import ENV_ID
 from qspirl.errors import ConfigError
 
 FORWARD = 2
@@ -616,6 +616,8 @@ def test_paper_layouts_keep_every_obstacle_off_forbidden_cells(size):
             assert diagonal == train_env.static_obstacles[-1]
             assert diagonal[0] == diagonal[1] and 2 <= diagonal[0] <= size - 2
         assert train_env.static_obstacles[: cfg.n_static] == test_env.static_obstacles
+
+
 def test_valid_action_mask_at_a_corner():
     env = make_env()
     env.reset_to_layout([], agent_pos=(0, 0), heading_index=0)

@@ -27,9 +27,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from test_workflow import copy_workflow, snakemake
 
 from qspirl.artefacts import read_parquet
-from test_workflow import copy_workflow, snakemake
 
 OVERLAY = {
     "agents": ["qsnn"],

@@ -102,10 +102,14 @@ def test_summarize_hand_checked_frame():
     )
     summary = summarize(frame)
     expected = {
-        "sr": 0.75, "sr_se": 0.25,
-        "spl": 0.575, "spl_se": math.sqrt(0.5675 / 3) / 2,
-        "pl": 9.0, "pl_se": math.sqrt(13 / 3),
-        "tr": 0.2, "tr_se": 0.2 / math.sqrt(3),
+        "sr": 0.75,
+        "sr_se": 0.25,
+        "spl": 0.575,
+        "spl_se": math.sqrt(0.5675 / 3) / 2,
+        "pl": 9.0,
+        "pl_se": math.sqrt(13 / 3),
+        "tr": 0.2,
+        "tr_se": 0.2 / math.sqrt(3),
     }
     for key, value in expected.items():
         assert summary[key] == pytest.approx(value), key
@@ -114,8 +118,12 @@ def test_summarize_hand_checked_frame():
 
 def test_summarize_without_successes_gives_nan_pl_tr():
     frame = pd.DataFrame(
-        {"success": [False, False], "path_length": [3.0, 4.0],
-         "shortest_path_length": [5.0, math.nan], "turn_rate": [0.5, 0.5]}
+        {
+            "success": [False, False],
+            "path_length": [3.0, 4.0],
+            "shortest_path_length": [5.0, math.nan],
+            "turn_rate": [0.5, 0.5],
+        }
     )
     summary = summarize(frame)
     assert summary["sr"] == 0.0 and summary["spl"] == 0.0

@@ -81,13 +81,13 @@ def test_qmlp_count(activation, backend):
 
 @pytest.mark.parametrize("config", [GRID[0], GRID[-1], (100.0, 10, 0.2, 0.02, 0.01)])
 def test_snn_count(config):
-    assert models.count_parameters(models.build_network("snn", dict(zip(KEYS, config)))) == 1985
+    assert models.count_parameters(models.build_network("snn", dict(zip(KEYS, config, strict=False)))) == 1985
 
 
 @pytest.mark.parametrize("backend", ["torch", "pennylane"])
 @pytest.mark.parametrize("config", [GRID[0], GRID[-1]])
 def test_qsnn_count(config, backend):
-    net = models.build_network("qsnn", {**dict(zip(KEYS, config)), "quantum_backend": backend})
+    net = models.build_network("qsnn", {**dict(zip(KEYS, config, strict=False)), "quantum_backend": backend})
     assert models.count_parameters(net) == 1977
     assert models.count_parameters(net.vqc) == 144
 
@@ -549,7 +549,7 @@ def test_torch_init_under_norse_is_mostly_silent(one_thread):
     x = states(64, seed=1)
     silent = {5: 0, 10: 0, 15: 0, 20: 0, 30: 0}
     for config in GRID:
-        net = models.build_network("qsnn", {**dict(zip(KEYS, config)), "init": "torch"})
+        net = models.build_network("qsnn", {**dict(zip(KEYS, config, strict=False)), "init": "torch"})
         with torch.no_grad():
             rates = net.spike_rates(x, gen(0))
         assert all(r.mean() < 0.1 for r in rates), config
@@ -566,12 +566,12 @@ def test_every_spiking_layer_fires_for_every_grid_config(agent, neuron, one_thre
     x = states(64, seed=1)
     twice = torch.cat([x, x])  # two Poisson realisations of the same 64 states in one pass
     for config in GRID:
-        net = models.build_network(agent, {**dict(zip(KEYS, config)), "neuron": neuron})
+        net = models.build_network(agent, {**dict(zip(KEYS, config, strict=False)), "neuron": neuron})
         with torch.no_grad():
             rates = net.spike_rates(twice, gen(5))
             q = net.readout(rates[-1][:64])
         for layer, r in enumerate(rates):
-            where = f"{agent} {neuron} {dict(zip(KEYS, config))} layer {layer}"
+            where = f"{agent} {neuron} {dict(zip(KEYS, config, strict=False))} layer {layer}"
             assert 0.05 < r.mean() < 0.95, where
             per_neuron = r.mean(dim=0)
             assert torch.all((per_neuron > 0) & (per_neuron < 1)), where  # no dead or saturated neuron

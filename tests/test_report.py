@@ -11,6 +11,7 @@ import pytest
 
 from qspirl.errors import ArtefactError
 from qspirl.metrics import mean_se, summarize
+from qspirl.paper import load_paper_results
 from qspirl.report import (
     MAIN_COLUMNS,
     SEED_COLUMNS,
@@ -22,10 +23,11 @@ from qspirl.report import (
     results_table,
     seed_summary_latex,
 )
-from qspirl.paper import load_paper_results
 from qspirl.stats import seed_summary
 
 AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
+
+
 def paper_table(below: tuple[tuple[int, str], ...] = ()) -> pd.DataFrame:
     """The paper's main table for 20×20 and 40×40 (qspirl.paper's data) in the main-results schema."""
     paper = load_paper_results()
@@ -92,7 +94,9 @@ def test_results_table_summarises_each_env_and_agent():
             selections[(env, agent)] = {"config": f"cfg-{agent}", "seed": 1, "below_threshold": agent == "mlp"}
     table = results_table(frames, selections)
     assert list(table.columns) == list(MAIN_COLUMNS)
-    assert list(zip(table["env"], table["agent"])) == [(env, agent) for env in (20, 30) for agent in AGENTS]
+    assert list(zip(table["env"], table["agent"], strict=False)) == [
+        (env, agent) for env in (20, 30) for agent in AGENTS
+    ]
     row = table.iloc[7]  # 30, snn
     expected = summarize(frames[(30, "snn")])
     for key in MAIN_COLUMNS[2:12]:
@@ -114,7 +118,7 @@ def test_results_table_takes_its_seed_columns_from_the_seed_summary():
     keys = [(20, "snn"), (20, "qsnn")]
     selections = {key: {"config": "c", "seed": 1, "below_threshold": False} for key in keys}
     table = results_table({key: frame for key in keys}, selections, seed_rows())
-    assert list(table.columns) == list(MAIN_COLUMNS) and MAIN_COLUMNS[-len(SEED_COLUMNS):] == SEED_COLUMNS
+    assert list(table.columns) == list(MAIN_COLUMNS) and MAIN_COLUMNS[-len(SEED_COLUMNS) :] == SEED_COLUMNS
     row = table.iloc[1]
     assert row["agent"] == "qsnn" and row["n_seeds"] == 3 and row["sr"] == 0.5
     assert (row["sr_seed_mean"], row["pl_seed_mean"]) == pytest.approx((0.95, 17.0)) and math.isnan(row["pl_seed_low"])

@@ -7,9 +7,7 @@ from hypothesis import strategies as st
 
 from qspirl import state
 
-states = st.tuples(
-    st.integers(1, 8), st.integers(0, 4), st.integers(1, 8), st.integers(1, 8)
-)
+states = st.tuples(st.integers(1, 8), st.integers(0, 4), st.integers(1, 8), st.integers(1, 8))
 
 
 def test_sizes_match_the_paper():

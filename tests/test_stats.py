@@ -282,7 +282,7 @@ def test_seed_metrics_summarise_each_model_and_feed_the_summary():
         episodes["shortest_path_length"] = 8.0
     table = seed_metrics(frames)
     assert list(table.columns) == list(SEED_METRICS_COLUMNS)
-    keys = list(zip(table["env"], table["agent"], table["train_seed"]))
+    keys = list(zip(table["env"], table["agent"], table["train_seed"], strict=False))
     assert keys == [(20, "qsnn", 2), (20, "qsnn", 1), (40, "snn", 1)]
     assert table.iloc[0]["sr"] == 0.5 and table.iloc[0]["n_episodes"] == 4
     assert table.iloc[2]["spl"] == pytest.approx(summarize(frames[(40, "snn", 1)])["spl"])

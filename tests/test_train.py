@@ -113,7 +113,9 @@ def test_boltzmann_probabilities_by_hand():
 def test_run_streams_are_independent_and_seeded():
     a, b = run_streams(1), run_streams(1)
     assert [s.generate_state(2).tolist() for s in a.values()] == [s.generate_state(2).tolist() for s in b.values()]
-    states = [tuple(s.generate_state(2)) for s in run_streams(1).values()] + [tuple(run_streams(2)["explore"].generate_state(2))]
+    states = [tuple(s.generate_state(2)) for s in run_streams(1).values()] + [
+        tuple(run_streams(2)["explore"].generate_state(2))
+    ]
     assert len(set(states)) == len(states)
 
 

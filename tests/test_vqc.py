@@ -53,9 +53,7 @@ def gradients(simulate, x, scaling, weights, projection):
 
 
 def test_rot_matrices_equal_pennylane_rot():
-    angles = torch.tensor(
-        [[0.3, -1.2, 2.5, 4.0], [1.1, 0.0, -0.7, 3.3], [-2.0, 0.4, 5.9, -1.0]], dtype=torch.float64
-    )
+    angles = torch.tensor([[0.3, -1.2, 2.5, 4.0], [1.1, 0.0, -0.7, 3.3], [-2.0, 0.4, 5.9, -1.0]], dtype=torch.float64)
     ours = rot_matrices(*angles)  # (2, 2, 4)
     for n in range(angles.shape[1]):
         expected = qml.Rot.compute_matrix(*angles[:, n])
@@ -69,9 +67,7 @@ def test_hand_checked_values():
     zeros = torch.zeros(2, 8, 3, dtype=torch.float64)
     torch.testing.assert_close(expval_z(x, zeros, zeros), torch.ones(2, 8, dtype=torch.float64))
     zeros = torch.zeros(SHAPE, dtype=torch.float64)
-    torch.testing.assert_close(
-        expval_z(x, zeros, zeros), torch.zeros(2, 8, dtype=torch.float64), rtol=0, atol=1e-15
-    )
+    torch.testing.assert_close(expval_z(x, zeros, zeros), torch.zeros(2, 8, dtype=torch.float64), rtol=0, atol=1e-15)
     # q=2, L=1: |++⟩ then CRY(θ) on 0 -> 1 (CRot(0, θ, 0)): ⟨Z_0⟩ = 0, ⟨Z_1⟩ = −sin θ / 2.
     theta = 0.7
     weights = torch.tensor([[[0.0, theta, 0.0], [0.0, 0.0, 0.0]]], dtype=torch.float64)
@@ -85,9 +81,7 @@ def test_qnode_is_a_torch_qnode_with_the_documented_gates():
     tape = qml.workflow.construct_tape(qnode)(x[0], scaling, weights)
     names = [op.name for op in tape.operations]
     assert names.count("Hadamard") == 3 * 8 and names.count("CRot") == 3 * 8
-    assert [tuple(op.wires) for op in tape.operations if op.name == "CRot"][:8] == [
-        (i, (i + 1) % 8) for i in range(8)
-    ]
+    assert [tuple(op.wires) for op in tape.operations if op.name == "CRot"][:8] == [(i, (i + 1) % 8) for i in range(8)]
     assert isinstance(qnode(x[0], scaling, weights)[0], torch.Tensor)
 
 

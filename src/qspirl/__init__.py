@@ -8,7 +8,7 @@ names its entry point as a string, so this import stays light: neither torch nor
 
 import gymnasium
 
-__version__ = '0.1.0'
+__version__ = "0.1.0"
 
 #: Gymnasium id of :class:`qspirl.env.GridNavEnv`; the constants of ``EnvConfig`` are ``make`` kwargs.
 ENV_ID = "qspirl/GridNav-v0"

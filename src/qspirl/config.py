@@ -28,7 +28,7 @@ import yaml
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
 from .hparams import build_params
-from .names import AGENTS, NOISELESS_BACKEND
+from .names import NOISELESS_BACKEND
 from .train_config import TrainConfig
 
 if TYPE_CHECKING:

@@ -185,7 +185,7 @@ def library_defaults() -> dict[tuple[str, ...], str]:
     """Key path → the default the library gives a key the schema has no default for."""
     from .env import OBSTACLE_COUNTS, EnvConfig
     from .hardware import HardwareConfig
-    from .models import PARAMS, build_params
+    from .hparams import PARAMS, build_params
     from .train import TrainConfig
 
     found: dict[tuple[str, ...], str] = {}
@@ -197,8 +197,8 @@ def library_defaults() -> dict[tuple[str, ...], str]:
     for name in _field_defaults(EnvConfig):
         per_size = {size: values[name] for size, values in by_size.items()}
         texts = {_code(value) for value in per_size.values()}
-        found[("env", name)] = texts.pop() if len(texts) == 1 else ", ".join(
-            f"{size}: {_code(value)}" for size, value in per_size.items()
+        found[("env", name)] = (
+            texts.pop() if len(texts) == 1 else ", ".join(f"{size}: {_code(value)}" for size, value in per_size.items())
         )
     by_value: dict[tuple[str, str], list[str]] = {}
     for agent in PARAMS:

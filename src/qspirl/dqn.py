@@ -9,7 +9,8 @@ computed under ``torch.no_grad()``), and sync the target network every ``target_
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import torch

@@ -22,8 +22,13 @@ import numpy as np
 
 from . import state as state_codec
 from .errors import ConfigError, reject_unknown_keys
+
 # The samplers stay importable from here too (``from qspirl.env import paper_layout``).
-from .layout import LAYOUT_SAMPLERS, LAYOUTS, Cell, Layout, paper_layout, uniform_layout
+from .layout import LAYOUT_SAMPLERS, LAYOUTS
+from .layout import Cell as Cell
+from .layout import Layout as Layout
+from .layout import paper_layout as paper_layout
+from .layout import uniform_layout as uniform_layout
 from .names import ACTION_TURNS, FORWARD_ACTION, NUM_ACTIONS
 
 #: Static and dynamic obstacle counts per grid size (paper §III-A).
@@ -48,7 +53,9 @@ _TWO_PI = 2 * math.pi
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Every constant of the environment; defaults are the paper's and, where it is silent, the authors' code's (paper §III-A).
+    """Every constant of the environment (paper §III-A).
+
+    Defaults are the paper's and, where it is silent, the authors' code's.
 
     ``layout`` picks the obstacle sampler (:data:`LAYOUTS`). ``obstacle_distance="after_move"``
     measures d°_{t−1} of the reward's exp term from the previous cell to the obstacles after this
@@ -372,7 +379,8 @@ class GridNavEnv(gym.Env):
 
     def _move_dynamic_obstacles(self) -> bool:
         """Each dynamic obstacle moves one cell; if that cell is off-grid, static, another dynamic
-        obstacle or the agent, it reverses direction and waits this tick (a choice where the paper is silent; README "Deviations and choices").
+        obstacle or the agent, it reverses direction and waits this tick (a choice where the paper is
+        silent; README "Deviations and choices").
 
         Returns whether any obstacle changed cell.
         """

@@ -105,7 +105,7 @@ def paper_layout(cfg: EnvConfig, rng: np.random.Generator, training: bool) -> La
     def draw(k: int) -> Iterable[Cell]:
         # one array call gives exactly the numbers of 2k successive scalar calls x, y, x, y, …
         values = rng.integers(0, g, size=2 * k).tolist()
-        return zip(values[0::2], values[1::2])
+        return zip(values[0::2], values[1::2], strict=False)
 
     static = _draw_distinct(draw, cfg.n_static, reserved, limit, "static")
     diagonal = None

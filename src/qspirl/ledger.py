@@ -21,19 +21,23 @@ from .report import format_interval
 from .select import select_candidate
 from .stats import seed_interval
 
-#: What the paper says and what the authors' public training code does, for each switch (README "The reproduction ledger").
+#: What the paper says and what the authors' public training code does, for each switch
+#: (README "The reproduction ledger").
 CHOICES: dict[str, tuple[str, str]] = {
     "env.layout": ("randomized obstacles; no sampling procedure (§III-A)",
-                   "per-coordinate rejection sampling from default_rng(seed), then the diagonal, then dynamic obstacles"),
+                   "per-coordinate rejection sampling from default_rng(seed), "
+                   "then the diagonal, then dynamic obstacles"),
     "train.episode_seeds": ("silent", "episode k of every run on environment seed k"),
-    "train.tau_schedule": ("Boltzmann with τ0 = 1, decay 0.999, τ_min = 0.05 (fixed-hyperparameter table); the decay's unit not said",
+    "train.tau_schedule": ("Boltzmann with τ0 = 1, decay 0.999, τ_min = 0.05 (fixed-hyperparameter table); "
+                           "the decay's unit not said",
                            "decayed per environment step"),
     "train.explore_valid_only": ("Boltzmann over the actions (§III-C)", "softmax over the valid actions only"),
     "train.tabular_lr": ("learning rate 0.005 (fixed-hyperparameter table)", "the same 0.005 as the TD step size"),
     "env.obstacle_distance": ("d°_{t-1} - d°_t (Eq. reward)", "both distances to the obstacles after their move"),
     "env.goal_step_penalty": ("+100 at the goal; -0.1 per step", "the goal step gets +100 without the -0.1"),
     "train.spike_replay": ("silent", "each visited state encoded once; the spike train is stored and replayed"),
-    "hparams.neuron": ("LIF with τ_mem, τ_syn, Δt (hyperparameter table)", "Norse LIFCell, integration step 1 ms whatever Δt"),
+    "hparams.neuron": ("LIF with τ_mem, τ_syn, Δt (hyperparameter table)",
+                       "Norse LIFCell, integration step 1 ms whatever Δt"),
     "hparams.init": ("silent", "PyTorch's default initialisation"),
     "evaluate.mask_invalid": ("greedy policy (§III-E)", "greedy over the valid actions"),
     "selection.unit": ("one run per configuration (§III-C)", "one run per configuration"),

@@ -23,7 +23,14 @@ from qspirl.errors import ConfigError, UnreachableGoalError
 SQRT2: float = math.sqrt(2.0)
 #: The eight king moves (dx, dy): four axis-aligned, then four diagonal.
 NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = (
-    (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1),
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
 )
 #: Columns :func:`summarize` needs.
 SUMMARY_COLUMNS: tuple[str, ...] = ("success", "path_length", "shortest_path_length", "turn_rate")
@@ -186,9 +193,7 @@ def summarize(episodes: pd.DataFrame) -> dict[str, float | int]:
     success = episodes["success"].to_numpy(dtype=bool)
     spl = [
         episode_spl(s, length, shortest)
-        for s, length, shortest in zip(
-            success, episodes["path_length"], episodes["shortest_path_length"], strict=True
-        )
+        for s, length, shortest in zip(success, episodes["path_length"], episodes["shortest_path_length"], strict=True)
     ]
     summary: dict[str, float | int] = {}
     for key, values in (

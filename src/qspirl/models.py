@@ -36,20 +36,21 @@ from qspirl.errors import ConfigError
 # they stay importable from here (``models.build_params``, ``models.SpikingParams``).
 from qspirl.hparams import (
     ACTIVATION_NAMES,
-    INITS,
     NETWORK_AGENTS,
-    NEURONS,
-    PARAMS,
     DenseParams,
     QuantumDenseParams,
-    QuantumMixin,
     QuantumSpikingParams,
     SpikingParams,
     TableParams,
     build_params,
     check_agent,
 )
-from qspirl.names import AGENTS, NUM_ACTIONS
+from qspirl.hparams import INITS as INITS
+from qspirl.hparams import NEURONS as NEURONS
+from qspirl.hparams import PARAMS as PARAMS
+from qspirl.hparams import QuantumMixin as QuantumMixin
+from qspirl.names import AGENTS as AGENTS
+from qspirl.names import NUM_ACTIONS
 from qspirl.spiking import THRESHOLD, NorseLIF, fast_sigmoid_spike, norse_gain, run_synaptic, synaptic_gain
 from qspirl.state import COMPONENT_SIZES, NUM_STATES, ONE_HOT_DIM
 from qspirl.vqc import VQC

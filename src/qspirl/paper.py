@@ -18,7 +18,9 @@ from typing import Any
 import pandas as pd
 
 #: Where the main table comes from, for captions and notes.
-PAPER_SOURCE: str = "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, Table tab:main_results"
+PAPER_SOURCE: str = (
+    "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, Table tab:main_results"
+)
 #: Columns of the paper's main table, in order (SE over its 100 test episodes).
 PAPER_COLUMNS: tuple[str, ...] = (
     "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se", "n_episodes",
@@ -26,7 +28,8 @@ PAPER_COLUMNS: tuple[str, ...] = (
 #: The paper's one hardware episode (20x20 QSNN on IBM ibm_fez, 1024 shots; Table tab:ibm_hardware).
 PAPER_HARDWARE: MappingProxyType[str, Any] = MappingProxyType(
     {
-        "source": "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, Table tab:ibm_hardware",
+        "source": "Q-SpiRL: Quantum Spiking Reinforcement Learning for Adaptive Robot Navigation, "
+        "Table tab:ibm_hardware",
         "backend": "ibm_fez",
         "shots": 1024,
         "env": 20,

@@ -96,7 +96,7 @@ def script_digest(script: str | os.PathLike[str], root: Path | None = None) -> s
     return code_digest(imported_modules(Path(script).read_text(encoding="utf-8")), root)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _parsed(path: Path, mtime_ns: int, package: str) -> tuple[frozenset[str], str]:
     """A module's ``qspirl`` imports and the SHA-256 of its syntax tree; parsed once per file version."""
     tree = ast.parse(path.read_text(encoding="utf-8"))

@@ -7,7 +7,8 @@ channels (T·4 bytes a state), so that every update sees the train the agent act
 
 from __future__ import annotations
 
-from typing import Any, Mapping, NamedTuple
+from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The paper's tables (the paper's tables and figures): the main results as a data frame and as LaTeX, and the hyperparameters.
+"""The paper's tables: the main results as a data frame and as LaTeX, and the hyperparameters.
 
 LaTeX output is a fragment (a ``tabular`` and, where needed, its note) for ``\\input`` inside a
 ``table`` float; it needs the booktabs and multirow packages. Layouts follow the paper: the main

@@ -5,7 +5,8 @@ code). It explores like the networks (:mod:`qspirl.exploration`) and has no repl
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import torch

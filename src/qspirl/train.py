@@ -22,9 +22,10 @@ import logging
 import math
 import time
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Mapping, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -181,7 +182,11 @@ def _run_episode(
         loop.total_steps += 1
         temperature = config.temperature(loop.episode, loop.total_steps)
         action = boltzmann_action(
-            learner.q_values(state), temperature, config.epsilon, env.valid_actions_list(), explore,
+            learner.q_values(state),
+            temperature,
+            config.epsilon,
+            env.valid_actions_list(),
+            explore,
             config.explore_valid_only,
         )
         # Step the environment and observe the next state (its one spike train, if stored).
@@ -238,9 +243,7 @@ def _resume(
     except Exception as exc:  # a truncated or foreign file: say which and how to recover
         raise ArtefactError(f"checkpoint {path} is unreadable ({exc}); delete it to restart the run") from exc
     if payload["run_config"] != run_config:
-        raise ArtefactError(
-            f"checkpoint {path} belongs to another configuration; delete it to start this run afresh"
-        )
+        raise ArtefactError(f"checkpoint {path} belongs to another configuration; delete it to start this run afresh")
     learner.load_state_dict(payload["learner"])
     explore.bit_generator.state = payload["explore"]
     return _Progress(**payload["loop"]), payload["rows"]

@@ -7,8 +7,9 @@ training jobs import the learners (:mod:`qspirl.train`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

@@ -50,13 +50,9 @@ def ring(n_qubits: int) -> list[tuple[int, int]]:
 def _check_shapes(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> None:
     """Raise ValueError naming the tensor whose shape does not fit the circuit."""
     if scaling.ndim != 3 or scaling.shape[2] != N_ANGLES or scaling.shape[0] < 1 or scaling.shape[1] < 2:
-        raise ValueError(
-            f"scaling must have shape (n_layers >= 1, n_qubits >= 2, 3), got {tuple(scaling.shape)}"
-        )
+        raise ValueError(f"scaling must have shape (n_layers >= 1, n_qubits >= 2, 3), got {tuple(scaling.shape)}")
     if weights.shape != scaling.shape:
-        raise ValueError(
-            f"weights shape {tuple(weights.shape)} differs from scaling shape {tuple(scaling.shape)}"
-        )
+        raise ValueError(f"weights shape {tuple(weights.shape)} differs from scaling shape {tuple(scaling.shape)}")
     if x.ndim != 2 or x.shape[1] != scaling.shape[1]:
         raise ValueError(f"x must have shape (batch, {scaling.shape[1]}), got {tuple(x.shape)}")
 
@@ -78,9 +74,7 @@ def pennylane_qnode(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, diff_met
 
     def crot_ring(x, scaling, weights, layer: int) -> None:
         for control, target in ring(n_qubits):
-            angles = [
-                scaling[layer, control, k] * x[..., control] + weights[layer, control, k] for k in range(3)
-            ]
+            angles = [scaling[layer, control, k] * x[..., control] + weights[layer, control, k] for k in range(3)]
             qml.CRot(*angles, wires=[control, target])
 
     @qml.qnode(device, interface="torch", diff_method=diff_method)
@@ -95,7 +89,7 @@ def pennylane_qnode(n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, diff_met
     return circuit
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _cached_qnode(n_qubits: int, n_layers: int):
     """One QNode per circuit size, so that VQC modules stay picklable and share it."""
     return pennylane_qnode(n_qubits, n_layers)
@@ -135,7 +129,7 @@ def pennylane_expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Te
 # changed the time measurably.
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _z_signs(n_qubits: int, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
     """(2^q, q) table of the eigenvalue ±1 of Z_i on each basis state, wire 0 the most significant bit.
 
@@ -187,7 +181,7 @@ def _apply_2x2_(a0: torch.Tensor, a1: torch.Tensor, u00, u01, u10, u11) -> None:
     a0.copy_(new0)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _walsh(n_wires: int, dtype: torch.dtype, device: torch.device, scale: float = 1.0) -> torch.Tensor:
     """scale·(√2·H)^{⊗k}, the (2^k, 2^k) matrix of ±scale, wire 0 the most significant bit.
 
@@ -228,9 +222,7 @@ def _run_circuit(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.
     return state
 
 
-def _gate_products(
-    mu0: torch.Tensor, mu1: torch.Tensor, psi0: torch.Tensor, psi1: torch.Tensor
-) -> list[torch.Tensor]:
+def _gate_products(mu0: torch.Tensor, mu1: torch.Tensor, psi0: torch.Tensor, psi1: torch.Tensor) -> list[torch.Tensor]:
     """Σ μ_i ψ_j over a gate's control-1 half, for ij = 00, 01, 10, 11, each (B,)."""
     return [(mu * psi).sum(dim=(0, 1, 2)) for mu in (mu0, mu1) for psi in (psi0, psi1)]
 
@@ -297,9 +289,7 @@ class _AdjointCircuit(torch.autograd.Function):
             if layer > 0:
                 _hadamards_(psi, n_qubits, 2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
                 _hadamards_(mu, n_qubits)  # (√2·H)ᵀ = √2·H
-        stacked = torch.stack([entry for gate in products for entry in gate]).view(
-            matrices.shape[2], 2, 2, -1
-        )
+        stacked = torch.stack([entry for gate in products for entry in gate]).view(matrices.shape[2], 2, 2, -1)
         return _angle_gradients(stacked.permute(1, 2, 0, 3), angles), None, None
 
 
@@ -345,7 +335,7 @@ class QiskitVQC:
             flat = np.asarray(array, dtype=float).reshape(-1)
             if flat.size != len(vector):
                 raise ValueError(f"{vector.name} needs {len(vector)} values, got {flat.size}")
-            values.update(zip(vector, flat.tolist()))
+            values.update(zip(vector, flat.tolist(), strict=False))
         return values
 
     def parameter_values(self, x: np.ndarray, scaling: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -26,9 +26,7 @@ CLUSTER = HERE / "cluster.sh"
 PARTITION = "qspirl"
 ACCOUNT = "qspirl-test"
 POLL_SECONDS = "5"
-SUBMITTED = re.compile(
-    r"^Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", re.M
-)
+SUBMITTED = re.compile(r"^Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", re.M)
 
 
 def read_profile() -> dict:
@@ -57,9 +55,7 @@ def workflow_rules() -> set[str]:
 
 @pytest.mark.parametrize("account, partition", [("proj-7", "short"), ("123456", "input")])
 def test_account_and_partition_come_from_sbatch_variables(monkeypatch, account, partition):
-    resources = profile_settings(monkeypatch, account=account, partition=partition)[
-        "default-resources"
-    ]
+    resources = profile_settings(monkeypatch, account=account, partition=partition)["default-resources"]
     # Quoted, so Snakemake evaluates them to these strings (not to a number or a Python name).
     assert f"slurm_account={account!r}" in resources
     assert f"slurm_partition={partition!r}" in resources
@@ -128,9 +124,7 @@ def snakemake(workdir: Path, *args: str, timeout: int) -> subprocess.CompletedPr
     command = [sys.executable, "-m", "snakemake", *args]
     command += ["--slurm-init-seconds-before-status-checks", POLL_SECONDS]
     try:
-        return subprocess.run(
-            command, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout
-        )
+        return subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as hung:
         output = as_text(hung.stdout) + as_text(hung.stderr)
         run = re.search(r"SLURM run ID: (\S+)", output)
@@ -175,9 +169,7 @@ def test_jobs_go_through_sbatch_fail_and_resume_after_the_time_limit(cluster, tm
 
     assert run.returncode != 0, "a failed job must make snakemake exit non-zero"
     assert {job for _, job, _ in SUBMITTED.findall(output)} == set(jobs)
-    assert {(account, partition) for _, account, partition in jobs.values()} == {
-        (ACCOUNT, PARTITION)
-    }
+    assert {(account, partition) for _, account, partition in jobs.values()} == {(ACCOUNT, PARTITION)}
     assert f"slurm_account={ACCOUNT}" in output and f"slurm_partition={PARTITION}" in output
 
     chain = [line.split() for line in (tmp_path / "chain" / "c.txt").read_text().splitlines()]
@@ -218,9 +210,7 @@ def repo_copy(target: Path) -> Path:
 @pytest.mark.slurm
 def test_smoke_pipeline_through_slurm(cluster, tmp_path):
     repo = repo_copy(tmp_path / "repo")
-    run = snakemake(
-        repo, "--profile", "profiles/slurm", "--configfile", "config/smoke.yaml", timeout=1500
-    )
+    run = snakemake(repo, "--profile", "profiles/slurm", "--configfile", "config/smoke.yaml", timeout=1500)
     output = run.stdout + run.stderr
     assert run.returncode == 0, output[-6000:]
 

@@ -8,7 +8,7 @@ from qspirl.stats import compare_agents
 
 log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]
-frames = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes)}
+frames = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=False)}
 statistics = snakemake.params.statistics
 table = compare_agents(frames, n_resamples=statistics["n_resamples"], seed=statistics["seed"])
 write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes), **statistics}))

@@ -13,7 +13,9 @@ from qspirl.select import run_id
 log = start(snakemake)
 selection = read_json(snakemake.input.selection)
 seed = int(snakemake.wildcards.get("seed", selection["seed"]))
-tables = {run_id(config, s): path for (config, s), path in zip(snakemake.params.runs, snakemake.input.tables)}
+tables = {
+    run_id(config, s): path for (config, s), path in zip(snakemake.params.runs, snakemake.input.tables, strict=False)
+}
 source = tables[run_id(selection["config"], seed)]
 table, meta = load_qtable(source)
 keys = ("env", "agent", "config", "seed", "hparams", "met_threshold", "below_threshold", "threshold")

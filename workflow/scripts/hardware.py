@@ -18,10 +18,20 @@ meta = {"hardware": config.to_dict(), "env": env_config.to_dict()}
 if config.skipped:
     run = skipped_run(config)
 else:
-    chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
+    chosen = load_selected(
+        snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table
+    )
     # every step and job id is logged into the rule's log (see start); a progress bar only on a terminal
-    run = run_hardware_episode(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, snakemake.threads,
-                               mask_invalid=snakemake.params.mask_invalid, progress=sys.stderr.isatty())
+    run = run_hardware_episode(
+        chosen.network,
+        chosen.table,
+        env_config,
+        config,
+        chosen.encoding_seed,
+        snakemake.threads,
+        mask_invalid=snakemake.params.mask_invalid,
+        progress=sys.stderr.isatty(),
+    )
     meta.update(model=chosen.model, table=snakemake.input.table, encoding_seed=chosen.encoding_seed)
 out = snakemake.output
 write_outputs(run, env_config, provenance(meta, seed=config.seed), out.episode, out.metrics, out.tex, out.pdf, out.png)

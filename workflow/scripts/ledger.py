@@ -3,14 +3,18 @@
 from rule_setup import start
 
 from qspirl.ablation import parse_variants
-from qspirl.ledger import ledger_latex, ledger_table
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
+from qspirl.ledger import ledger_latex, ledger_table
 
 log = start(snakemake)
 config = snakemake.config
-test = {tuple(key): read_parquet(path) for key, path in zip(snakemake.params.files["test"], snakemake.input.test)}
+test = {
+    tuple(key): read_parquet(path)
+    for key, path in zip(snakemake.params.files["test"], snakemake.input.test, strict=False)
+}
 validation = {
-    tuple(key): read_parquet(path) for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation)
+    tuple(key): read_parquet(path)
+    for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation, strict=False)
 }
 table = ledger_table(config, parse_variants(config), test, validation)
 write_parquet(snakemake.output.table, table, provenance({"ablation": config["ablation"], "envs": config["envs"]}))

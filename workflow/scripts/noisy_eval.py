@@ -17,10 +17,25 @@ env_config = EnvConfig.from_dict(snakemake.params.env_config)
 chosen = load_selected(snakemake.params.runs, snakemake.input.models, snakemake.input.selection, snakemake.input.table)
 seeds = snakemake.params.seeds
 # every batch and job id is logged into the rule's log (see start); a progress bar only on a terminal
-result = run_noisy_eval(chosen.network, chosen.table, env_config, config, chosen.encoding_seed, seeds, snakemake.threads,
-                        mask_invalid=snakemake.params.mask_invalid, progress=sys.stderr.isatty())
-meta = {"hardware": config.to_dict(), "env": env_config.to_dict(), "model": chosen.model, "table": snakemake.input.table,
-        "encoding_seed": chosen.encoding_seed, "seeds": list(seeds)}  # fmt: skip
+result = run_noisy_eval(
+    chosen.network,
+    chosen.table,
+    env_config,
+    config,
+    chosen.encoding_seed,
+    seeds,
+    snakemake.threads,
+    mask_invalid=snakemake.params.mask_invalid,
+    progress=sys.stderr.isatty(),
+)
+meta = {
+    "hardware": config.to_dict(),
+    "env": env_config.to_dict(),
+    "model": chosen.model,
+    "table": snakemake.input.table,
+    "encoding_seed": chosen.encoding_seed,
+    "seeds": list(seeds),
+}
 out = snakemake.output
 episode_paths = {condition: out[condition] for condition in NOISY_CONDITIONS}
 write_noisy_outputs(result, provenance(meta), out.summary, out.tables, episode_paths, out.tex)

@@ -7,7 +7,7 @@ from qspirl.select import select_run
 
 log = start(snakemake)
 runs = [(config, int(seed)) for config, seed in snakemake.params.runs]
-episodes = {run: read_parquet(path) for run, path in zip(runs, snakemake.input.episodes)}
+episodes = {run: read_parquet(path) for run, path in zip(runs, snakemake.input.episodes, strict=False)}
 env, agent = int(snakemake.wildcards.env), snakemake.wildcards.agent
 record = select_run(env, agent, episodes, snakemake.params.hparams, snakemake.params.threshold, snakemake.params.unit)
 write_json(snakemake.output.selection, {**record, "provenance": provenance({"env": env, "agent": agent})})
