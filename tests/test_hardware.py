@@ -100,7 +100,7 @@ def test_config_defaults_and_errors():
     assert not HardwareConfig(backend="ibm_fez").local
     pinned = HardwareConfig.from_dict({"initial_layout": [3, 2, 1, 0]})
     assert pinned.initial_layout == (3, 2, 1, 0) and pinned.to_dict()["initial_layout"] == [3, 2, 1, 0]
-    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['shot'\]"):
+    with pytest.raises(ConfigError, match=r"hardware keys \['shot'\] are unknown"):
         HardwareConfig.from_dict({"shot": 10})
     with pytest.raises(ConfigError, match="optimization_level=4"):
         HardwareConfig(optimization_level=4)

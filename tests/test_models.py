@@ -171,7 +171,7 @@ def test_unknown_agent():
 def test_qtable_has_no_network():
     with pytest.raises(ConfigError, match="not a network; build_network takes one of mlp, snn, qmlp, qsnn"):
         models.build_network("qtable", {})
-    with pytest.raises(ConfigError, match=r"'lr' is unknown for qtable; allowed: \(none\)"):
+    with pytest.raises(ConfigError, match=r"hparams of qtable: keys \['lr'\] are unknown; allowed: \[\]"):
         models.build_params("qtable", {"lr": 0.1})
 
 
@@ -180,14 +180,16 @@ def test_qtable_has_no_network():
     [("snn", "fmax"), ("mlp", "f_max"), ("snn", "activation"), ("snn", "quantum_backend"), ("qmlp", "tau_mem")],
 )
 def test_unknown_hyperparameter(agent, key):
-    with pytest.raises(ConfigError, match=f"hyperparameter '{key}' is unknown for {agent}; allowed: "):
+    with pytest.raises(ConfigError, match=rf"hparams of {agent}: keys \['{key}'\] are unknown; allowed: "):
         models.build_network(agent, {key: 1})
 
 
 def test_unknown_hyperparameter_lists_the_allowed_keys():
     with pytest.raises(ConfigError) as info:
         models.build_params("snn", {"fmax": 100})
-    assert str(info.value).endswith("allowed: f_max, num_steps, dt, tau_mem, tau_syn, hidden, neuron, init")
+    assert str(info.value).endswith(
+        "allowed: ['dt', 'f_max', 'hidden', 'init', 'neuron', 'num_steps', 'tau_mem', 'tau_syn']"
+    )
 
 
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any, ClassVar
 
-from .errors import ConfigError
+from .errors import ConfigError, reject_unknown_keys
 from .names import AGENTS, N_LAYERS, N_QUBITS, VQC_BACKENDS
 
 #: The agents with a Q-network (all but the table).
@@ -185,10 +185,5 @@ def build_params(agent: str, hparams: Mapping[str, Any] | None = None) -> TableP
     """The validated hyperparameter dataclass of ``agent``; missing keys take their defaults."""
     cls = PARAMS[check_agent(agent)]
     hparams = {} if hparams is None else dict(hparams)
-    allowed = [field.name for field in fields(cls)]
-    for key in hparams:
-        if key not in allowed:
-            raise ConfigError(
-                f"hyperparameter {key!r} is unknown for {agent}; allowed: {', '.join(allowed) or '(none)'}"
-            )
+    reject_unknown_keys(f"hparams of {agent}:", hparams, [field.name for field in fields(cls)])
     return cls(**hparams)

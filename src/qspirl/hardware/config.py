@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from ..config import check_backend, is_local_backend, noisy_eval_enabled
-from ..errors import ConfigError
+from ..errors import ConfigError, reject_unknown_keys
 from ..names import DEFAULT_BACKEND, SKIP_BACKEND
 
 #: The IBM Quantum channels ``QiskitRuntimeService`` accepts.
@@ -43,10 +43,7 @@ class HardwareConfig:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> HardwareConfig:
         """Build from the config mapping; an unknown key is a ConfigError naming the allowed ones."""
-        allowed = [f.name for f in fields(cls)]
-        unknown = sorted(set(values) - set(allowed))
-        if unknown:
-            raise ConfigError(f"hardware has unknown key(s) {unknown}; allowed: {', '.join(allowed)}")
+        reject_unknown_keys("hardware", values, [f.name for f in fields(cls)])
         values = dict(values)
         if values.get("initial_layout") is not None:
             values["initial_layout"] = tuple(int(q) for q in values["initial_layout"])
