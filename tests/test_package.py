@@ -87,7 +87,7 @@ def test_core_dependencies_leave_the_pipeline_the_hardware_and_the_reference_to_
     assert core.isdisjoint({"snakemake", "snakemake-executor-plugin-slurm", "qiskit", "qiskit-aer",
                             "qiskit-ibm-runtime", "pennylane", "pytest"})  # fmt: skip
     assert extras["workflow"] == {"snakemake", "snakemake-executor-plugin-slurm"}
-    assert extras["hardware"] == {"qiskit", "qiskit-aer", "qiskit-ibm-runtime"}
+    assert extras["hardware"] == {"qiskit", "qiskit-aer", "qiskit-ibm-runtime", "pylatexenc"}
     assert extras["reference"] == {"pennylane"}
     assert {"pytest", "hypothesis"} <= extras["dev"]
 

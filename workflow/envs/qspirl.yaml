@@ -86,6 +86,7 @@ dependencies:
       - pydantic_core==2.50.5
       - Pygments==2.21.0
       - PyJWT==2.15.1
+      - pylatexenc==2.11
       - pyparsing==3.3.3
       - pyspnego==0.12.4
       - pytest==9.2.0
