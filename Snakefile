@@ -45,6 +45,7 @@ localrules:
     render_hyperparams,
     render_trajectories,
     render_training_curves,
+    render_fixed_hyperparams,
     compare_agents,
     versus_paper,
     paper_claims,

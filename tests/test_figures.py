@@ -1,6 +1,9 @@
-"""Figures on synthetic episodes and training logs: what is drawn, and that the files are written."""
+"""Figures on synthetic episodes, training logs and result tables: what is drawn, and that the files are written;
+and the fixed-hyperparameter table from a config."""
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 import pandas as pd
@@ -137,3 +140,66 @@ def test_a_frame_is_the_trajectory_drawing_plus_the_heading():
     assert (image != render_frame(env_config, frame, heading_index=5)).any()  # the arrow turned
     no_obstacles = render_frame(env_config, {**frame, "static_obstacles": []}, heading_index=1)
     assert (image != no_obstacles).any()
+
+
+# ----------------------------------------------------------------------------------------------
+# The paper's fixed-hyperparameter table (its Table III), from a config
+# ----------------------------------------------------------------------------------------------
+
+
+def latex_balanced(tex: str) -> bool:
+    """Braces balance and the one environment is a tabular."""
+    depth = 0
+    for char in tex.replace(r"\{", "").replace(r"\}", ""):
+        depth += {"{": 1, "}": -1}.get(char, 0)
+        if depth < 0:
+            return False
+    return depth == 0 and re.findall(r"\\begin\{(\w+)\}", tex) == ["tabular"] == re.findall(r"\\end\{(\w+)\}", tex)
+
+
+def test_the_defaults_give_the_papers_fixed_hyperparameters():
+    from qspirl.fixed_hparams import fixed_hyperparams_latex, fixed_rows
+    from qspirl.train import TrainConfig
+
+    candidates = {"qtable": [{}], "mlp": [{"activation": "relu"}], "snn": [{}], "qmlp": [{}], "qsnn": [{}]}
+    rows = fixed_rows(TrainConfig(), [EnvConfig.for_size(size) for size in (20, 30, 40)], candidates)
+    assert not any(row.differs for row in rows)
+    tex = fixed_hyperparams_latex(rows)
+    assert latex_balanced(tex) and r"\ast" not in tex
+    expected = {"Hidden neurons (Classical)": "30", "Hidden neurons (Quantum)": "35", "Qubits $q$": "8",
+                "Variational layers $L$": "3", r"$\varepsilon$ (random valid action prob.)": "0.01",
+                "Initial temperature $T_0$": "1.0", r"Temperature decay $\lambda_T$ (per env. step)": "0.999",
+                r"Minimum temperature $T_{\min}$": "0.05", "Learning rate": "0.005", "Optimizer": "Adam",
+                "Gradient clip norm": "1.0", r"Discount factor $\gamma$": "0.9", "Replay buffer capacity": "$10^{5}$",
+                "Batch size": "128", "Target network update freq.": "500 steps", "Episodes": "800",
+                "Learning start (steps)": "1000", r"Max steps per episode $T_{\max}$": "300",
+                "Dynamic obstacle update freq.": "Every 2 agent steps"}  # fmt: skip
+    for label, value in expected.items():
+        assert f"& {label} & {value} \\\\" in tex, label
+    assert tex.count(r"\midrule") == 7 and r"\multirow{4}{*}{\textbf{Exploration}}" in tex
+
+
+def test_a_changed_config_is_starred_and_listed_where_it_holds():
+    from qspirl.fixed_hparams import STAR, fixed_hyperparams_latex, fixed_rows
+    from qspirl.train import TrainConfig
+
+    train = TrainConfig(episodes=6, batch_size=16, tau_schedule="per_episode")
+    envs = [EnvConfig.for_size(20), EnvConfig.for_size(30, max_steps=400)]
+    candidates = {"mlp": [{"activation": "relu"}, {"activation": "tanh"}], "qsnn": [{"hidden": 40}, {}]}
+    tex = fixed_hyperparams_latex(fixed_rows(train, envs, candidates))
+    assert latex_balanced(tex)
+    assert f"& Episodes & 6{STAR} \\\\" in tex and f"& Batch size & 16{STAR} \\\\" in tex
+    assert f"& Hidden neurons (Quantum) & 35, 40{STAR} \\\\" in tex and "& Hidden neurons (Classical) & 30 \\\\" in tex
+    assert f"300 (20$\\times$20); 400 (30$\\times$30){STAR}" in tex
+    assert r"Temperature decay $\lambda_T$ (per episode) & 0.999 \\" in tex
+    note = tex.splitlines()[-1]
+    assert "Episodes 800" in note and "Batch size 128" in note and "Hidden neurons (Quantum) 35" in note
+
+
+def test_rows_no_configured_agent_fills_are_dashes():
+    from qspirl.fixed_hparams import fixed_hyperparams_latex, fixed_rows
+    from qspirl.train import TrainConfig
+
+    rows = {row.label: row for row in fixed_rows(TrainConfig(), [EnvConfig.for_size(20)], {"qtable": [{}]})}
+    assert rows["Qubits $q$"].values == {} and not rows["Qubits $q$"].differs
+    assert "& Qubits $q$ & -- \\\\" in fixed_hyperparams_latex(list(rows.values()))

@@ -51,7 +51,7 @@ BACKEND = SMOKE["hardware"]["backend"]
 #: Rules whose jobs span every agent, so they rerun whenever any agent's results change.
 SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all",
                 "seed_summary", "compare_agents", "versus_paper", "paper_claims", "numbers", "report_source",
-                "report_pdf"}  # fmt: skip
+                "report_pdf", "render_fixed_hyperparams"}  # fmt: skip
 #: Whether the report is compiled here: as the workflow decides (report.engine: auto).
 TEX_ENGINE = shutil.which("latexmk") or shutil.which("tectonic")
 

@@ -246,6 +246,7 @@ def final_outputs(wildcards):
         outputs += [f"results/tables/{table}.parquet", f"results/paper/{table}.tex"]
     if any(agent in AGENT_NAMES for agent in family_agents()):
         outputs.append("results/paper/hyperparams.tex")
+    outputs.append("results/paper/fixed_hyperparams.tex")
     for env in ENVS:
         outputs += [
             f"results/paper/training_curves_{env}.pdf",

@@ -100,3 +100,35 @@ rule render_training_curves:
         code=library_code("render_training_curves.py"),
     script:
         "../scripts/render_training_curves.py"
+
+
+# The paper's fixed-hyperparameter table (its Table III) from the config alone: the training
+# section, every size's environment and every candidate's model settings (defaults filled in).
+rule render_fixed_hyperparams:
+    output:
+        tex=report(
+            "results/paper/fixed_hyperparams.tex",
+            caption="../report/fixed_hyperparams.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/render/fixed_hyperparams.log",
+    benchmark:
+        "results/benchmarks/render/fixed_hyperparams.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        train=TRAIN_CONFIG,
+        env_configs=[ENV_CONFIGS[env] for env in ENVS],
+        hparams={
+            agent: [
+                hparams
+                for env in ENVS
+                for hparams in CANDIDATES[(env, agent)].values()
+            ]
+            for agent in AGENT_NAMES
+        },
+        code=library_code("render_fixed_hyperparams.py"),
+    script:
+        "../scripts/render_fixed_hyperparams.py"
+
