@@ -46,6 +46,7 @@ localrules:
     render_trajectories,
     render_training_curves,
     render_fixed_hyperparams,
+    render_seed_study,
     compare_agents,
     versus_paper,
     paper_claims,

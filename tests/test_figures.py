@@ -143,6 +143,67 @@ def test_a_frame_is_the_trajectory_drawing_plus_the_heading():
 
 
 # ----------------------------------------------------------------------------------------------
+# The seed study: hand-made frames, no pipeline
+# ----------------------------------------------------------------------------------------------
+
+
+def pixels_vary(path) -> bool:
+    """The PNG at ``path`` is not blank: its pixel values vary."""
+    import matplotlib.image
+
+    return float(np.asarray(matplotlib.image.imread(path)).std()) > 0
+
+
+def seed_frames(seeds=(1, 2, 3)) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per-seed metrics of two agents at two sizes, and their seed summary (qspirl.stats)."""
+    from qspirl.stats import seed_summary
+
+    rows = [{"env": env, "agent": agent, "train_seed": seed, "sr": 0.5 + 0.1 * k + 0.01 * seed, "spl": 0.4 + 0.05 * k,
+             "pl": 10.0, "tr": 0.3}
+            for env in (30, 20) for k, agent in enumerate(("qsnn", "mlp")) for seed in seeds]  # fmt: skip
+    per_seed = pd.DataFrame(rows)
+    return per_seed, seed_summary(per_seed)
+
+
+def test_the_seed_study_draws_every_seed_its_mean_and_interval():
+    from qspirl.seed_figure import seed_study_figure, slots
+
+    per_seed, summary = seed_frames()
+    assert [(env, agent) for env, agent, _ in slots(summary)] == [(20, "mlp"), (20, "qsnn"), (30, "mlp"), (30, "qsnn")]
+    figure = seed_study_figure(per_seed, summary)
+    sr_ax, spl_ax = figure.axes
+    dots = [line for line in sr_ax.get_lines() if line.get_marker() == "o"]
+    assert len(dots) == 4 and all(len(line.get_ydata()) == 3 for line in dots)
+    first = summary[(summary["env"] == 20) & (summary["agent"] == "mlp")].iloc[0]
+    assert np.allclose(sorted(dots[0].get_ydata()), [0.61, 0.62, 0.63])  # mlp at 20, seeds in order
+    means, intervals = sr_ax.collections[0::2], sr_ax.collections[1::2]
+    assert len(means) == len(intervals) == 4
+    assert means[0].get_segments()[0][0][1] == pytest.approx(first["sr_mean"])
+    (low, high) = intervals[0].get_segments()[0][:, 1]
+    assert (low, high) == pytest.approx((first["sr_low"], first["sr_high"])) and low < first["sr_mean"] < high
+    assert [tick.get_text() for tick in sr_ax.get_xticklabels()] == ["MLP", "QSNN", "MLP", "QSNN"]
+    assert {text.get_text() for text in sr_ax.texts} == {"20×20", "30×30"}
+    assert "3 seeds" in figure.get_suptitle() and "SPL" in spl_ax.get_ylabel()
+
+
+def test_one_seed_has_a_dot_and_a_mean_but_no_interval():
+    from qspirl.seed_figure import seed_study_figure
+
+    per_seed, summary = seed_frames(seeds=(1,))
+    sr_ax, _ = seed_study_figure(per_seed, summary).axes
+    assert len(sr_ax.collections) == 4  # the four means, no interval line
+
+
+def test_the_seed_study_names_a_missing_column():
+    from qspirl.errors import ArtefactError
+    from qspirl.seed_figure import seed_study_figure
+
+    per_seed, summary = seed_frames()
+    with pytest.raises(ArtefactError, match=r"lacks column\(s\) \['spl_low'\]"):
+        seed_study_figure(per_seed, summary.drop(columns="spl_low"))
+
+
+# ----------------------------------------------------------------------------------------------
 # The paper's fixed-hyperparameter table (its Table III), from a config
 # ----------------------------------------------------------------------------------------------
 

@@ -247,6 +247,8 @@ def final_outputs(wildcards):
     if any(agent in AGENT_NAMES for agent in family_agents()):
         outputs.append("results/paper/hyperparams.tex")
     outputs.append("results/paper/fixed_hyperparams.tex")
+    if len(TRAIN_SEEDS) > 1:
+        outputs += ["results/paper/seed_study.pdf", "results/paper/seed_study.png"]
     for env in ENVS:
         outputs += [
             f"results/paper/training_curves_{env}.pdf",

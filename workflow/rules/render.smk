@@ -132,3 +132,27 @@ rule render_fixed_hyperparams:
     script:
         "../scripts/render_fixed_hyperparams.py"
 
+
+# The seed study: every training seed's SR and SPL, their mean and interval (all builds it only
+# with several training seeds).
+rule render_seed_study:
+    input:
+        metrics="results/tables/seed_metrics.parquet",
+        summary="results/tables/seed_summary.parquet",
+    output:
+        pdf="results/paper/seed_study.pdf",
+        png=report(
+            "results/paper/seed_study.png",
+            caption="../report/seed_study.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/render/seed_study.log",
+    benchmark:
+        "results/benchmarks/render/seed_study.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        code=library_code("render_seed_study.py"),
+    script:
+        "../scripts/render_seed_study.py"

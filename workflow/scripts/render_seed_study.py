@@ -1,0 +1,13 @@
+"""Rule render_seed_study: every training seed's test SR and SPL, their mean and 95% interval (PDF and PNG)."""
+
+from rule_setup import start
+
+from qspirl.artefacts import read_parquet
+from qspirl.figures import save_figure
+from qspirl.seed_figure import seed_study_figure
+
+log = start(snakemake)
+per_seed = read_parquet(snakemake.input.metrics)
+summary = read_parquet(snakemake.input.summary)
+save_figure(seed_study_figure(per_seed, summary), snakemake.output.pdf, snakemake.output.png)
+log.info("%d models over %d env x agent slots", len(per_seed), len(summary))
