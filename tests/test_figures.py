@@ -75,26 +75,38 @@ def test_training_curves_show_rolling_success_and_return_per_agent():
     log = pd.DataFrame({"episode": range(6), "success": [False, True, True, False, True, True],
                         "return": [-100.0, 80, 90, -100, 95, 99]})  # fmt: skip
     figure = training_curves_figure({"snn": log, "qsnn": log.assign(success=False)}, window=2, env=20)
-    success_ax, return_ax, temperature_ax = figure.axes
+    success_ax, return_ax = figure.axes
     snn = next(line for line in success_ax.get_lines() if line.get_label() == "SNN")
     assert np.allclose(snn.get_ydata(), [0.0, 0.5, 1.0, 0.5, 0.5, 1.0])
     assert len(success_ax.get_lines()) == 2 and len(return_ax.get_lines()) == 4  # raw and rolling return
-    assert not temperature_ax.get_lines()  # a log without temperatures draws none
     assert "20×20" in figure.get_suptitle()
 
 
 def test_training_curves_carry_the_temperature_on_a_second_axis():
+    from qspirl.training_figure import TEMPERATURE_LABEL, training_figure
+
     log = pd.DataFrame({"episode": range(4), "success": [False, True, True, True], "return": [-100.0, 80, 90, 95],
                         "temperature": [1.0, 0.6, 0.3, 0.05]})  # fmt: skip
-    figure = training_curves_figure({"qsnn": log, "mlp": log.assign(temperature=log["temperature"] * 0.5)}, 2, 30)
-    success_ax, _, temperature_ax = figure.axes
+    figure = training_figure({"qsnn": log, "mlp": log.assign(temperature=log["temperature"] * 0.5)}, 2, 30)
+    success_ax, return_ax, temperature_ax = figure.axes
     assert temperature_ax.get_shared_x_axes().joined(temperature_ax, success_ax)  # twin of the success panel
     lines = {line.get_label(): line for line in temperature_ax.get_lines()}
     assert set(lines) == {"QSNN temperature", "MLP temperature"}
     assert list(lines["QSNN temperature"].get_ydata()) == [1.0, 0.6, 0.3, 0.05]
     assert lines["MLP temperature"].get_linestyle() == "--"
     assert temperature_ax.get_ylim()[0] == 0.0 and "temperature" in temperature_ax.get_ylabel()
-    assert success_ax.get_ylim() == (-0.02, 1.02)
+    assert len(success_ax.get_lines()) == 2 and len(return_ax.get_lines()) == 4  # the curves as before
+    assert success_ax.get_legend() is None  # one legend, the figure's, below the panels
+    assert [text.get_text() for text in figure.legends[0].get_texts()] == ["QSNN", "MLP", TEMPERATURE_LABEL]
+
+
+def test_training_curves_without_temperatures_draw_none():
+    from qspirl.training_figure import training_figure
+
+    log = pd.DataFrame({"episode": range(3), "success": [False, True, True], "return": [-100.0, 80, 90]})
+    figure = training_figure({"snn": log}, 2, 20)
+    assert not figure.axes[2].get_lines()
+    assert [text.get_text() for text in figure.legends[0].get_texts()] == ["SNN"]
 
 
 def test_saved_files_are_pdf_and_png_and_reproducible(tmp_path):

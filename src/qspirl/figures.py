@@ -138,15 +138,10 @@ def trajectories_figure(panels: Sequence[tuple[EnvConfig, Mapping[str, Any]]], a
 
 
 def training_curves_figure(logs: Mapping[str, pd.DataFrame], window: int, env: int) -> Figure:
-    """Rolling success rate and return against episode, one line per agent (``train_log.parquet`` frames).
-
-    The success panel carries each agent's Boltzmann temperature at the start of every episode
-    (the log's ``temperature``) as a dashed line on a second axis; logs without it draw none.
-    """
+    """Rolling success rate and return against episode, one line per agent (``train_log.parquet`` frames)."""
 
     figure = Figure(figsize=(9.0, 3.4), layout="constrained")
     success_ax, return_ax = figure.subplots(1, 2)
-    temperature_ax = success_ax.twinx()
     for agent, log in logs.items():
         colour = AGENT_COLOURS.get(agent)
         label = AGENT_LABELS.get(agent, agent)
@@ -154,14 +149,9 @@ def training_curves_figure(logs: Mapping[str, pd.DataFrame], window: int, env: i
         success = log["success"].astype(float).rolling(window, min_periods=1).mean()
         returns = log["return"].astype(float)
         success_ax.plot(episode, success, color=colour, label=label, linewidth=1.3)
-        if "temperature" in log.columns:
-            temperature_ax.plot(episode, log["temperature"].astype(float), color=colour, linestyle="--",
-                                linewidth=0.9, alpha=0.8, label=f"{label} temperature")  # fmt: skip
         return_ax.plot(episode, returns, color=colour, alpha=0.2, linewidth=0.6)
         return_ax.plot(episode, returns.rolling(window, min_periods=1).mean(), color=colour, label=label, linewidth=1.3)
-    success_ax.set(xlabel="episode", ylabel=f"success rate (rolling {window}, solid)", ylim=(-0.02, 1.02))
-    temperature_ax.set_ylabel("temperature $T$ at episode start (dashed)")
-    temperature_ax.set_ylim(bottom=0.0)
+    success_ax.set(xlabel="episode", ylabel=f"success rate (rolling {window})", ylim=(-0.02, 1.02))
     return_ax.set(xlabel="episode", ylabel=f"return (raw, rolling {window})")
     for ax in (success_ax, return_ax):
         ax.grid(alpha=0.3)
