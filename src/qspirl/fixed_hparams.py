@@ -106,12 +106,16 @@ def fixed_rows(
     all sizes); agents not configured have no value in the rows they would fill ("--").
     """
     schedule = "env. step" if train.tau_schedule == "per_step" else "episode"
+
+    def model(agents: Sequence[str], name: str) -> dict[str, tuple[Any, ...]]:
+        return _per_agent(agent_hparams, agents, name)
+
     # Group, label, the values that ran, the paper's value (its Table III, as printed there), unit.
     rows = [
-        FixedRow("Architecture", "Hidden neurons (Classical)", _per_agent(agent_hparams, CLASSICAL_AGENTS, "hidden"), 30),
-        FixedRow("Architecture", "Hidden neurons (Quantum)", _per_agent(agent_hparams, QUANTUM_AGENTS, "hidden"), 35),
-        FixedRow("Quantum circuit", "Qubits $q$", _per_agent(agent_hparams, QUANTUM_AGENTS, "n_qubits"), 8),
-        FixedRow("Quantum circuit", "Variational layers $L$", _per_agent(agent_hparams, QUANTUM_AGENTS, "n_layers"), 3),
+        FixedRow("Architecture", "Hidden neurons (Classical)", model(CLASSICAL_AGENTS, "hidden"), 30),
+        FixedRow("Architecture", "Hidden neurons (Quantum)", model(QUANTUM_AGENTS, "hidden"), 35),
+        FixedRow("Quantum circuit", "Qubits $q$", model(QUANTUM_AGENTS, "n_qubits"), 8),
+        FixedRow("Quantum circuit", "Variational layers $L$", model(QUANTUM_AGENTS, "n_layers"), 3),
         FixedRow("Exploration", r"$\varepsilon$ (random valid action prob.)", _one(train.epsilon), 0.01),
         FixedRow("Exploration", "Initial temperature $T_0$", _one(train.tau0), 1.0),
         FixedRow("Exploration", f"Temperature decay $\\lambda_T$ (per {schedule})", _one(train.tau_decay), 0.999),
@@ -126,7 +130,8 @@ def fixed_rows(
         FixedRow("DQN", "Target network update freq.", _one(train.target_sync), 500, "steps"),
         FixedRow("Training", "Episodes", _one(train.episodes), 800),
         FixedRow("Training", "Learning start (steps)", _one(train.learning_starts), 1000),
-        FixedRow("Environment", r"Max steps per episode $T_{\max}$", _per_env(env_configs, lambda e: e.max_steps), 300),
+        FixedRow("Environment", r"Max steps per episode $T_{\max}$",
+                 _per_env(env_configs, lambda e: e.max_steps), 300),
         FixedRow("Environment", "Dynamic obstacle update freq.",
                  _per_env(env_configs, lambda e: e.dynamic_period), 2, "agent steps"),
     ]  # fmt: skip

@@ -31,8 +31,10 @@ ENV_GAP = 0.8
 
 def slots(summary: pd.DataFrame) -> list[tuple[int, str, float]]:
     """(env, agent, x) of every env × agent of ``summary``: envs ascending, agents in the paper's order."""
-    keys = sorted({(int(env), str(agent)) for env, agent in zip(summary["env"], summary["agent"])},
-                  key=lambda key: (key[0], AGENTS.index(key[1]) if key[1] in AGENTS else len(AGENTS), key[1]))  # fmt: skip
+    def order(key: tuple[int, str]) -> tuple[int, int, str]:
+        return key[0], AGENTS.index(key[1]) if key[1] in AGENTS else len(AGENTS), key[1]
+
+    keys = sorted({(int(env), str(agent)) for env, agent in zip(summary["env"], summary["agent"])}, key=order)
     placed, x, previous = [], 0.0, None
     for env, agent in keys:
         if previous is not None:
