@@ -71,3 +71,4 @@ include: "workflow/rules/ablation.smk"
 if HARDWARE_RULES.exists():
 
     include: "workflow/rules/hardware.smk"
+    include: "workflow/rules/hardware_figures.smk"

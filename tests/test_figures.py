@@ -155,7 +155,7 @@ def test_a_frame_is_the_trajectory_drawing_plus_the_heading():
 
 
 # ----------------------------------------------------------------------------------------------
-# The seed study: hand-made frames, no pipeline
+# The seed study, the noisy evaluation, the circuit: hand-made frames, no pipeline
 # ----------------------------------------------------------------------------------------------
 
 
@@ -214,6 +214,97 @@ def test_the_seed_study_names_a_missing_column():
     with pytest.raises(ArtefactError, match=r"lacks column\(s\) \['spl_low'\]"):
         seed_study_figure(per_seed, summary.drop(columns="spl_low"))
 
+
+def noisy_summary() -> pd.DataFrame:
+    """A noisy-evaluation summary as the noisy_eval rule writes it (the columns the figure reads), out of order."""
+    return pd.DataFrame({
+        "condition": ["device_noise", "exact", "shot_noise"], "shots": [128, 0, 128],
+        "sr": [0.4, 0.8, 0.6], "sr_se": [0.2, 0.1, 0.15], "spl": [0.3, 0.7, 0.5], "spl_se": [0.05, 0.04, 0.05],
+        "changed_actions": [0.25, 0.0, 0.1],
+    })  # fmt: skip
+
+
+def test_the_noisy_evaluation_draws_sr_spl_with_errors_and_the_changed_actions():
+    from qspirl.noisy_figure import noisy_eval_figure
+
+    figure = noisy_eval_figure({"qsnn": noisy_summary()}, "fake_fez")
+    sr_ax, spl_ax, changed_ax = figure.axes
+    points = [line for line in sr_ax.get_lines() if line.get_marker() == "o"]
+    assert [float(line.get_ydata()[0]) for line in points] == [0.8, 0.6, 0.4]  # exact, shot noise, device noise
+    caps = [line for line in sr_ax.get_lines() if line.get_marker() != "o"]
+    tops = sorted(float(y) for line in caps for y in line.get_ydata())
+    assert tops == pytest.approx(sorted([0.7, 0.9, 0.45, 0.75, 0.2, 0.6]))  # the ±SE caps
+    assert [float(line.get_ydata()[0]) for line in spl_ax.get_lines() if line.get_marker() == "o"] == [0.7, 0.5, 0.3]
+    assert [patch.get_height() for patch in changed_ax.patches] == [0.1, 0.25]  # no bar for the exact table
+    assert [tick.get_text() for tick in changed_ax.get_xticklabels()] == ["QSNN"]
+    labels = [text.get_text() for text in figure.legends[0].get_texts()]
+    assert labels == ["Exact (Q-table)", "Shot noise (128 shots)", "Device noise (128 shots)"]
+    assert "fake_fez" in figure.get_suptitle()
+
+
+def test_the_noisy_evaluation_groups_several_agents_and_refuses_an_unknown_condition():
+    from qspirl.errors import ArtefactError
+    from qspirl.noisy_figure import noisy_eval_figure
+
+    figure = noisy_eval_figure({"qsnn": noisy_summary(), "qmlp": noisy_summary()}, "aer")
+    assert [tick.get_text() for tick in figure.axes[0].get_xticklabels()] == ["QSNN", "QMLP"]
+    assert len(figure.axes[2].patches) == 4
+    with pytest.raises(ArtefactError, match="unknown condition"):
+        noisy_eval_figure({"qsnn": noisy_summary().replace({"condition": {"exact": "ideal"}})}, "aer")
+
+
+def test_the_circuit_is_drawn_by_qiskit_on_a_figure_of_its_size():
+    from qspirl.circuit_figure import circuit_figure
+    from qspirl.vqc import qiskit_circuit
+
+    figure = circuit_figure(qiskit_circuit(3, 2).circuit)
+    ax = figure.axes[0]
+    assert figure.get_figwidth() > figure.get_figheight() > 1  # three wires, two layers: wide, not tall
+    labels = {text.get_text() for text in ax.texts}
+    assert {"${q}_{0}$", "${q}_{2}$", "H"} <= labels and not any("q}_{3}" in label for label in labels)
+
+
+def test_the_transpiled_circuit_numbers_reach_the_caption_and_the_files(tmp_path):
+    from qspirl.artefacts import read_json
+    from qspirl.circuit_figure import transpiled_circuit, write_circuit_outputs
+    from qspirl.hardware import HardwareConfig
+
+    summary = transpiled_circuit(3, 2, HardwareConfig(backend="fake_fez", shots=16))
+    metrics = summary.metrics
+    assert metrics["n_qubits"] == 3 and metrics["logical_count_ops"] == {"crz": 12, "h": 6, "cry": 6}
+    assert metrics["two_qubit_gates"] == sum(1 for item in summary.isa.data if item.operation.num_qubits == 2) > 0
+    assert metrics["transpiled_depth"] == summary.isa.depth() > metrics["logical_depth"]
+    paths = [tmp_path / name for name in ("c.pdf", "c.png", "c.json", "c.rst")]
+    write_circuit_outputs(summary, {"config": "test"}, *paths)
+    assert paths[0].read_bytes().startswith(b"%PDF") and pixels_vary(paths[1])
+    assert read_json(paths[2])["transpiled_depth"] == metrics["transpiled_depth"]
+    caption = paths[3].read_text()
+    assert f"depth {metrics['transpiled_depth']}, {metrics['two_qubit_gates']} two-qubit gates" in caption
+    assert "``fake_fez``" in caption and "3 qubits, 2 layers" in caption
+
+
+def test_each_new_figure_saves_a_png_whose_pixels_vary(tmp_path):
+    from qspirl.noisy_figure import noisy_eval_figure
+    from qspirl.seed_figure import seed_study_figure
+
+    per_seed, summary = seed_frames()
+    figures = {"seed": seed_study_figure(per_seed, summary),
+               "noisy": noisy_eval_figure({"qsnn": noisy_summary()}, "aer")}  # fmt: skip
+    for name, figure in figures.items():
+        _, png = save_figure(figure, tmp_path / f"{name}.pdf", tmp_path / f"{name}.png")
+        assert pixels_vary(png), name
+
+
+
+def test_the_figure_modules_are_no_code_of_the_jobs_before_them():
+    """Training, evaluation, the hardware rules import none of the figure modules: a change to those
+    reruns only the rules that draw (qspirl.provenance)."""
+    from qspirl.provenance import module_closure, package_dir
+
+    closure = set(module_closure(["qspirl.train", "qspirl.evaluate", "qspirl.hardware"], package_dir()))
+    drawing = {"qspirl.training_figure", "qspirl.seed_figure", "qspirl.noisy_figure", "qspirl.circuit_figure",
+               "qspirl.fixed_hparams"}  # fmt: skip
+    assert "qspirl.figures" in closure and not drawing & closure
 
 # ----------------------------------------------------------------------------------------------
 # The paper's fixed-hyperparameter table (its Table III), from a config

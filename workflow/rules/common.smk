@@ -311,10 +311,14 @@ def ledger_inputs(wildcards):
 
 
 def hardware_outputs(wildcards):
-    """The hardware rules' outputs (the list HARDWARE_OUTPUTS of hardware.smk) unless backend is none."""
+    """The hardware rules' outputs and their figures (HARDWARE_OUTPUTS of hardware.smk, HARDWARE_FIGURES
+    of hardware_figures.smk) unless backend is none."""
     if config["hardware"]["backend"] == "none":
         return []
-    return list(globals().get("HARDWARE_OUTPUTS", []))
+    return [
+        *globals().get("HARDWARE_OUTPUTS", []),
+        *globals().get("HARDWARE_FIGURES", []),
+    ]
 
 
 def report_sections(wildcards):

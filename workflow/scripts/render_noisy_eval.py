@@ -1,0 +1,13 @@
+"""Rule render_noisy_eval: SR and SPL exact, with shot noise and with device noise, and the changed actions."""
+
+from rule_setup import start
+
+from qspirl.artefacts import read_parquet
+from qspirl.figures import save_figure
+from qspirl.noisy_figure import noisy_eval_figure
+
+log = start(snakemake)
+summaries = {agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries)}
+figure = noisy_eval_figure(summaries, snakemake.wildcards.backend)
+save_figure(figure, snakemake.output.pdf, snakemake.output.png)
+log.info("conditions of %s", {agent: list(frame["condition"]) for agent, frame in summaries.items()})
