@@ -24,6 +24,7 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 
+import matplotlib.image
 import numpy as np
 import pandas as pd
 import pytest
@@ -267,12 +268,41 @@ def test_latex_tables_compile(smoke, tmp_path):
     assert result.returncode == 0, result.stdout[-3000:]
 
 
+def assert_figure(paper: Path, stem: str) -> None:
+    """``stem``.pdf is a PDF and ``stem``.png a PNG whose pixels vary (not an empty canvas)."""
+    assert (paper / f"{stem}.pdf").read_bytes().startswith(b"%PDF"), stem
+    assert (paper / f"{stem}.png").read_bytes().startswith(b"\x89PNG"), stem
+    assert float(np.asarray(matplotlib.image.imread(paper / f"{stem}.png")).std()) > 0, stem
+
+
 @pytest.mark.workflow
 def test_figures_are_written(smoke):
     paper = smoke / "results/paper"
-    for stem in ("trajectories", f"training_curves_{ENV}"):
-        assert (paper / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
-        assert (paper / f"{stem}.png").read_bytes().startswith(b"\x89PNG")
+    for stem in ("trajectories", f"training_curves_{ENV}", f"circuit_{BACKEND}", f"noisy_eval_{BACKEND}"):
+        assert_figure(paper, stem)
+    assert not (paper / "seed_study.png").exists()  # one training seed: no seed study
+
+
+@pytest.mark.workflow
+def test_fixed_hyperparameters_are_the_smoke_configs(smoke):
+    tex = (smoke / "results/paper/fixed_hyperparams.tex").read_text()
+    assert_latex_fragment(tex)
+    train = SMOKE["train"]
+    assert f"& Episodes & {train['episodes']}$^{{\\ast}}$ \\\\" in tex
+    assert f"& Batch size & {train['batch_size']}$^{{\\ast}}$ \\\\" in tex
+    assert "& Qubits $q$ & 8 \\\\" in tex and "& Hidden neurons (Quantum) & 35 \\\\" in tex
+    assert "Episodes 800" in tex.splitlines()[-1]  # the note gives the paper's value
+
+
+@pytest.mark.workflow
+def test_the_circuit_figure_has_the_hardware_runs_transpiled_numbers(smoke):
+    """The circuit drawn is the one the hardware rule transpiled: the same depth and two-qubit gates."""
+    circuit = read_json(smoke / f"results/hardware/{BACKEND}/circuit.json")
+    hardware = read_json(smoke / f"results/hardware/{BACKEND}/metrics.json")
+    for key in ("transpiled_depth", "two_qubit_gates", "count_ops", "layout"):
+        assert circuit[key] == hardware[key], key
+    caption = (smoke / f"results/hardware/{BACKEND}/circuit_caption.rst").read_text()
+    assert f"depth {circuit['transpiled_depth']}, {circuit['two_qubit_gates']} two-qubit gates" in caption
 
 
 @pytest.mark.workflow
@@ -351,7 +381,8 @@ def test_another_backend_runs_beside_the_first(smoke, tmp_path):
     assert result.returncode == 0, result.stderr
     jobs = planned_jobs(result.stdout)
     assert {wildcards["backend"] for rule, wildcards in jobs if rule in {"hardware", "noisy_eval"}} == {"aer"}
-    expected = {"hardware", "noisy_eval", "numbers", "report_source", "report_pdf", "all"}
+    expected = {"hardware", "noisy_eval", "render_circuit", "render_noisy_eval", "numbers", "report_source",
+                "report_pdf", "all"}  # fmt: skip
     assert {rule for rule, _ in jobs} == expected - ({"report_pdf"} if TEX_ENGINE is None else set())
     assert "results/hardware/aer/episode.parquet" in result.stdout
 
@@ -362,6 +393,10 @@ def test_report_builds(smoke):
     assert result.returncode == 0, result.stderr
     html = (smoke / "results/report.html").read_text()
     assert "success-weighted path length" in html and "Test trajectories of the qsnn agent" in html
+    depth = read_json(smoke / f"results/hardware/{BACKEND}/circuit.json")["transpiled_depth"]
+    assert f"depth {depth}" in html  # the circuit's caption, written by its job
+    for caption in ("Fixed hyperparameters", "The noisy evaluation as a figure", "exploration temperature"):
+        assert caption in html, caption
 
 
 @pytest.mark.workflow
@@ -512,6 +547,7 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
         assert summary.at[agent, "sr_mean"] == pytest.approx(np.mean(rates)) == main.at[agent, "sr_seed_mean"]
         assert summary.at[agent, "sr_low"] <= np.mean(rates) <= summary.at[agent, "sr_high"]
     assert "over 2 seeds" in (two_seeds / "results/paper/main_results.tex").read_text()
+    assert_figure(two_seeds / "results/paper", "seed_study")
     comparison = read_parquet(two_seeds / "results/tables/agent_comparison.parquet")
     assert list(zip(comparison["agent_a"], comparison["agent_b"], comparison["metric"])) == [
         ("qmlp", "mlp", "sr"), ("qmlp", "mlp", "spl"),
