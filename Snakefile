@@ -45,6 +45,8 @@ localrules:
     render_hyperparams,
     render_trajectories,
     render_training_curves,
+    render_fixed_hyperparams,
+    render_seed_study,
     compare_agents,
     versus_paper,
     paper_claims,
@@ -64,4 +66,5 @@ include: "workflow/rules/render.smk"
 include: "workflow/rules/compare.smk"
 include: "workflow/rules/ablation.smk"
 include: "workflow/rules/hardware.smk"
+include: "workflow/rules/hardware_figures.smk"
 include: "workflow/rules/report.smk"

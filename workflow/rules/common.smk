@@ -248,6 +248,9 @@ def final_outputs(wildcards):
         outputs += [table.output.table, table.output.tex]
     if any(agent in AGENT_NAMES for agent in family_agents()):
         outputs.append(rules.render_hyperparams.output.tex)
+    outputs.append(rules.render_fixed_hyperparams.output.tex)
+    if len(TRAIN_SEEDS) > 1:
+        outputs += [rules.render_seed_study.output.pdf, rules.render_seed_study.output.png]
     for env in ENVS:
         curves = rules.render_training_curves.output
         outputs += [curves.pdf.format(env=env), curves.png.format(env=env)]
@@ -323,8 +326,9 @@ def hardware_inputs(wildcards):
 
 
 def hardware_outputs(wildcards):
-    """The hardware rules' outputs (HARDWARE_OUTPUTS of hardware.smk) unless backend is none."""
-    return [] if HARDWARE_BACKEND == "none" else HARDWARE_OUTPUTS
+    """The hardware rules' outputs and their figures (HARDWARE_OUTPUTS of hardware.smk, HARDWARE_FIGURES
+    of hardware_figures.smk) unless backend is none."""
+    return [] if HARDWARE_BACKEND == "none" else [*HARDWARE_OUTPUTS, *HARDWARE_FIGURES]
 
 
 def report_files():

@@ -100,3 +100,59 @@ rule render_training_curves:
         code=library_code("render_training_curves.py"),
     script:
         "../scripts/render_training_curves.py"
+
+
+# The paper's fixed-hyperparameter table (its Table III) from the config alone: the training
+# section, every size's environment and every candidate's model settings (defaults filled in).
+rule render_fixed_hyperparams:
+    output:
+        tex=report(
+            "results/paper/fixed_hyperparams.tex",
+            caption="../report/fixed_hyperparams.rst",
+            category="Tables",
+        ),
+    log:
+        "results/logs/render/fixed_hyperparams.log",
+    benchmark:
+        "results/benchmarks/render/fixed_hyperparams.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        train=TRAIN_CONFIG,
+        env_configs=[ENV_CONFIGS[env] for env in ENVS],
+        hparams={
+            agent: [
+                hparams
+                for env in ENVS
+                for hparams in CANDIDATES[(env, agent)].values()
+            ]
+            for agent in AGENT_NAMES
+        },
+        code=library_code("render_fixed_hyperparams.py"),
+    script:
+        "../scripts/render_fixed_hyperparams.py"
+
+
+# The seed study: every training seed's SR and SPL, their mean and interval (all builds it only
+# with several training seeds).
+rule render_seed_study:
+    input:
+        metrics="results/tables/seed_metrics.parquet",
+        summary="results/tables/seed_summary.parquet",
+    output:
+        pdf="results/paper/seed_study.pdf",
+        png=report(
+            "results/paper/seed_study.png",
+            caption="../report/seed_study.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/render/seed_study.log",
+    benchmark:
+        "results/benchmarks/render/seed_study.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        code=library_code("render_seed_study.py"),
+    script:
+        "../scripts/render_seed_study.py"
