@@ -295,7 +295,6 @@ def test_each_new_figure_saves_a_png_whose_pixels_vary(tmp_path):
         assert pixels_vary(png), name
 
 
-
 def test_the_figure_modules_are_no_code_of_the_jobs_before_them():
     """Training, evaluation, the hardware rules import none of the figure modules: a change to those
     reruns only the rules that draw (qspirl.provenance)."""
@@ -305,6 +304,7 @@ def test_the_figure_modules_are_no_code_of_the_jobs_before_them():
     drawing = {"qspirl.training_figure", "qspirl.seed_figure", "qspirl.noisy_figure", "qspirl.circuit_figure",
                "qspirl.fixed_hparams"}  # fmt: skip
     assert "qspirl.figures" in closure and not drawing & closure
+
 
 # ----------------------------------------------------------------------------------------------
 # The paper's fixed-hyperparameter table (its Table III), from a config

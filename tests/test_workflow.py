@@ -243,7 +243,9 @@ def test_latex_tables_carry_the_numbers(smoke):
     for _, row in table.iterrows():
         cells = [format_mean_se(row[k], row[f"{k}_se"], d, 4) for k, d in (("sr", 3), ("spl", 4), ("pl", 4), ("tr", 4))]
         line = next(line for line in main.splitlines() if re.match(rf"& {re.escape(label(row['agent']))}[$&\s]", line))
-        assert [cell.replace(r"\textbf{", "").rstrip("}") for cell in line.rstrip(r" \\").split(" & ")[1:]] == cells
+        assert [
+            cell.replace(r"\textbf{", "").rstrip("}") for cell in re.sub(r"\s*\\\\\s*$", "", line).split(" & ")[1:]
+        ] == cells
         assert ("dagger" in line) == bool(row["below_threshold"])
     hyper = (smoke / "results/paper/hyperparams.tex").read_text()
     assert_latex_fragment(hyper)
@@ -337,8 +339,11 @@ def edited_library(root: Path, module: str) -> dict[str, str]:
     shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
     path = copy / f"{module}.py"
     lines = path.read_text().splitlines(keepends=True)
-    function = next(node for node in ast.parse("".join(lines)).body
-                    if isinstance(node, ast.FunctionDef) and len(node.body) > 1 and node.body[1].lineno > node.lineno)
+    function = next(
+        node
+        for node in ast.parse("".join(lines)).body
+        if isinstance(node, ast.FunctionDef) and len(node.body) > 1 and node.body[1].lineno > node.lineno
+    )
     first = function.body[1] if isinstance(function.body[0], ast.Expr) else function.body[0]  # after a docstring
     lines.insert(first.lineno - 1, " " * first.col_offset + "edited = None\n")
     path.write_text("".join(lines))
@@ -553,7 +558,7 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     assert "over 2 seeds" in (two_seeds / "results/paper/main_results.tex").read_text()
     assert_figure(two_seeds / "results/paper", "seed_study")
     comparison = read_parquet(two_seeds / "results/tables/agent_comparison.parquet")
-    assert list(zip(comparison["agent_a"], comparison["agent_b"], comparison["metric"])) == [
+    assert list(zip(comparison["agent_a"], comparison["agent_b"], comparison["metric"], strict=False)) == [
         ("qmlp", "mlp", "sr"), ("qmlp", "mlp", "spl"),
     ]  # fmt: skip
     assert (comparison["n_seeds"] == 2).all() and (comparison["n_pairs"] == 2 * len(TEST)).all()

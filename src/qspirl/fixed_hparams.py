@@ -160,6 +160,7 @@ def _cell(row: FixedRow) -> str:
     """The value cell: one value, or each place's value; a star where it differs from the paper."""
     if not row.values:
         return MISSING
+
     def text(values: tuple[Any, ...]) -> str:
         return ", ".join(format_fixed(value, row.unit) for value in values)
 

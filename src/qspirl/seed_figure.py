@@ -31,10 +31,13 @@ ENV_GAP = 0.8
 
 def slots(summary: pd.DataFrame) -> list[tuple[int, str, float]]:
     """(env, agent, x) of every env × agent of ``summary``: envs ascending, agents in the paper's order."""
+
     def order(key: tuple[int, str]) -> tuple[int, int, str]:
         return key[0], AGENTS.index(key[1]) if key[1] in AGENTS else len(AGENTS), key[1]
 
-    keys = sorted({(int(env), str(agent)) for env, agent in zip(summary["env"], summary["agent"])}, key=order)
+    keys = sorted(
+        {(int(env), str(agent)) for env, agent in zip(summary["env"], summary["agent"], strict=False)}, key=order
+    )
     placed, x, previous = [], 0.0, None
     for env, agent in keys:
         if previous is not None:

@@ -250,7 +250,10 @@ def final_outputs(wildcards):
         outputs.append(rules.render_hyperparams.output.tex)
     outputs.append(rules.render_fixed_hyperparams.output.tex)
     if len(TRAIN_SEEDS) > 1:
-        outputs += [rules.render_seed_study.output.pdf, rules.render_seed_study.output.png]
+        outputs += [
+            rules.render_seed_study.output.pdf,
+            rules.render_seed_study.output.png,
+        ]
     for env in ENVS:
         curves = rules.render_training_curves.output
         outputs += [curves.pdf.format(env=env), curves.png.format(env=env)]

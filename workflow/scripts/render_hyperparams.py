@@ -7,7 +7,7 @@ from qspirl.report import hyperparams_latex
 
 log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]
-selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections)}
+selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections, strict=False)}
 params = snakemake.params
 text = hyperparams_latex(params.envs, params.search, selections, params.threshold)
 write_atomic(snakemake.output.tex, lambda tmp: tmp.write_text(text))

@@ -7,7 +7,9 @@ from qspirl.figures import save_figure
 from qspirl.noisy_figure import noisy_eval_figure
 
 log = start(snakemake)
-summaries = {agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries)}
+summaries = {
+    agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries, strict=False)
+}
 figure = noisy_eval_figure(summaries, snakemake.wildcards.backend)
 save_figure(figure, snakemake.output.pdf, snakemake.output.png)
 log.info("conditions of %s", {agent: list(frame["condition"]) for agent, frame in summaries.items()})

@@ -10,7 +10,7 @@ log = start(snakemake)
 logs = {}
 for agent in snakemake.params.agents:
     winner = read_json(getattr(snakemake.input, f"selection_{agent}"))["winner"]
-    paths = dict(zip(snakemake.params.runs[agent], getattr(snakemake.input, f"logs_{agent}")))
+    paths = dict(zip(snakemake.params.runs[agent], getattr(snakemake.input, f"logs_{agent}"), strict=False))
     logs[agent] = read_parquet(paths[winner])
 env = int(snakemake.wildcards.env)
 figure = training_figure(logs, snakemake.params.window, env)

@@ -9,7 +9,7 @@ from qspirl.figures import pick_episode, save_figure, trajectories_figure
 log = start(snakemake)
 panels = [
     (EnvConfig.from_dict(env_config), pick_episode(read_parquet(path)))
-    for env_config, path in zip(snakemake.params.env_configs, snakemake.input.episodes)
+    for env_config, path in zip(snakemake.params.env_configs, snakemake.input.episodes, strict=False)
 ]
 save_figure(trajectories_figure(panels, snakemake.params.agent), snakemake.output.pdf, snakemake.output.png)
 log.info("seeds shown: %s", [int(episode["seed"]) for _, episode in panels])
