@@ -1,4 +1,4 @@
-"""The hardware run (paper §IV-E): exact branch = Q-table, backends agree with it, outputs, credentials;
+"""The hardware run (paper §IV-D): exact branch = Q-table, backends agree with it, outputs, credentials;
 and the noisy Q-table over the test set (batched circuits, shot-noise bound, outputs)."""
 
 import copy

@@ -1,10 +1,10 @@
 """The QSNN's variational circuit as Qiskit draws it, and what transpiling it for the backend gives.
 
 The circuit drawn is the one the hardware rule transpiles: :func:`qspirl.vqc.qiskit_circuit` of the
-selected QSNN's qubits and layers (paper §III-B; the hardware run of §IV-E), with its inputs
+selected QSNN's qubits and layers (paper §III-B; the hardware run of §IV-D), with its inputs
 ``x`` and the trained ``scaling`` and ``weights`` left as parameters, so every angle reads
 ``scaling·x + weights``. It is transpiled as the hardware rule does it
-(:func:`qspirl.hardware.open_backend`, :func:`qspirl.hardware.transpile_vqc`, the configured
+(:func:`qspirl.hardware.open_backend`, :func:`qspirl.hardware.transpiled_vqc`, the configured
 optimisation level and transpiler seed), and the ISA circuit's depth, two-qubit gate count, gate
 counts and layout are what :func:`qspirl.hardware.circuit_metrics` reports for the hardware run.
 
@@ -26,8 +26,7 @@ from qiskit import QuantumCircuit
 from .artefacts import write_atomic, write_json
 from .errors import import_extra
 from .figures import save_figure
-from .hardware import HardwareConfig, circuit_metrics, layout_of, open_backend, transpile_vqc
-from .vqc import qiskit_circuit
+from .hardware import HardwareConfig, open_backend, transpiled_vqc
 
 #: Gate columns per row of the drawing before it folds onto the next row.
 FOLD = 40
@@ -49,9 +48,9 @@ class CircuitSummary:
 def transpiled_circuit(n_qubits: int, n_layers: int, config: HardwareConfig) -> CircuitSummary:
     """The VQC of ``n_qubits`` × ``n_layers`` and its ISA circuit for ``config``'s backend, as the hardware
     rule builds them."""
-    circuit = qiskit_circuit(n_qubits, n_layers).circuit
     backend = open_backend(config)
-    isa = transpile_vqc(circuit, backend, config)
+    vqc, isa, isa_metrics = transpiled_vqc(n_qubits, n_layers, backend, config)
+    circuit = vqc.circuit
     metrics = {
         "backend": config.backend,
         "backend_name": backend.name,
@@ -62,7 +61,7 @@ def transpiled_circuit(n_qubits: int, n_layers: int, config: HardwareConfig) -> 
         "logical_depth": int(circuit.depth()),
         "logical_count_ops": {name: int(count) for name, count in circuit.count_ops().items()},
         "n_parameters": len(circuit.parameters),
-        **circuit_metrics(isa, layout_of(isa, n_qubits)),
+        **isa_metrics,
     }
     return CircuitSummary(circuit, isa, metrics)
 

@@ -289,7 +289,7 @@ class QSNN(SpikingNetwork):
     def head(self, expvals: torch.Tensor) -> torch.Tensor:
         """Q-values (B, 5) from the VQC's outputs ⟨Z_i⟩ (B, q): the classical layers after the circuit.
 
-        Split out so that the hardware run (paper §IV-E) can feed it ⟨Z_i⟩ measured on a backend.
+        Split out so that the hardware run (paper §IV-D) can feed it ⟨Z_i⟩ measured on a backend.
         """
         return self.post(expvals)
 

@@ -1,6 +1,6 @@
 """The noisy evaluation as a figure: SR and SPL exact, with shot noise and with device noise.
 
-The noisy_eval rule (paper §IV-E, extended to every test seed) plays the selected Q-table three
+The noisy_eval rule (paper §IV-D, extended to every test seed) plays the selected Q-table three
 ways: exact, with each state's circuit measured once on a noiseless simulator (shot noise alone)
 and once on the configured backend (device noise plus shot noise). Per agent evaluated, this draws
 each condition's SR and SPL with ± one standard error over the test episodes, and the share of

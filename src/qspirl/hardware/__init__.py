@@ -72,7 +72,16 @@ from .noisy import (
     run_noisy_eval,
 )
 from .outputs import hardware_figure, hardware_latex, noisy_latex, write_noisy_outputs, write_outputs
-from .runner import CircuitRunner, Setup, circuit_metrics, circuit_runner, precision_for, set_up, shot_seed
+from .runner import (
+    CircuitRunner,
+    Setup,
+    circuit_metrics,
+    circuit_runner,
+    precision_for,
+    set_up,
+    shot_seed,
+    transpiled_vqc,
+)
 
 __all__ = [
     "CHANNELS", "DENSITY_MATRIX_MAX_QUBITS", "EXACT_BACKEND", "LOCAL_JOB_STATES", "NOISY_COLUMNS",
@@ -83,5 +92,5 @@ __all__ = [
     "fake_backend", "hardware_figure", "hardware_latex", "head_q", "head_qs", "job_chunks", "layout_of",
     "load_selected", "local_simulator", "network_angles", "noisy_latex", "noisy_summary_row", "open_backend",
     "precision_for", "run_hardware_episode", "run_noisy_eval", "set_up", "shot_seed", "skipped_run",
-    "transpile_vqc", "two_qubit_gate_count", "write_noisy_outputs", "write_outputs",
+    "transpile_vqc", "transpiled_vqc", "two_qubit_gate_count", "write_noisy_outputs", "write_outputs",
 ]  # fmt: skip

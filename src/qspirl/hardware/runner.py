@@ -129,6 +129,15 @@ def set_up(network: QNetwork, table: np.ndarray, config: HardwareConfig, encodin
     return Setup(backend, network, rates.double().numpy(), z_exact, q_exact)
 
 
+def transpiled_vqc(
+    n_qubits: int, n_layers: int, backend: BackendV2, config: HardwareConfig
+) -> tuple[QiskitVQC, QuantumCircuit, dict[str, Any]]:
+    """The VQC of ``n_qubits`` × ``n_layers``, its ISA circuit for ``backend`` and its :func:`circuit_metrics`."""
+    vqc = qiskit_circuit(n_qubits, n_layers)
+    isa = transpile_vqc(vqc.circuit, backend, config)
+    return vqc, isa, circuit_metrics(isa, layout_of(isa, n_qubits))
+
+
 @contextlib.contextmanager
 def circuit_runner(
     network: QSNN, backend: BackendV2, config: HardwareConfig, threads: int = 1
@@ -137,11 +146,8 @@ def circuit_runner(
 
     The execution mode (a local simulator, an IBM ``Session``) is closed when the block ends.
     """
-    hp = network.hparams
-    vqc = qiskit_circuit(hp.n_qubits, hp.n_layers)
-    isa = transpile_vqc(vqc.circuit, backend, config)
-    layout = layout_of(isa, hp.n_qubits)
-    metrics = circuit_metrics(isa, layout)
+    vqc, isa, metrics = transpiled_vqc(network.hparams.n_qubits, network.hparams.n_layers, backend, config)
+    layout = metrics["layout"]
     log.info("VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s", backend.name,
              metrics["transpiled_depth"], metrics["two_qubit_gates"], layout["physical_qubits"])  # fmt: skip
     with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
