@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qspirl.select import pooled_by_config, run_id, select_candidate, select_from_episodes, select_run
+from qspirl.errors import ArtefactError
+from qspirl.select import pooled_by_config, run_id, select_candidate, select_from_episodes, select_run, winner_file
 
 
 def summary(sr: float, pl: float = math.nan, spl: float = 0.5) -> dict:
@@ -145,3 +146,15 @@ def test_the_rule_holds_for_any_candidates(summaries):
         assert winner["sr"] == max(s["sr"] for s in summaries.values())
     reordered = dict(reversed(list(summaries.items())))
     assert select_candidate(reordered, 0.95)["winner"] == record["winner"]
+
+
+def test_winner_file_picks_the_reported_run_or_the_winning_config_of_another_seed():
+    runs = [["act-relu", 1], ["act-tanh", 1], ["act-relu", 2], ["act-tanh", 2]]
+    files = ["relu1.pt", "tanh1.pt", "relu2.pt", "tanh2.pt"]
+    selection = {"winner": "act-tanh/seed1", "config": "act-tanh"}
+    assert winner_file(selection, runs, files) == "tanh1.pt"
+    assert winner_file(selection, runs, files, seed=2) == "tanh2.pt"
+    with pytest.raises(ArtefactError, match="act-tanh/seed3 is not among the candidates"):
+        winner_file(selection, runs, files, seed=3)
+    with pytest.raises(ValueError):
+        winner_file(selection, runs, files[:3])

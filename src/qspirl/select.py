@@ -16,12 +16,13 @@ seed of the winner is then evaluated on the test seeds. With one seed this is th
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import pandas as pd
 
 from . import metrics
+from .errors import ArtefactError
 
 #: Success rates this close below the threshold count as reaching it (95/100 in floating point).
 TOLERANCE: float = 1e-9
@@ -103,6 +104,21 @@ def _plain(value: Any) -> Any:
 def run_id(config: str, seed: int) -> str:
     """Candidate id of one training run: its config id and training seed, e.g. 'act-relu/seed1'."""
     return f"{config}/seed{seed}"
+
+
+def winner_file(
+    selection: Mapping[str, Any], runs: Iterable[tuple[str, int]], files: Iterable[str], seed: int | None = None
+) -> str:
+    """The file of the selection's reported run among the candidates' ``files`` (aligned with ``runs``).
+
+    ``seed`` picks the winning config's run of another training seed (the seed study's). The one
+    lookup that the Q-table export, the training curves and the hardware run share.
+    """
+    by_run = {run_id(config, int(s)): path for (config, s), path in zip(runs, files, strict=True)}
+    wanted = selection["winner"] if seed is None else run_id(selection["config"], seed)
+    if wanted not in by_run:
+        raise ArtefactError(f"run {wanted} is not among the candidates {sorted(by_run)}; rerun the select rule")
+    return by_run[wanted]
 
 
 def pooled_by_config(episodes: Mapping[tuple[str, int], pd.DataFrame]) -> dict[str, pd.DataFrame]:

@@ -129,8 +129,8 @@ def selected(pattern, key, env=None, agent=None, suffix=""):
     has run, so the job gets, as named inputs, ``selection<suffix>`` (the select rule's record)
     and ``<key><suffix>`` (``pattern`` of every candidate run, aligned with ``candidate_runs``; of
     the job's training seed when it has one), and its script picks the winner's file by the
-    record. ``env`` and ``agent`` default to the job's; qtable, seed_qtable,
-    render_training_curves and hardware use it.
+    record with ``qspirl.select.winner_file``. ``env`` and ``agent`` default to the job's; qtable,
+    seed_qtable, render_training_curves and hardware use it.
     """
 
     def inputs(wildcards):

@@ -8,15 +8,12 @@ from rule_setup import start
 
 from qspirl.artefacts import read_json
 from qspirl.qtable import load_qtable, save_qtable
-from qspirl.select import run_id
+from qspirl.select import winner_file
 
 log = start(snakemake)
 selection = read_json(snakemake.input.selection)
 seed = int(snakemake.wildcards.get("seed", selection["seed"]))
-tables = {
-    run_id(config, s): path for (config, s), path in zip(snakemake.params.runs, snakemake.input.tables, strict=False)
-}
-source = tables[run_id(selection["config"], seed)]
+source = winner_file(selection, snakemake.params.runs, snakemake.input.tables, seed)
 table, meta = load_qtable(source)
 keys = ("env", "agent", "config", "seed", "hparams", "met_threshold", "below_threshold", "threshold")
 record = {**{key: selection[key] for key in keys}, "seed": seed}

@@ -4,14 +4,16 @@ from rule_setup import start
 
 from qspirl.artefacts import read_json, read_parquet
 from qspirl.figures import save_figure
+from qspirl.select import winner_file
 from qspirl.training_figure import training_figure
 
 log = start(snakemake)
 logs = {}
 for agent in snakemake.params.agents:
-    winner = read_json(getattr(snakemake.input, f"selection_{agent}"))["winner"]
-    paths = dict(zip(snakemake.params.runs[agent], getattr(snakemake.input, f"logs_{agent}"), strict=False))
-    logs[agent] = read_parquet(paths[winner])
+    selection = read_json(getattr(snakemake.input, f"selection_{agent}"))
+    logs[agent] = read_parquet(
+        winner_file(selection, snakemake.params.runs[agent], getattr(snakemake.input, f"logs_{agent}"))
+    )
 env = int(snakemake.wildcards.env)
 figure = training_figure(logs, snakemake.params.window, env)
 save_figure(figure, snakemake.output.pdf, snakemake.output.png)

@@ -19,7 +19,7 @@ from ..artefacts import read_json
 from ..errors import ArtefactError
 from ..models import QSNN, QNetwork
 from ..qtable import load_model, load_qtable, network_from_payload, on_every_state
-from ..select import run_id
+from ..select import winner_file
 
 
 def check_qsnn(network: QNetwork) -> QSNN:
@@ -41,8 +41,7 @@ class SelectedModel:
 
 def load_selected(runs: Iterable[tuple[str, int]], models: Iterable[str], selection: str, table: str) -> SelectedModel:
     """Pick the winner of ``selection`` among the candidate ``runs`` (aligned with ``models``) and load it."""
-    by_run = {run_id(cid, seed): path for (cid, seed), path in zip(runs, models, strict=True)}
-    model = by_run[read_json(selection)["winner"]]
+    model = winner_file(read_json(selection), runs, models)
     q, meta = load_qtable(table)
     return SelectedModel(model, network_from_payload(load_model(model)), q, meta["encoding_seed"])
 
