@@ -42,11 +42,19 @@ def test_find_engine():
 
 
 def test_sections_switch_on_what_the_run_has_in_a_fixed_order():
-    text = sections_latex(["noisy", "hardware"])
-    assert text.splitlines()[1:] == [r"\qshardwaretrue", r"\qsnoisytrue"]
-    assert sections_latex([]).splitlines()[1:] == []
+    text = sections_latex(["noisy", "circuit", "hardware"])
+    assert text.splitlines()[1:-1] == [r"\qshardwaretrue", r"\qscircuittrue", r"\qsnoisytrue"]
+    assert sections_latex([]).splitlines()[1:] == [r"\newcommand{\trainingCurves}{}"]
     with pytest.raises(ConfigError, match="unknown"):
         sections_latex(["appendix"])
+
+
+def test_training_curves_one_figure_per_environment():
+    curves = sections_latex([], envs=[20, 40]).splitlines()[-1]
+    assert curves.startswith(r"\newcommand{\trainingCurves}{\begin{figure}")
+    assert curves.count(r"\begin{figure}") == curves.count(r"\end{figure}") == 2
+    assert "{training_curves_20.pdf}" in curves and r"\label{fig:curves40}" in curves
+    assert curves.count("{") == curves.count("}")
 
 
 def test_compile_commands():

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from qspirl.numbers import (
+    circuit_macros,
     comparison_macros,
     hardware_macros,
     macro,
@@ -138,6 +139,15 @@ def test_hardware_macros_beside_the_papers_episode():
     assert hardware_macros({})["hwSPL"] == "--"
 
 
+def test_circuit_macros_before_and_after_transpilation():
+    metrics = {"backend": "fake_fez", "n_parameters": 152, "logical_depth": 75, "transpiled_depth": 1119,
+               "two_qubit_gates": 204, "optimization_level": 1}  # fmt: skip
+    macros = circuit_macros(metrics)
+    assert (macros["circuitBackend"], macros["circuitBackendId"]) == (r"\texttt{fake\_fez}", "fake_fez")
+    assert (macros["circuitDepth"], macros["circuitTwoQubit"], macros["circuitParameters"]) == ("1119", "204", "152")
+    assert circuit_macros({})["circuitDepth"] == "--"
+
+
 def test_noisy_macros_name_each_condition():
     summary = pd.DataFrame({"condition": ["exact", "device_noise"], "sr": [0.96, 0.9], "sr_se": [0.0197, 0.03],
                             "spl": [0.89, 0.8], "spl_se": [0.02, 0.03], "pl": [17.1, math.nan],
@@ -179,8 +189,16 @@ def test_report_numbers_defines_every_macro_once():
     metrics = ("sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se")
     noisy = pd.DataFrame({"condition": ["exact"], **{key: [0.5] for key in metrics}})
     with_hardware = report_numbers(
-        RUN, main_table(), comparison_table(), versus, claims_table(), hardware={"spl": 1}, noisy=noisy
+        RUN,
+        main_table(),
+        comparison_table(),
+        versus,
+        claims_table(),
+        hardware={"spl": 1},
+        noisy=noisy,
+        circuit={"transpiled_depth": 7},
     )
+    assert r"\newcommand{\circuitDepth}{7}" in with_hardware.splitlines()
     assert r"\newcommand{\hwSPL}{1.0000}" in with_hardware.splitlines()
     assert r"\newcommand{\noisySRexact}{0.500}" in with_hardware.splitlines()
     assert r"\newcommand{\gitCommit}{\texttt{unknown}}" in with_hardware.splitlines()

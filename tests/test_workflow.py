@@ -489,13 +489,15 @@ def test_the_ledger_flips_every_switch_once(smoke):
 def test_the_report_source_its_numbers_and_its_pdf(smoke):
     paper = smoke / "results/paper"
     assert (paper / "report.tex").read_text() == (ROOT / "workflow/report/reproduction.tex").read_text()
-    sections = ["hyperparams", "hardware"] + (["noisy"] if (paper / f"noisy_eval_{BACKEND}.tex").exists() else [])
-    sections += ["ledger"] if SMOKE["ablation"]["variants"] else []
-    assert (paper / "report_sections.tex").read_text().splitlines()[1:] == [f"\\qs{name}true" for name in sections]
+    noisy = ["noisy"] if (paper / f"noisy_eval_{BACKEND}.tex").exists() else []
+    sections = ["hyperparams", "hardware", "circuit", *noisy] + (["ledger"] if SMOKE["ablation"]["variants"] else [])
+    generated = (paper / "report_sections.tex").read_text().splitlines()
+    assert generated[1:-1] == [f"\\qs{name}true" for name in sections]
+    assert all(f"{{training_curves_{env}.pdf}}" in generated[-1] for env in SMOKE["envs"])
     numbers = (paper / "numbers.tex").read_text()
     qsnn = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
     assert f"\\newcommand{{\\qsnnSRtwenty}}{{{qsnn['sr']:.3f}}}" in numbers
-    assert "\\newcommand{\\nTrainSeeds}{1}" in numbers and "\\hwSPL" in numbers
+    assert "\\newcommand{\\nTrainSeeds}{1}" in numbers and "\\hwSPL" in numbers and "\\circuitDepth" in numbers
     status = read_json(paper / "report_status.json")
     assert status["sections"] == sections
     if TEX_ENGINE is None:
@@ -566,6 +568,6 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     paper = two_seeds / "results/paper"
     assert "\\newcommand{\\nTrainSeeds}{2}" in (paper / "numbers.tex").read_text()
     # No hardware (the QSNN is not configured); the ledger keeps the variants that name MLP or QMLP.
-    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams", "ledger"]
+    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams", "seeds", "ledger"]
     if TEX_ENGINE is not None:
         assert (paper / "report.pdf").stat().st_mtime >= (paper / "numbers.tex").stat().st_mtime

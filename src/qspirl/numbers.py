@@ -193,6 +193,19 @@ def hardware_macros(metrics: Mapping[str, Any]) -> dict[str, str]:
     }
 
 
+def circuit_macros(metrics: Mapping[str, Any]) -> dict[str, str]:
+    """The hardware circuit's size before and after transpilation (rule render_circuit's ``circuit.json``)."""
+    return {
+        "circuitBackend": f"\\texttt{{{latex_escape(metrics.get('backend', MISSING))}}}",
+        "circuitBackendId": str(metrics.get("backend", MISSING)),  # names its file (circuit_<backend>.pdf)
+        "circuitParameters": str(metrics.get("n_parameters", MISSING)),
+        "circuitLogicalDepth": str(metrics.get("logical_depth", MISSING)),
+        "circuitDepth": str(metrics.get("transpiled_depth", MISSING)),
+        "circuitTwoQubit": str(metrics.get("two_qubit_gates", MISSING)),
+        "circuitOptLevel": str(metrics.get("optimization_level", MISSING)),
+    }
+
+
 def noisy_macros(summary: pd.DataFrame) -> dict[str, str]:
     """The noisy evaluation (``results/tables/noisy_eval.parquet``): each condition's metrics and SEs.
 
@@ -227,8 +240,9 @@ def report_numbers(
     hardware: Mapping[str, Any] | None = None,
     noisy: pd.DataFrame | None = None,
     commit: str | None = None,
+    circuit: Mapping[str, Any] | None = None,
 ) -> str:
-    """``numbers.tex`` of the report: run, method, tables, and the hardware and noisy macros when given."""
+    """``numbers.tex`` of the report: run, method, tables, and the hardware, noisy and circuit macros when given."""
     commit_macro = {"gitCommit": f"\\texttt{{{latex_escape(commit or 'unknown')}}}"}
     groups = [run_macros(run), method_macros(), main_macros(main), comparison_macros(comparison),
               paper_macros(versus, claims), commit_macro]  # fmt: skip
@@ -236,4 +250,6 @@ def report_numbers(
         groups.append(hardware_macros(hardware))
     if noisy is not None:
         groups.append(noisy_macros(noisy))
+    if circuit is not None:
+        groups.append(circuit_macros(circuit))
     return numbers_latex(_merged(groups))

@@ -344,6 +344,13 @@ def report_files():
         "vs_paper": rules.versus_paper.output.tex,
         "paper_claims": rules.paper_claims.output.tex,
         "trajectories": rules.render_trajectories.output.pdf,
+        "fixed_hyperparams": rules.render_fixed_hyperparams.output.tex,
+        **{
+            f"training_curves_{env}": rules.render_training_curves.output.pdf.format(
+                env=env
+            )
+            for env in ENVS
+        },
     }
 
 
@@ -352,11 +359,19 @@ def report_optional():
     backend = {"backend": HARDWARE_BACKEND}
     return {
         "hyperparams": [rules.render_hyperparams.output.tex],
+        "seeds": [rules.render_seed_study.output.pdf],
         "hardware": [
             EPISODE_OUTPUTS["tex"].format(**backend),
             EPISODE_OUTPUTS["pdf"].format(**backend),
         ],
-        "noisy": [NOISY_OUTPUTS["tex"].format(**backend)],
+        "circuit": [
+            CIRCUIT_OUTPUTS["pdf"].format(**backend),
+            CIRCUIT_OUTPUTS["metrics"].format(**backend),
+        ],
+        "noisy": [
+            NOISY_OUTPUTS["tex"].format(**backend),
+            NOISY_FIGURE_OUTPUTS["pdf"].format(**backend),
+        ],
         "ledger": [rules.ledger.output.tex],
     }
 
@@ -389,6 +404,8 @@ def number_inputs(wildcards):
         named["hardware"] = EPISODE_OUTPUTS["metrics"].format(backend=HARDWARE_BACKEND)
     if "noisy" in sections:
         named["noisy"] = NOISY_OUTPUTS["summary"].format(backend=HARDWARE_BACKEND)
+    if "circuit" in sections:
+        named["circuit"] = CIRCUIT_OUTPUTS["metrics"].format(backend=HARDWARE_BACKEND)
     return named
 
 

@@ -1,6 +1,7 @@
 # The reproduction report (qspirl.document): workflow/report/reproduction.tex copied beside the
 # tables and figures it reads, with its macros (numbers.tex: every number its text quotes) and its
-# section switches (report_sections.tex: hardware, noisy evaluation, hyperparameters when built).
+# section switches and training-curve figures (report_sections.tex: hyperparameters, seed study, hardware,
+# circuit, noisy evaluation, ledger when built).
 # The PDF rule exists only when a TeX engine was found as the DAG was built (REPORT_ENGINE of
 # common.smk, config report.engine), and runs where Snakemake runs, where the engine was found;
 # otherwise report_status.json says how to compile by hand.
@@ -51,6 +52,7 @@ rule report_source:
         "../envs/qspirl.yaml"
     params:
         sections=report_sections,
+        envs=ENVS,
         engine=REPORT_ENGINE,
         pdf=REPORT_PDF,
         code=library_code("report_source.py"),

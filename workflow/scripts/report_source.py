@@ -10,7 +10,7 @@ from qspirl.document import report_status, sections_latex
 log = start(snakemake)
 out, sections = snakemake.output, list(snakemake.params.sections)
 write_atomic(out.tex, lambda tmp: shutil.copyfile(snakemake.input.source, tmp))
-text = sections_latex(sections)
+text = sections_latex(sections, snakemake.params.envs)
 write_atomic(out.sections, lambda tmp: tmp.write_text(text))
 write_json(out.status, report_status(snakemake.params.engine, out.tex, snakemake.params.pdf, sections))
 log.info("sections %s; engine %s", sections, snakemake.params.engine)
