@@ -159,7 +159,8 @@ def test_spiking_agent_replays_the_spike_train_it_acted_on(monkeypatch):
     first, second = learner.observe(5), learner.observe(9)
     np.testing.assert_array_equal(first.spikes, drawn[0])
     np.testing.assert_array_equal(second.spikes, drawn[1])
-    learner.learn(first, 2, 1.0, second, False)
+    learner.store(first, 2, 1.0, second, False)
+    learner.update()
     assert len(drawn) == 2  # learning drew no new spikes
     batch = learner.buffer.sample(4, np.random.default_rng(0))
     for spikes, following in zip(batch["spikes"], batch["next_spikes"], strict=True):

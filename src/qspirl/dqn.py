@@ -1,10 +1,11 @@
 """The DQN learner of the four network agents (paper §III-C): online and target networks, replay,
 Adam, Huber loss, gradient clipping.
 
-One environment step of the run (:func:`qspirl.train._run_episode`) acts and steps the
-environment; :meth:`DQNLearner.learn` then does the rest of CleanRL's ``dqn.py`` step in its
-order: store the transition, learn (past ``learning_starts``, one gradient step towards a target
-computed under ``torch.no_grad()``), and sync the target network every ``target_sync`` steps.
+One environment step of the run (:func:`qspirl.train._run_episode`) acts, steps the environment,
+then calls, in CleanRL's ``dqn.py`` order, :meth:`DQNLearner.store` (the transition into the
+replay buffer), :meth:`DQNLearner.update` (past ``learning_starts``, one gradient step towards a
+target computed under ``torch.no_grad()``) and :meth:`DQNLearner.sync` (the target network every
+``target_sync`` steps).
 """
 
 from __future__ import annotations
@@ -66,21 +67,21 @@ class DQNLearner:
                 return self.online.forward_spikes(torch.from_numpy(state.spikes)[:, None])[0].numpy()
             return self._forward(self.online, np.array([state.index]))[0].numpy()
 
-    def learn(
-        self, state: Observation, action: int, reward: float, next_state: Observation, done: bool
-    ) -> float | None:
-        """Store the transition, learn from a replayed batch, sync the target; the loss of any gradient step."""
-        # Store: the transition (with its two spike trains, when stored) into the replay buffer.
+    def store(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
+        """The transition (with its two spike trains, when stored) into the replay buffer; counts a step."""
         self.buffer.add(state, action, reward, next_state, done)
         self.steps += 1
-        # Learn: past learning_starts, one gradient step on a uniform batch (the target under no_grad).
-        loss = None
-        if self.steps > self.config.learning_starts and self.buffer.size >= self.config.batch_size:
-            loss = self._update(self.buffer.sample(self.config.batch_size, self.sampler))
-        # Sync the target network every target_sync steps.
+
+    def update(self) -> float | None:
+        """Past ``learning_starts``, one gradient step on a uniform batch; its loss, else None."""
+        if self.steps <= self.config.learning_starts or self.buffer.size < self.config.batch_size:
+            return None
+        return self._update(self.buffer.sample(self.config.batch_size, self.sampler))
+
+    def sync(self) -> None:
+        """The online weights into the target network every ``target_sync`` steps."""
         if self.steps % self.config.target_sync == 0:
             self.target.load_state_dict(self.online.state_dict())
-        return loss
 
     def _forward(self, network: torch.nn.Module, states: np.ndarray, spikes: np.ndarray | None = None) -> torch.Tensor:
         """Q-values of a batch: from its stored spike trains (B, T, 29) if given, else its state indices."""

@@ -2,9 +2,9 @@
 
 Read top to bottom like CleanRL's ``dqn.py``: every hyperparameter lives in :class:`TrainConfig`
 (:mod:`qspirl.train_config`), every random stream (exploration, replay sampling, Poisson spikes) is
-spawned from one ``numpy.random.SeedSequence`` of the run seed (:func:`run_streams`), each
-environment step acts, steps the environment, then lets the learner store, learn and sync its
-target (:class:`~qspirl.dqn.DQNLearner`, :class:`~qspirl.tabular.TabularLearner`), and the whole
+spawned from one ``numpy.random.SeedSequence`` of the run seed (:func:`run_streams`), one
+environment step is one block of :func:`_run_episode` (act, step the environment, store, learn,
+sync the target; :class:`~qspirl.dqn.DQNLearner`, :class:`~qspirl.tabular.TabularLearner`), and the whole
 loop state is checkpointed at episode boundaries so that a killed run resumes to the same model,
 bit for bit.
 
@@ -60,7 +60,7 @@ LOG_COLUMNS = (
 
 
 class Learner(Protocol):
-    """What differs between the tabular and the network agents: observing, acting values and learning."""
+    """What differs between the tabular and the network agents: observing, acting values, storing and learning."""
 
     def observe(self, state_index: int) -> Observation:
         """The observation of a visited state (with its one spike train, if the agent stores it)."""
@@ -68,10 +68,14 @@ class Learner(Protocol):
     def q_values(self, state: Observation) -> np.ndarray:
         """Q-values of one state, for acting."""
 
-    def learn(
-        self, state: Observation, action: int, reward: float, next_state: Observation, done: bool
-    ) -> float | None:
-        """Store and learn from one transition; return the loss of any gradient step taken."""
+    def store(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
+        """Keep one transition for learning (the replay buffer; the table: the latest transition)."""
+
+    def update(self) -> float | None:
+        """Learn when due; return the loss of any gradient step taken."""
+
+    def sync(self) -> None:
+        """Copy the online network into the target when due (the table has no target)."""
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to resume learning exactly."""
@@ -192,12 +196,15 @@ def _run_episode(
         # Step the environment and observe the next state (its one spike train, if stored).
         reward, terminated, truncated = env.step_fast(action)
         next_state = learner.observe(env.state_index)
-        # Store, learn, sync the target (DQNLearner.learn, on its own step count; the table: one TD(0)
-        # step). A timeout counts as done unless bootstrap_on_timeout.
+        # Store the transition; a timeout counts as done unless bootstrap_on_timeout.
         done = terminated or (truncated and not config.bootstrap_on_timeout)
-        loss = learner.learn(state, action, reward, next_state, done)
+        learner.store(state, action, reward, next_state, done)
+        # Learn: DQN past learning_starts, one gradient step on a replayed batch; the table, one TD(0) step.
+        loss = learner.update()
         if loss is not None:
             losses.append(loss)
+        # Sync the target network every target_sync stored transitions (the table has none).
+        learner.sync()
         episode_return += reward
         state = next_state
         if terminated or truncated:
