@@ -118,6 +118,17 @@ def test_seeds_config_trains_every_candidate_on_five_seeds(default):
     assert seeds["seeds"]["test"] == default["seeds"]["test"] and len(runs(seeds)) == 5 * len(runs(default))
 
 
+def test_seeds_run_overlay_changes_only_the_selection_unit():
+    pooled = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml")
+    by_run = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml", CONFIG / "seeds_run.yaml")
+    assert (pooled["selection"]["unit"], by_run["selection"]["unit"]) == ("config", "run")
+    assert by_run["selection"]["threshold"] == pooled["selection"]["threshold"]
+    assert runs(by_run) == runs(pooled)
+    assert {k: v for k, v in by_run.items() if k != "selection"} == {
+        k: v for k, v in pooled.items() if k != "selection"
+    }
+
+
 @pytest.mark.parametrize("name", ["search.yaml", "smoke.yaml"])
 def test_overlay_on_the_default_equals_the_file_alone(name):
     """Snakemake merges --configfile over config/config.yaml; each shipped file sets every key itself."""
