@@ -27,7 +27,6 @@ from qspirl.document import find_engine
 from qspirl.names import AGENTS
 from qspirl.provenance import script_digest
 from qspirl.report import FAMILIES
-from qspirl.select import run_id
 
 ENVS = [int(size) for size in config["envs"]]
 AGENT_NAMES = list(config["agents"])
@@ -227,9 +226,9 @@ def curve_inputs(wildcards):
 
 
 def curve_runs(wildcards):
-    """Params: agent → run ids aligned with its ``logs_<agent>`` input (``selected``)."""
+    """Params: agent → [config id, seed] of its runs, aligned with its ``logs_<agent>`` input (``selected``)."""
     return {
-        agent: [run_id(cid, seed) for cid, seed in runs_of(wildcards.env, agent)]
+        agent: [[cid, seed] for cid, seed in runs_of(wildcards.env, agent)]
         for agent in AGENT_NAMES
     }
 
