@@ -493,7 +493,7 @@ def test_the_report_source_its_numbers_and_its_pdf(smoke):
     sections = ["hyperparams", "hardware", "circuit", *noisy] + (["ledger"] if SMOKE["ablation"]["variants"] else [])
     generated = (paper / "report_sections.tex").read_text().splitlines()
     assert generated[1:-1] == [f"\\qs{name}true" for name in sections]
-    assert all(f"{{training_curves_{env}.pdf}}" in generated[-1] for env in SMOKE["envs"])
+    assert all(f"\\curveFigure{{{env}}}" in generated[-1] for env in SMOKE["envs"])
     numbers = (paper / "numbers.tex").read_text()
     qsnn = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
     assert f"\\newcommand{{\\qsnnSRtwenty}}{{{qsnn['sr']:.3f}}}" in numbers
