@@ -1,6 +1,7 @@
 """The grid world: hand-checked dynamics, states, rewards and terminations, plus properties."""
 
 import math
+import time
 import warnings
 
 import gymnasium
@@ -685,3 +686,98 @@ def test_properties_of_random_episodes(size, seed, training, layout, actions):
     for action in actions[: len(trajectory) - 1]:
         replay.append(again.step(action)[0].tolist())
     assert replay == trajectory
+
+
+# ----------------------------------------------------------------------------------------------
+# What a Gymnasium user meets: the action mask, bad arguments, frames, video
+# ----------------------------------------------------------------------------------------------
+
+
+def test_info_carries_the_action_mask_on_reset_and_step():
+    env = make_env()
+    _, info = env.reset_to_layout([], agent_pos=(0, 0))  # facing east in the corner: −90°, −45° leave the grid
+    assert info["action_mask"].dtype == np.int8 and info["action_mask"].shape == (5,)
+    assert info["action_mask"].tolist() == [0, 0, 1, 1, 1]
+    *_, info = env.step(4)  # +90°: north, to (0, 1)
+    assert env.agent_pos == (0, 1) and env.heading_index == 2
+    assert info["action_mask"].tolist() == [1, 1, 1, 0, 0]  # east, NE, north stay inside; NW and west leave
+    _, info = env.reset(seed=2000)
+    assert info["action_mask"].tolist() == env.valid_action_mask().astype(np.int8).tolist()
+
+
+def test_a_masked_agent_never_leaves_the_grid():
+    env = gymnasium.make(ENV_ID, size=20, max_steps=50)
+    _, info = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    while True:
+        action = rng.choice(np.flatnonzero(info["action_mask"]))
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    assert info["outcome"] != "out_of_bounds"
+
+
+@pytest.mark.parametrize(
+    ("constants", "message"),
+    [
+        ({"size": "20"}, r"env.size='20' must be an integer"),
+        ({"size": 20.0}, r"env.size=20.0 must be an integer"),
+        ({"max_steps": "300"}, r"env.max_steps='300' must be an integer"),
+        ({"max_steps": 0}, r"env.max_steps=0 must be ≥ 1"),
+        ({"size": 2}, r"env.size=2 is too small"),
+    ],
+)
+def test_gymnasium_make_refuses_bad_constants_by_name(constants, message):
+    with pytest.raises(ConfigError, match=message):
+        gymnasium.make(ENV_ID, **constants)
+
+
+@pytest.mark.parametrize("action", [2.7, 2.0, "2", 5, -1, True, np.array([2])])
+def test_step_refuses_an_action_that_is_not_an_integer_in_range(action):
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"is not one of the actions 0\.\.4 \(an integer\)"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("action", [2, np.int64(2), np.array(2)])
+def test_step_takes_python_and_numpy_integers(action):
+    env = make_env()
+    env.reset_to_layout([], agent_pos=(5, 5))
+    env.step(action)
+    assert env.agent_pos == (6, 5)
+
+
+def test_a_frame_shows_the_layout_path_and_heading_in_a_few_milliseconds():
+    env = make_env()
+    env.render_mode = "rgb_array"
+    env.reset_to_layout([(5, 9)], dynamic_positions=[(15, 15)], dynamic_directions=[1], agent_pos=(10, 10))
+    frame = env.render()
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
+    assert (frame[(19 - 9) * 20 + 10, 5 * 20 + 10] == (48, 48, 48)).all()  # cell (5, 9): dark; y points up
+    _, cols = np.nonzero((frame == (11, 46, 107)).all(axis=-1))  # the agent's triangle, on cell (10, 10)
+    assert cols.max() - 210 > 210 - cols.min()  # its tip reaches further east than its base west
+    env.heading_index = 4
+    turned = env.render()
+    assert (turned != frame).any()
+    env.step(FORWARD)
+    assert (env.render() != turned).any()  # the path grew
+    started = time.perf_counter()
+    for _ in range(20):
+        env.render()
+    assert (time.perf_counter() - started) / 20 < 0.05  # a few ms here; matplotlib took 0.75 s
+
+
+def test_record_video_writes_a_non_empty_video_of_an_episode(tmp_path):
+    pytest.importorskip("moviepy", reason="RecordVideo needs moviepy: pip install 'qspirl[video]'")
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gymnasium.make(ENV_ID, size=20, render_mode="rgb_array", max_steps=10), str(tmp_path / "v"))
+    env.reset(seed=2000)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(FORWARD)
+        done = terminated or truncated
+    env.close()
+    videos = list((tmp_path / "v").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000

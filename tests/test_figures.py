@@ -12,10 +12,8 @@ import pytest
 from qspirl.artefacts import read_parquet, write_parquet
 from qspirl.env import EnvConfig
 from qspirl.figures import (
-    draw_heading,
     draw_trajectory,
     pick_episode,
-    render_frame,
     save_figure,
     training_curves_figure,
     trajectories_figure,
@@ -127,31 +125,6 @@ def test_obstacles_outside_the_grid_are_ignored():
     )
     assert figure.axes[0].images[0].get_array().sum() == 0
     draw_trajectory(figure.axes[0], EnvConfig.for_size(20), episode(2000, 20))
-
-
-DIAGONAL_TIP = 10 - 0.45 / np.sqrt(2)  # the arrow is 0.9 cells long, centred on its cell
-
-
-@pytest.mark.parametrize("heading,tip", [(0, (10.45, 10.0)), (2, (10.0, 10.45)), (5, (DIAGONAL_TIP, DIAGONAL_TIP))])
-def test_the_heading_arrow_points_along_the_heading(heading, tip):
-    figure = trajectories_figure([(EnvConfig.for_size(20), episode(2000, 20))], "qsnn")
-    ax = figure.axes[0]
-    draw_heading(ax, (10, 10), heading)
-    (arrow,) = [patch for patch in ax.patches if patch.get_label() == "heading"]
-    vertices = arrow.get_path().vertices
-    far = vertices[np.argmax(vertices @ np.subtract(tip, (10, 10)))]
-    assert far == pytest.approx(tip, abs=1e-9)
-
-
-def test_a_frame_is_the_trajectory_drawing_plus_the_heading():
-    env_config = EnvConfig.for_size(20)
-    frame = {**episode(2000, 20), "steps": 18, "outcome": None}
-    image = render_frame(env_config, frame, heading_index=1)
-    assert image.shape == (400, 400, 3) and image.dtype == np.uint8
-    assert (image == render_frame(env_config, frame, heading_index=1)).all()  # deterministic
-    assert (image != render_frame(env_config, frame, heading_index=5)).any()  # the arrow turned
-    no_obstacles = render_frame(env_config, {**frame, "static_obstacles": []}, heading_index=1)
-    assert (image != no_obstacles).any()
 
 
 # ----------------------------------------------------------------------------------------------

@@ -225,7 +225,7 @@ def test_the_hint_names_the_rule_of_every_pipeline_artefact():
     for path, rule in rules.items():
         assert f"the `{rule}` rule: snakemake --cores 2 --force {path} " in rebuild_hint(f"/tmp/x/{path}"), path
     assert "snakemake --cores 2 results/eval/20/qsnn.parquet " in rebuild_hint("results/eval/20/qsnn.parquet", True)
-    assert rebuild_hint("runs/q.npz") == "delete it and rerun the command that wrote it"
+    assert rebuild_hint("runs/q.npz") == "rerun the command that wrote it (it overwrites it)"
 
 
 def test_a_truncated_parquet_file_is_named_with_its_rule(tmp_path):
@@ -264,3 +264,29 @@ def test_a_model_of_another_agent_is_refused(tmp_path):
     path.write_bytes(model.read_bytes()[:100])
     with pytest.raises(ArtefactError, match=r"is not a readable model .* `train` rule"):
         load_model(path)
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o002, 0o664), (0o077, 0o600)])
+def test_artefacts_get_the_ordinary_mode_of_the_umask(tmp_path, umask, mode):
+    previous = os.umask(umask)
+    try:
+        written = artefacts.write_json(tmp_path / "a.json", {"x": 1})
+        table = write_parquet(tmp_path / "t.parquet", pd.DataFrame({"seed": [1]}), {})
+    finally:
+        os.umask(previous)
+    assert (written.stat().st_mode & 0o777, table.stat().st_mode & 0o777) == (mode, mode)
+
+
+def test_a_reader_given_a_file_of_another_kind_names_it_and_the_command_that_wants_it(tmp_path):
+    torch.set_num_threads(1)
+    model = train("qtable", {}, EnvConfig.for_size(20), TrainConfig(episodes=2), 1, tmp_path / "trained")
+    table = tmp_path / "q.npz"
+    np.savez(table, q=np.zeros(TABLE_SHAPE), meta=np.array("{}"))
+    with pytest.raises(ArtefactError, match=r"is not a Q-table \(.npz\): it is a trained model .*`qspirl qtable MODEL"):
+        load_qtable(model)
+    with pytest.raises(ArtefactError, match=r"is not a trained model .*: it is a Q-table .*`qspirl evaluate TABLE`"):
+        load_model(table)
+    with pytest.raises(ArtefactError, match=r"it is a Parquet table") as refused:
+        load_qtable(model.parent / "train_log.parquet")
+    assert "delete" not in str(refused.value)
+    assert model.exists() and table.exists()

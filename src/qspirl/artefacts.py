@@ -10,6 +10,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, suppress
 from datetime import UTC, datetime
@@ -64,7 +65,7 @@ def rebuild_hint(path: str | os.PathLike[str], missing: bool = False) -> str:
     match = re.search(r"(?:^|/)(results/(.+))$", Path(path).as_posix())
     rule = next((rule for pattern, rule in ARTEFACT_RULES if match and re.fullmatch(pattern, match.group(2))), None)
     if rule is None:
-        return "run the command that writes it" if missing else "delete it and rerun the command that wrote it"
+        return "run the command that writes it" if missing else "rerun the command that wrote it (it overwrites it)"
     force = "" if missing else "--force "
     return (
         f"{'build' if missing else 'rebuild'} it with the `{rule}` rule: snakemake --cores 2 {force}{match.group(1)} "
@@ -82,6 +83,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp's 0600 would survive the rename
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -91,6 +93,53 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         _fsync(target.parent, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def current_umask() -> int:
+    """The process's umask (read by setting it and putting it back: os has no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+#: What each kind of artefact is, and the command that takes it: a reader given a file of another
+#: kind names it rather than calling it corrupt (README, "One agent from the command line").
+FILE_KINDS: dict[str, str] = {
+    "model": "a trained model (model.pt); `qspirl qtable MODEL --out TABLE.npz` converts it",
+    "qtable": "a Q-table (.npz); `qspirl evaluate TABLE` evaluates it",
+    "parquet": "a Parquet table; read it with pandas.read_parquet",
+    "json": "a JSON file; read it with json.load",
+}
+
+
+def file_kind(path: str | os.PathLike[str]) -> str | None:
+    """Which artefact ``path`` holds, from its first bytes: a key of :data:`FILE_KINDS`, or None."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(4)
+        if head == b"PAR1":
+            return "parquet"
+        if head.lstrip()[:1] in (b"{", b"["):
+            return "json"
+        if zipfile.is_zipfile(path):
+            with zipfile.ZipFile(path) as archive:
+                names = archive.namelist()
+            if any(name.endswith("data.pkl") for name in names):
+                return "model"
+            if "q.npy" in names:
+                return "qtable"
+    except (OSError, zipfile.BadZipFile):
+        return None
+    return None
+
+
+def wrong_kind(path: str | os.PathLike[str], expected: str, wanted_by: str) -> str | None:
+    """The error for a readable file of another kind than ``expected`` (what it is, which command
+    wants it), else None; such a file is never called corrupt nor advised for deletion."""
+    kind = file_kind(path)
+    if kind is None or kind == expected:
+        return None
+    return f"{path} is not {wanted_by}: it is {FILE_KINDS[kind]}"
 
 
 def _fsync(path: Path, flags: int) -> None:

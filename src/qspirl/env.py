@@ -22,6 +22,7 @@ import numpy as np
 
 from . import state as state_codec
 from .errors import ConfigError, reject_unknown_keys
+from .frames import render_frame
 
 # The samplers stay importable from here too (``from qspirl.env import paper_layout``).
 from .layout import LAYOUT_SAMPLERS, LAYOUTS
@@ -86,6 +87,10 @@ class EnvConfig:
     cell_size_m: float = CELL_SIZE_M
 
     def __post_init__(self) -> None:
+        for name in ("size", "max_steps", "dynamic_period", "n_static", "n_dynamic"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ConfigError(f"env.{name}={value!r} must be an integer, e.g. {name}=20, not a string or float")
         if self.size < 4:
             raise ConfigError(f"env.size={self.size} is too small; use at least 4 (the paper: 20, 30, 40)")
         counts = OBSTACLE_COUNTS.get(self.size)
@@ -116,8 +121,9 @@ class EnvConfig:
             raise ConfigError("env.n_static and env.n_dynamic must be ≥ 0")
         if self.n_static + self.n_dynamic + 3 > self.size * self.size:
             raise ConfigError(f"{self.n_static + self.n_dynamic} obstacles do not fit a {self.size}² grid")
-        if self.max_steps < 1 or self.dynamic_period < 1:
-            raise ConfigError("env.max_steps and env.dynamic_period must be ≥ 1")
+        for name in ("max_steps", "dynamic_period"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"env.{name}={getattr(self, name)} must be ≥ 1")
         if not 0.0 <= self.diagonal_prob <= 1.0:
             raise ConfigError(f"env.diagonal_prob={self.diagonal_prob} must lie in [0, 1]")
         for name, choices in (("layout", LAYOUTS), ("obstacle_distance", OBSTACLE_DISTANCES)):
@@ -155,6 +161,14 @@ class EnvConfig:
         return replace(self, **changes)
 
 
+def check_action(action: Any) -> int:
+    """``action`` as an int, or a ConfigError naming it unless it is an integer in 0..4."""
+    value = action.item() if isinstance(action, np.ndarray) and action.shape == () else action
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= value < NUM_ACTIONS:
+        raise ConfigError(f"action {action!r} is not one of the actions 0..{NUM_ACTIONS - 1} (an integer)")
+    return int(value)
+
+
 def sector_code(dx: float, dy: float, heading_index: int) -> int:
     """Direction of (dx, dy) relative to the heading in 45° sectors: ahead 3, then CCW 2, 1, 8, 7, 6, 5, 4.
 
@@ -186,15 +200,17 @@ class GridNavEnv(gym.Env):
     """Gymnasium environment: reset by seed (one seed, one layout), five relative-heading actions.
 
     Observations are (R_o, D_o, R_T, A); ``info["state_index"]`` is the canonical index of
-    :mod:`qspirl.state`. ``training=True`` adds the training-only diagonal obstacle (paper §III-A);
-    ``config.layout`` picks the sampler and ``config.obstacle_distance`` / ``goal_step_penalty`` the
-    reward details (see :class:`EnvConfig`).
+    :mod:`qspirl.state` and ``info["action_mask"]`` (int8, shape (5,)) marks the actions whose next
+    cell lies inside the grid, on every ``reset`` and ``step``: the valid-only exploration and the
+    masked greedy policy of the paper (§III-C) choose among those. ``training=True`` adds the
+    training-only diagonal obstacle (paper §III-A); ``config.layout`` picks the sampler and
+    ``config.obstacle_distance`` / ``goal_step_penalty`` the reward details (see :class:`EnvConfig`).
 
     Importing :mod:`qspirl` registers it as ``qspirl/GridNav-v0``, so ``gymnasium.make`` builds it
     from the constants by name (``size=30, training=False, render_mode="rgb_array"``).
     ``render_mode="rgb_array"`` draws the layout, the agent with its heading and its path so far
-    (kept by :meth:`step`, not by the training loop's :meth:`step_fast`) with the trajectory
-    figures' code.
+    (kept by :meth:`step`, not by the training loop's :meth:`step_fast`) with numpy
+    (:mod:`qspirl.frames`), fast enough for ``gymnasium.wrappers.RecordVideo``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -296,8 +312,11 @@ class GridNavEnv(gym.Env):
 
     # ----------------------------------------------------------------------------- dynamics
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Turn, move one cell, move the dynamic obstacles, and score the step (paper §III-A, Eq. reward)."""
-        reward, terminated, truncated = self.step_fast(int(action))
+        """Turn, move one cell, move the dynamic obstacles, and score the step (paper §III-A, Eq. reward).
+
+        ``action`` is an integer 0..4 (a Python or numpy integer, or a 0-d integer array).
+        """
+        reward, terminated, truncated = self.step_fast(check_action(action))
         self.agent_path.append(self.agent_pos)
         for trail, position in zip(self.dynamic_paths, self.dynamic_positions, strict=True):
             trail.append(position)
@@ -455,21 +474,23 @@ class GridNavEnv(gym.Env):
         return np.array(self._state, dtype=np.int64)
 
     def _info(self) -> dict[str, Any]:
-        return {"state_index": self.state_index, "outcome": self.outcome, "steps": self.steps}
+        """The state index, the outcome so far, the step count and the valid actions as int8 (0/1)."""
+        return {
+            "state_index": self.state_index,
+            "outcome": self.outcome,
+            "steps": self.steps,
+            "action_mask": np.array(self.valid_actions_list(), dtype=np.int8),
+        }
 
     def render(self) -> np.ndarray | None:
-        """With ``render_mode="rgb_array"``, the current frame as an (H, W, 3) uint8 array: obstacles,
-        the dynamic traces, the path so far and the agent's heading (:func:`qspirl.figures.render_frame`)."""
+        """With ``render_mode="rgb_array"``, the current frame as a (400, 400, 3) uint8 array: obstacles,
+        the dynamic traces, the path so far and the agent's heading (:func:`qspirl.frames.render_frame`)."""
         if self.render_mode is None:
             return None
-        from .figures import render_frame  # matplotlib only when a frame is drawn
-
         episode = {
             "static_obstacles": self.static_obstacles,
             "dynamic_paths": self.dynamic_paths,
             "agent_path": self.agent_path,
-            "steps": self.steps,
-            "outcome": self.outcome,
         }
         return render_frame(self.config, episode, self.heading_index)
 

@@ -5,8 +5,8 @@ GUI backend is touched and nothing global changes; saving goes through the Agg/P
 Trajectories draw cell (x, y) centred on (x, y): static obstacles as dark cells, each dynamic
 obstacle's motion as a dashed trace ending in a square, the agent's path as a solid line, the start
 as a circle and the goal as a star. Saved PDFs carry no creation date, so a rerun gives equal files.
-The environment's ``render_mode="rgb_array"`` frames are drawn by the same code (:func:`render_frame`),
-with the agent as an arrow along its heading.
+The environment's ``render_mode="rgb_array"`` frames show the same picture, rasterised with numpy
+for speed (:mod:`qspirl.frames`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .artefacts import write_atomic
-from .env import MOVE_OFFSETS, EnvConfig
+from .env import EnvConfig
 from .names import AGENT_LABELS
 
 #: One colour per agent, the same in every figure.
@@ -33,10 +33,6 @@ AGENT_COLOURS: dict[str, str] = {
 OBSTACLE_COLOURS = ListedColormap(["#ffffff", "#303030"])
 PATH_COLOUR = "#1f5fbf"
 DYNAMIC_COLOUR = "#d62728"
-AGENT_COLOUR = "#0b2e6b"
-#: Side of a rendered frame in inches, and its resolution: 4 in × 100 dpi = 400 × 400 pixels.
-FRAME_INCHES = 4.0
-FRAME_DPI = 100
 
 
 def _cells(value: Any) -> np.ndarray:
@@ -60,7 +56,7 @@ def draw_trajectory(ax: Axes, env_config: EnvConfig, episode: Mapping[str, Any])
 
 def draw_layout(ax: Axes, env_config: EnvConfig, episode: Mapping[str, Any]) -> None:
     """The grid, its static obstacles, each dynamic obstacle's trace, the agent's path, start and goal
-    (``episode``'s ``static_obstacles``, ``dynamic_paths``, ``agent_path``): a figure panel's and a frame's."""
+    (``episode``'s ``static_obstacles``, ``dynamic_paths``, ``agent_path``): one figure panel."""
     size = env_config.size
     grid = np.zeros((size, size))
     for x, y in _cells(episode["static_obstacles"]):
@@ -87,36 +83,6 @@ def draw_layout(ax: Axes, env_config: EnvConfig, episode: Mapping[str, Any]) -> 
     ax.set_xlim(*extent[:2])
     ax.set_ylim(*extent[2:])
     ax.set_aspect("equal")
-
-
-def draw_heading(ax: Axes, position: Sequence[int], heading_index: int) -> None:
-    """The agent on its cell as an arrow along its heading (index h: h·45° counter-clockwise from +x)."""
-    dx, dy = MOVE_OFFSETS[heading_index % len(MOVE_OFFSETS)]
-    scale = 0.9 / np.hypot(dx, dy)
-    x, y = position
-    ax.arrow(
-        x - dx * scale / 2, y - dy * scale / 2, dx * scale, dy * scale, width=0.12, head_width=0.5,
-        head_length=0.4, length_includes_head=True, color=AGENT_COLOUR, zorder=5, label="heading",
-    )  # fmt: skip
-
-
-def render_frame(env_config: EnvConfig, episode: Mapping[str, Any], heading_index: int) -> np.ndarray:
-    """The environment's current frame as an (H, W, 3) uint8 array, drawn off-screen by Agg.
-
-    ``episode`` holds what :func:`draw_layout` draws, the path ending at the agent's cell, plus
-    ``steps`` and ``outcome`` (None while the episode runs) for the title.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    figure = Figure(figsize=(FRAME_INCHES, FRAME_INCHES), dpi=FRAME_DPI, layout="constrained")
-    canvas = FigureCanvasAgg(figure)
-    ax = figure.subplots()
-    draw_layout(ax, env_config, episode)
-    draw_heading(ax, episode["agent_path"][-1], heading_index)
-    outcome = f": {episode['outcome']}" if episode["outcome"] is not None else ""
-    ax.set_title(f"{env_config.size}×{env_config.size}, step {episode['steps']}{outcome}", fontsize=9)
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def trajectories_figure(panels: Sequence[tuple[EnvConfig, Mapping[str, Any]]], agent: str) -> Figure:

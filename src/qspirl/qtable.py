@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from . import state as state_codec
-from .artefacts import atomic_path, rebuild_hint
+from .artefacts import atomic_path, rebuild_hint, wrong_kind
 from .errors import ArtefactError
 from .models import QNetwork, build_network
 from .names import NUM_ACTIONS
@@ -33,6 +33,8 @@ def load_model(model_path: str | Path, agent: str | None = None) -> dict[str, An
     path = Path(model_path)
     if not path.exists():
         raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
+    if message := wrong_kind(path, "model", "a trained model (model.pt)"):
+        raise ArtefactError(message)
     try:
         payload = torch.load(path, weights_only=False)
     except Exception as exc:  # torch raises many kinds for a truncated or foreign file
@@ -101,6 +103,8 @@ def load_qtable(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
     path = Path(path)
     if not path.exists():
         raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
+    if message := wrong_kind(path, "qtable", "a Q-table (.npz)"):
+        raise ArtefactError(message)
     try:
         with np.load(path, allow_pickle=False) as data:
             table, meta = data["q"], json.loads(str(data["meta"]))
