@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import os
 import subprocess
 import sys
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
 import yaml
 
 import qspirl
-from qspirl.cli import main
+from qspirl import sizes
+from qspirl.artefacts import parquet_meta
+from qspirl.cli import main, table_size
 from qspirl.config import candidates, env_config_of, load_config, train_config_of
 from qspirl.env import EnvConfig
 from qspirl.train import TrainConfig, train
@@ -113,3 +117,151 @@ def test_the_hand_typed_form_still_trains_into_its_run_directory(tmp_path, capsy
     assert main(["train", "qtable", "--env", "20", "--out", str(tmp_path / "x")]) == 2
     assert "--env and --candidate need --config" in capsys.readouterr().err
     assert main(["train", "qtable"]) == 2 and "needs --out" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------------------------
+# Every argument checked before any work; every error one line (2: usage, 1: other)
+# ----------------------------------------------------------------------------------------------
+
+
+def one_error_line(capsys) -> str:
+    """The single line a failed command wrote to stderr (nothing on stdout, no traceback)."""
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "qtable", "--episodes", "0"], "argument --episodes: 0 is too small; give a whole number ≥ 1"),
+        (["train", "qtable", "--size", "0"], "argument --size: 0 is too small"),
+        (["train", "qtable", "--seed", "x"], "argument --seed: 'x' is not a whole number"),
+        (["evaluate", "t.npz", "--seeds", "2000-1999"], "'2000-1999' is an empty range; use validation, test, A-B"),
+        (["evaluate", "t.npz", "--seeds", "abc"], "argument --seeds: 'abc' is not a seed list"),
+        (["evaluate", "t.npz", "--seeds", "2000,,2001"], "'2000,,2001' is not a seed list"),
+        (["train", "mlp", "--hparams", "{activation: relu}"], "argument --hparams: '{activation: relu}' is not JSON"),
+        (["train", "mlp", "--hparams", "[1]"], "argument --hparams: '[1]' is not a JSON object"),
+    ],
+)
+def test_a_malformed_argument_is_a_one_line_usage_error(tmp_path, capsys, argv, message):
+    with pytest.raises(SystemExit) as exited:
+        main([*argv, "--out", str(tmp_path / "run")])
+    assert exited.value.code == 2
+    line = one_error_line(capsys)
+    assert message in line and line.startswith("qspirl ") and line.endswith("--help)")
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "mlp", "--hparams", '{"activation": "gelu"}'], "activation='gelu' is invalid for mlp"),
+        (["train", "mlp", "--size", "25"], "env.size=25 has no default obstacle counts"),
+        (["train", "mlp", "--learning-starts", "5", "--hparams", '{"hidden": 0}'], "hidden=0 is invalid"),
+    ],
+)
+def test_hand_typed_values_are_checked_before_training(tmp_path, capsys, argv, message):
+    assert main([*argv, "--out", str(tmp_path / "run")]) == 2
+    assert message in one_error_line(capsys)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_yaml_error_names_the_file_and_line(tmp_path, capsys):
+    bad = tmp_path / "overlay.yaml"
+    bad.write_text("train:\n  episodes: 3\n bad: [\n")
+    assert main(["train", "mlp", "--config", str(bad), "--env", "20"]) == 1
+    assert f"{bad}:3:2: not valid YAML" in one_error_line(capsys)
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n")
+    assert main(["train", "mlp", "--config", str(listed), "--env", "20"]) == 1
+    assert "holds a list, not a mapping" in one_error_line(capsys)
+
+
+def test_a_finished_run_is_kept_unless_forced(tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["train", "qtable", "--episodes", "2", "--out", str(run), "--quiet"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    before = (run / "model.pt").stat().st_mtime_ns
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert captured.out.strip() == str(run / "model.pt")
+    assert "is finished and is kept; --force trains it again" in captured.err
+    assert (run / "model.pt").stat().st_mtime_ns == before
+    assert main([*argv, "--force"]) == 0
+    assert (run / "model.pt").stat().st_mtime_ns != before
+
+
+def test_evaluate_takes_the_size_from_the_table_and_refuses_another(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "qtable", "--size", "30", "--episodes", "2", "--out", str(run), "--quiet"]) == 0
+    assert main(["qtable", str(run / "model.pt"), "--out", str(run / "q.npz")]) == 0
+    capsys.readouterr()
+    assert main(["evaluate", str(run / "q.npz"), "--seeds", "2000-2001", "--out", str(tmp_path / "e.parquet")]) == 0
+    assert json.loads(capsys.readouterr().out)["size"] == 30
+    assert parquet_meta(tmp_path / "e.parquet")["config"] == {
+        "qtable": str(run / "q.npz"),
+        "seeds": "2000-2001",
+        "size": 30,
+    }
+    episodes = pd.read_parquet(tmp_path / "e.parquet")
+    assert max(max(cell) for path in episodes["agent_path"] for cell in path) < 30
+    assert main(["evaluate", str(run / "q.npz"), "--size", "20", "--seeds", "2000"]) == 2
+    assert "--size 20 does not match the 30×30 grid" in one_error_line(capsys)
+    bare = tmp_path / "bare.npz"
+    np.savez(bare, q=np.zeros((2560, 5)), meta=np.array("{}"))
+    assert main(["evaluate", str(bare), "--seeds", "2000"]) == 2
+    assert "records no grid size; give the one it was trained on with --size" in one_error_line(capsys)
+    assert main(["evaluate", str(bare), "--seeds", "2000", "--size", "20"]) == 0
+
+
+def test_a_pipeline_tables_size_is_read_from_its_path():
+    assert table_size(Path("results/qtables/40/qsnn.npz"), {}) == 40
+    assert table_size(Path("q.npz"), {"config": {"model": "results/runs/30/mlp/act-relu/seed1/model.pt"}}) == 30
+    assert table_size(Path("q.npz"), {"size": 20, "source": "results/runs/30/x/y/seed1/qtable.npz"}) == 20
+    assert table_size(Path("q.npz"), {}) is None
+
+
+def test_a_file_of_the_wrong_kind_is_named_and_kept(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "qtable", "--episodes", "2", "--out", str(run), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["evaluate", str(run / "model.pt")]) == 1
+    line = one_error_line(capsys)
+    assert "it is a trained model (model.pt); `qspirl qtable MODEL --out TABLE.npz` converts it" in line
+    assert "delete" not in line and (run / "model.pt").exists()
+
+
+def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path, capsys, monkeypatch):
+    def broken(_):
+        raise RuntimeError("something\nbroke")
+
+    monkeypatch.setattr("qspirl.cli.cmd_params", broken)
+    assert main(["params"]) == 1
+    assert one_error_line(capsys) == "qspirl params: error: RuntimeError: something broke (--debug shows the traceback)"
+    with pytest.raises(RuntimeError):
+        main(["--debug", "params"])
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], ["params"], ["train", "--help"]])
+def test_the_quick_answers_import_no_torch(argv):
+    code = f"import sys; from qspirl.cli import main\ntry: main({argv!r})\nexcept SystemExit: pass\n"
+    code += "print('torch' in sys.modules)"
+    env = {**os.environ, "PYTHONPATH": str(Path(qspirl.__file__).parents[1])}
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert result.stdout.splitlines()[-1] == "False"
+
+
+@pytest.mark.parametrize(
+    ("agent", "hparams"),
+    [("qtable", {}), ("mlp", {}), ("snn", {}), ("qmlp", {}), ("qsnn", {}), ("mlp", {"hidden": 7}),
+     ("snn", {"hidden": 12, "neuron": "exact"}), ("qmlp", {"n_qubits": 4, "n_layers": 2}), ("qsnn", {"hidden": 9})],
+)  # fmt: skip
+def test_params_counts_without_torch_are_the_built_networks(agent, hparams):
+    from qspirl import models
+
+    built = 2560 * 5 if agent == "qtable" else models.count_parameters(models.build_network(agent, hparams))
+    assert sizes.parameter_count(agent, hparams) == built
+    assert sizes.parameter_counts() == models.parameter_counts()

@@ -79,6 +79,20 @@ def merge_configs(base: Mapping[str, Any], *overlays: Mapping[str, Any]) -> dict
     return merged
 
 
+def read_yaml(path: Path) -> dict[str, Any]:
+    """One config file's mapping, or a ConfigError naming the file and line of a YAML error."""
+    try:
+        layer = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ConfigError(f"{where}: not valid YAML: {problem} (an indentation, a ':' or a quote is off)") from None
+    if not isinstance(layer, dict):
+        raise ConfigError(f"{path} holds a {type(layer).__name__}, not a mapping of keys (train:, envs:, …)")
+    return layer
+
+
 def default_schema_path(config_path: str | Path) -> Path:
     """The schema beside a config file, ``<config dir>/schema/config.schema.yaml``, else the source
     tree's (``config/schema/`` of the checkout this module lies in), which the caller checks exists."""
@@ -99,7 +113,7 @@ def load_config(*paths: str | Path, schema: str | Path | None = None) -> dict[st
         path = Path(path)
         if not path.exists():
             raise ConfigError(f"config file {path} does not exist")
-        layers.append(yaml.safe_load(path.read_text()) or {})
+        layers.append(read_yaml(path))
     config = merge_configs(*layers)
     schema_path = Path(schema) if schema is not None else default_schema_path(paths[0])
     if not schema_path.exists():
