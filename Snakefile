@@ -3,11 +3,12 @@
 #   snakemake --cores 2 --configfile config/smoke.yaml   every rule on tiny budgets
 #   snakemake --cores 2 --configfile config/seeds.yaml   the default on five training seeds
 #   snakemake --profile profiles/slurm --configfile config/search.yaml   the full grid search
-# The config is validated before any job runs: the JSON schema, then the cross-field checks.
+# The config is validated before any job runs: the JSON schema (its error names the key first),
+# then the cross-field checks.
 
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
-from qspirl.config import validate_config
+from qspirl.config import apply_schema, validate_config
 
 min_version("8.0")
 
@@ -15,7 +16,7 @@ min_version("8.0")
 configfile: "config/config.yaml"
 
 
-validate(config, "config/schema/config.schema.yaml")
+apply_schema(config, "config/schema/config.schema.yaml")
 validate_config(config)
 
 

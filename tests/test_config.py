@@ -376,3 +376,38 @@ def test_snakemake_refuses_a_broken_config(tmp_path, overlay, message):
     assert result.returncode != 0
     assert message in result.stdout + result.stderr
     assert not (tmp_path / "results").exists()
+
+
+def test_the_overlay_example_of_the_config_reference_loads_as_it_says(tmp_path):
+    page = (CONFIG / "README.md").read_text()
+    example = page.split("## Overlays", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    overlay = tmp_path / "mine.yaml"
+    overlay.write_text(example)
+    config = load_config(CONFIG / "config.yaml", overlay)
+    assert config["train"]["episodes"] == 400
+    assert list(candidates(config, 20, "mlp")) == ["act-tanh"]
+    assert list(candidates(config, 20, "qmlp")) == ["act-relu"]  # the rest stays the default's
+
+
+@pytest.mark.parametrize(
+    ("change", "first"),
+    [
+        ({"train": {"episodes": "7"}}, "config['train']['episodes']: '7' is not of type 'integer'; a nested value "
+         "given with snakemake --config arrives as a string: put it in an overlay file"),
+        ({"train": "{episodes: 7}"}, "config['train']: '{episodes: 7}' is not of type 'object'; a nested value"),
+        ({"train": {"episodes": 0}}, "config['train']['episodes']: 0 is less than the minimum of 1"),
+    ],
+)  # fmt: skip
+def test_a_schema_error_names_its_key_first_and_says_when_a_string_came_from_the_command_line(change, first):
+    config = merge_configs(yaml.safe_load((CONFIG / "config.yaml").read_text()), change)
+    with pytest.raises(ConfigError) as refused:
+        apply_schema(config, SCHEMA)
+    assert str(refused.value).startswith(first) and "\n" not in str(refused.value)
+    assert ("overlay file" in str(refused.value)) == ("nested" in first)
+
+
+def test_a_yaml_syntax_error_names_the_file_line_and_column(tmp_path):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("train:\n  episodes: 3\n  seeds: [1, 2\n")
+    with pytest.raises(ConfigError, match=rf"^{broken}:4:1: not valid YAML: expected ',' or ']'"):
+        load_config(CONFIG / "config.yaml", broken)

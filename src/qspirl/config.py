@@ -149,7 +149,21 @@ def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
         where = "".join(f"[{part!r}]" for part in exc.absolute_path) or " (top level)"
         # oneOf/anyOf: say why each alternative fails, e.g. "0 is less than the minimum of 1; … 'null'"
         reasons = "; ".join(dict.fromkeys(error.message for error in exc.context))
-        raise ConfigError(f"config{where}: {exc.message}" + (f" ({reasons})" if reasons else "")) from exc
+        hint = OVERLAY_HINT if isinstance(exc.instance, str) and _wants_no_string(exc) else ""
+        raise ConfigError(f"config{where}: {exc.message}" + (f" ({reasons})" if reasons else "") + hint) from None
+
+
+#: Why a mapping arrived as a string: Snakemake's ``--config key=value`` parses top-level values only.
+OVERLAY_HINT = (
+    "; a nested value given with snakemake --config arrives as a string: put it in an overlay file and "
+    "pass --configfile config/config.yaml YOURS.yaml (config/README.md, Overlays)"
+)
+
+
+def _wants_no_string(error: Any) -> bool:
+    """Whether a schema error is a type error whose expected types (a number, a mapping, …) exclude strings."""
+    expected = error.validator_value
+    return error.validator == "type" and "string" not in ([expected] if isinstance(expected, str) else expected)
 
 
 # ----------------------------------------------------------------------------------------------

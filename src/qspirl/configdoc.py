@@ -52,6 +52,26 @@ environment seeds are pairwise disjoint, and training never touches seeds 1000â€
 hyperparameters are the agent's and give distinct config ids; `figures.trajectory_agent` is a
 configured agent; each ablation variant names a switch and a value other than its default;
 `hardware.backend` is `none`, `aer`, a fake device of the installed qiskit-ibm-runtime or `ibm_<name>`.
+
+## Overlays
+
+To change a few keys, write them in an overlay file and merge it over the default; e.g. one budget
+and one hyperparameter, `config/mine.yaml`:
+
+```yaml
+train:
+  episodes: 400            # one budget: 400 training episodes instead of 800
+candidates:
+  mlp:
+    - {activation: tanh}   # one hyperparameter: a list replaces the default's whole list
+```
+
+then `snakemake --cores 2 --configfile config/mine.yaml` (the Snakefile reads `config/config.yaml`
+first) or, for one job, `qspirl train mlp --config config/config.yaml --config config/mine.yaml
+--env 20`. Changing these reruns only what depends on them. `snakemake --config key=value` sets
+top-level keys only: a nested value such as `train={episodes: 7}` arrives with its values as
+strings and fails the schema, so put nested values in an overlay file. A config error names its
+key first, e.g. `config['train']['episodes']: 0 is less than the minimum of 1`.
 """
 
 
