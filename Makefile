@@ -17,7 +17,7 @@ STAMP := $(VENV)/.installed
 # Rule scripts and shell commands started by Snakemake find the venv's python first.
 IN_VENV := PATH="$(VENV_BIN):$$PATH" VIRTUAL_ENV="$(CURDIR)/$(VENV)"
 
-.PHONY: help venv paper smoke test lint bench lock clean-results clean-venv
+.PHONY: help venv paper smoke report-notice test lint bench lock clean-results clean-venv
 
 help: ## List the targets.
 	@grep -E '^[a-z.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z.-]+):.*## /  make \1\t/'
@@ -42,9 +42,25 @@ venv: $(STAMP) ## Build .venv from environment.lock (only if missing or out of d
 
 paper: $(STAMP) ## Run the default pipeline (snakemake --cores 2, default profile/config).
 	$(IN_VENV) $(VENV_BIN)/snakemake --cores $(CORES)
+	@$(MAKE) --no-print-directory report-notice
 
 smoke: $(STAMP) ## Run the pipeline on the small smoke configuration.
 	$(IN_VENV) $(VENV_BIN)/snakemake --cores $(CORES) --configfile config/smoke.yaml
+	@$(MAKE) --no-print-directory report-notice
+
+# The last line of `make paper`: where the report is, or that no TeX engine built its PDF and the
+# one command that installs one (the report rule compiles it when latexmk or tectonic is on PATH).
+REPORT ?= results/paper/report
+TEX_INSTALL := sudo apt-get install latexmk texlive-latex-recommended texlive-latex-extra
+report-notice:
+	@if [ -f $(REPORT).pdf ] && [ ! $(REPORT).tex -nt $(REPORT).pdf ]; then \
+	  echo "report: $(REPORT).pdf"; \
+	elif [ -f $(REPORT).tex ]; then \
+	  echo "report: $(REPORT).tex; no TeX engine (latexmk or tectonic) was found to build $(REPORT).pdf:" \
+	    "install one with '$(TEX_INSTALL)' and rerun make paper"; \
+	else \
+	  echo "report: none written ($(REPORT).tex is missing; see results/logs/report/)"; \
+	fi
 
 test: $(STAMP) ## Run the test suite (fails when no tests are collected).
 	@status=0; $(IN_VENV) $(VENV_BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \
@@ -77,7 +93,7 @@ bench: $(STAMP) ## Run every benchmarks/*.py.
 lock: ## Regenerate environment.lock from pyproject.toml.
 	@scratch=$$(mktemp -d); trap 'rm -rf "$$scratch"' EXIT; \
 	$(PYTHON) -m venv "$$scratch/venv"; \
-	"$$scratch/venv/bin/pip" install -e '.[workflow,hardware,reference,dev]'; \
+	"$$scratch/venv/bin/pip" install -e '.[workflow,hardware,reference,video,dev]'; \
 	"$$scratch/venv/bin/pip" freeze --all --exclude-editable \
 	  | { grep -v -i -E '^(pip|triton)==|^(nvidia|cuda)-' || true; } \
 	  | sed -E 's/^(torch==[^+]+)\+.*$$/\1/' > "$$scratch/environment.lock"; \

@@ -15,7 +15,7 @@ from qspirl.paper import PAPER_SOURCE
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = sorted(DOCS.glob("*.md"))
-TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md")]
+TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md", "adding-an-agent.md")]
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 #: A config key in backticks: a top-level section of the schema (or a ledger switch's hparams.) and a dotted path.
 SECTIONS = [*yaml.safe_load((ROOT / "config/schema/config.schema.yaml").read_text())["properties"], "hparams"]
@@ -72,3 +72,31 @@ def test_the_ledger_page_lists_every_shipped_switch():
     for name in ("ablation.yaml", "ablation_quick.yaml", "smoke.yaml"):
         for variant in yaml.safe_load((ROOT / "config" / name).read_text())["ablation"]["variants"]:
             assert f"| `{variant['switch']}`" in page, f"docs/ledger.md lacks {variant['switch']}"
+
+
+def test_the_adding_an_agent_page_names_every_file_that_spells_out_an_agent():
+    page = (DOCS / "adding-an-agent.md").read_text()
+    spelled = [
+        path for path in sorted((ROOT / "src" / "qspirl").glob("*.py")) if re.search(r"\bqmlp\b", path.read_text())
+    ]
+    assert len(spelled) >= 5
+    for path in spelled:
+        assert path.stem in page, f"docs/adding-an-agent.md does not name {path.name}, which spells out agents"
+    for path in [*(ROOT / "config").glob("*.yaml"), *(ROOT / "config" / "schema").glob("*.yaml")]:
+        if re.search(r"\bqmlp\b", path.read_text()):
+            assert path.name in page, f"docs/adding-an-agent.md does not name {path.name}"
+
+
+def test_results_readme_and_the_readme_hold_no_stale_text():
+    assert "\\n" not in (ROOT / "results" / "README.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    counts = re.findall(r"\b\d[\d,]* (?:Slurm )?jobs\b(?! at once)", readme)
+    assert not counts, f"job counts go stale: let snakemake -n count them, not {counts}"
+
+
+def test_the_masked_agent_of_the_environment_page_runs(capsys):
+    page = (DOCS / "environment.md").read_text()
+    code = page.split("## Observation, action mask, frames", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(code, "docs/environment.md", "exec"), {})
+    outcome, steps = capsys.readouterr().out.split()
+    assert outcome in ("goal", "static", "dynamic", "timeout") and int(steps) >= 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -117,7 +118,7 @@ def test_the_lock_pins_the_core_and_every_extra():
     project = PYPROJECT["project"]
     wanted = [*project["dependencies"], *(r for rs in project["optional-dependencies"].values() for r in rs)]
     assert {name(requirement) for requirement in wanted} - {"qspirl"} <= locked
-    assert "'.[workflow,hardware,reference,dev]'" in (ROOT / "Makefile").read_text()
+    assert "'.[workflow,hardware,reference,video,dev]'" in (ROOT / "Makefile").read_text()
 
 
 def test_the_lock_pins_torch_by_version_alone_so_either_build_installs():
@@ -143,3 +144,27 @@ def test_the_licence_is_an_spdx_expression_with_its_file():
     assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
     assert "setuptools>=77" in PYPROJECT["build-system"]["requires"]  # PEP 639 strings need 77
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_paper_ends_by_saying_where_the_report_is_or_how_to_get_a_tex_engine(tmp_path):
+    def notice() -> str:
+        argv = ["make", "-s", "-C", str(ROOT), "report-notice", f"REPORT={tmp_path / 'report'}"]
+        return subprocess.run(argv, capture_output=True, text=True, check=True).stdout.strip()
+
+    (tmp_path / "report.tex").write_text("")
+    assert notice() == (
+        f"report: {tmp_path / 'report.tex'}; no TeX engine (latexmk or tectonic) was found to build "
+        f"{tmp_path / 'report.pdf'}: install one with 'sudo apt-get install latexmk texlive-latex-recommended "
+        "texlive-latex-extra' and rerun make paper"
+    )
+    (tmp_path / "report.pdf").write_text("")
+    os.utime(tmp_path / "report.tex", (0, 0))
+    assert notice() == f"report: {tmp_path / 'report.pdf'}"
+    makefile = (ROOT / "Makefile").read_text()
+    for target in ("paper", "smoke"):
+        recipe = re.search(rf"^{target}:.*?(?=^\S)", makefile, re.M | re.S).group()
+        assert recipe.rstrip().endswith("report-notice")
+    assert (
+        "sudo apt-get install latexmk texlive-latex-recommended texlive-latex-extra" in (ROOT / "README.md").read_text()
+    )
