@@ -2,7 +2,8 @@
 
 Run: python benchmarks/bench_env.py [--steps N]
 Prints the fast path used by training (``step_fast``) and the Gymnasium ``step`` that builds the
-observation, both on one core, resets included (a random policy ends an episode every few steps).
+observation, both on one core, resets included (a random policy ends an episode every few steps),
+and the time of one ``rgb_array`` frame (what ``gymnasium.wrappers.RecordVideo`` records per step).
 """
 
 import argparse
@@ -29,6 +30,16 @@ def steps_per_second(env: GridNavEnv, actions: list[int], gym_api: bool) -> floa
     return len(actions) / (time.perf_counter() - start)
 
 
+def frame_milliseconds(size: int, frames: int = 50) -> float:
+    """Milliseconds per ``render()`` of a test layout's first frame."""
+    env = GridNavEnv(EnvConfig.for_size(size), render_mode="rgb_array")
+    env.reset(seed=2000)
+    start = time.perf_counter()
+    for _ in range(frames):
+        env.render()
+    return (time.perf_counter() - start) / frames * 1000
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=200_000)
@@ -41,6 +52,7 @@ def main() -> None:
     print(f"{args.size}x{args.size} random policy, {args.steps} steps, best of 3")
     print(f"  step_fast (training path): {fast:10,.0f} steps/s  (target 50,000; ratio {fast / 50_000:.2f})")
     print(f"  gymnasium step():          {gym:10,.0f} steps/s")
+    print(f"  render() rgb_array frame:  {frame_milliseconds(args.size):10.1f} ms")
 
 
 if __name__ == "__main__":

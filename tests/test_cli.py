@@ -244,6 +244,13 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path,
     with pytest.raises(RuntimeError):
         main(["--debug", "params"])
 
+    def interrupted(_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("qspirl.cli.cmd_params", interrupted)
+    assert main(["params"]) == 130
+    assert "interrupted; the same command resumes training from its checkpoint" in one_error_line(capsys)
+
 
 @pytest.mark.parametrize("argv", [["--version"], ["--help"], ["params"], ["train", "--help"]])
 def test_the_quick_answers_import_no_torch(argv):

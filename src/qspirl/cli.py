@@ -339,11 +339,20 @@ def one_line(exc: BaseException) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``qspirl`` console script: 0 on success, 2 for a usage error, 1 for any other."""
+    """Entry point of the ``qspirl`` console script: 0 on success, 2 for a usage error, 1 for any other
+    error, 130 when interrupted (Ctrl-C)."""
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(message)s")
     try:
         args.func(args)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print(
+            f"qspirl {args.command}: interrupted; the same command resumes training from its checkpoint",
+            file=sys.stderr,
+        )
+        return 130
     except Exception as exc:
         if args.debug:
             raise
