@@ -289,4 +289,9 @@ def test_a_reader_given_a_file_of_another_kind_names_it_and_the_command_that_wan
     with pytest.raises(ArtefactError, match=r"it is a Parquet table") as refused:
         load_qtable(model.parent / "train_log.parquet")
     assert "delete" not in str(refused.value)
+    with pytest.raises(ArtefactError, match=r"is not a Parquet table: it is a Q-table"):
+        read_parquet(table)
+    with pytest.raises(ArtefactError, match=r"is not a JSON file: it is a Parquet table"):
+        read_json(model.parent / "train_log.parquet")
+    assert read_json(model.parent / "meta.json") and len(read_parquet(model.parent / "train_log.parquet")) == 2
     assert model.exists() and table.exists()

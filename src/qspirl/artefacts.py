@@ -169,6 +169,8 @@ def read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
+    if message := wrong_kind(path, "json", "a JSON file"):
+        raise ArtefactError(message)
     try:
         return json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -189,6 +191,8 @@ def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
     path = Path(path)
     if not path.exists():
         raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
+    if message := wrong_kind(path, "parquet", "a Parquet table"):
+        raise ArtefactError(message)
     try:
         return pd.read_parquet(path)
     except (OSError, pa.ArrowException) as exc:
