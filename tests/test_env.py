@@ -732,6 +732,12 @@ def test_gymnasium_make_refuses_bad_constants_by_name(constants, message):
         gymnasium.make(ENV_ID, **constants)
 
 
+def test_numpy_integer_constants_are_plain_ints():
+    config = EnvConfig(size=np.int64(30), max_steps=np.int32(50))
+    assert (config.size, config.max_steps) == (30, 50) and type(config.size) is int
+    assert config == EnvConfig(size=30, max_steps=50)
+
+
 @pytest.mark.parametrize("action", [2.7, 2.0, "2", 5, -1, True, np.array([2])])
 def test_step_refuses_an_action_that_is_not_an_integer_in_range(action):
     env = make_env()

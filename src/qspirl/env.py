@@ -89,8 +89,10 @@ class EnvConfig:
     def __post_init__(self) -> None:
         for name in ("size", "max_steps", "dynamic_period", "n_static", "n_dynamic"):
             value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int | np.integer)):
                 raise ConfigError(f"env.{name}={value!r} must be an integer, e.g. {name}=20, not a string or float")
+            if value is not None:
+                object.__setattr__(self, name, int(value))  # a numpy integer (a table's column) as a plain int
         if self.size < 4:
             raise ConfigError(f"env.size={self.size} is too small; use at least 4 (the paper: 20, 30, 40)")
         counts = OBSTACLE_COUNTS.get(self.size)
