@@ -41,10 +41,16 @@ def test_the_shipped_ablation_names_every_switch(ablation_config):
     switches = [variant.switch for variant in variants]
     assert switches == ["env.layout", "env.obstacle_distance", "env.goal_step_penalty", "train.episode_seeds",
                         "train.tau_schedule", "train.explore_valid_only", "train.tabular_lr", "train.spike_replay",
-                        "hparams.neuron", "hparams.init", "evaluate.mask_invalid", "selection.unit"]  # fmt: skip
-    assert sum(len(v.agents) * 3 for v in variants if v.trains) == 75  # retrainings, 3 seeds each
+                        "hparams.neuron", "hparams.norse_reset", "hparams.init", "hparams.readout",
+                        "hparams.scaling_init", "evaluate.mask_invalid", "selection.unit"]  # fmt: skip
+    assert sum(len(v.agents) * 3 for v in variants if v.trains) == 90  # retrainings, 3 seeds each
     by_switch = {variant.switch: variant for variant in variants}
     assert default_value(ablation_config, by_switch["hparams.neuron"]) == "norse"
+    assert default_value(ablation_config, by_switch["hparams.norse_reset"]) == "graph"
+    assert default_value(ablation_config, by_switch["hparams.init"]) == "torch"
+    assert default_value(ablation_config, by_switch["hparams.readout"]) == "mean"
+    assert default_value(ablation_config, by_switch["hparams.scaling_init"]) == "uniform"
+    assert by_switch["hparams.scaling_init"].agents == ("qsnn",)
     assert default_value(ablation_config, by_switch["train.tau_schedule"]) == "per_step"
     assert default_value(ablation_config, by_switch["evaluate.mask_invalid"]) is True
     assert by_switch["train.tabular_lr"].name == "train.tabular_lr-0.1"

@@ -1,16 +1,22 @@
 """Tests of the Q-networks (paper §III-B): parameter counts, config validation, spiking dynamics,
 the firing-at-initialisation guarantee over the paper's whole grid, determinism and gradients.
 
-The ``norse`` neuron is checked against a float64 step-by-step reference of Norse 1.1.0's LIFCell
-with autograd (spikes and gradients). snnTorch reproduces its spikes when set to
+The ``norse`` neuron is checked against Norse 1.1.0's own ``LIFCell`` (the ``[reference]`` extra;
+skipped without it) and against a float64 step-by-step implementation, with autograd, of the
+equations of Norse's ``lif_feed_forward_step``: i ← i + I; v_d = v + dt/τ_mem·((0 − v) + i);
+i ← i − dt/τ_syn·i; z = SuperSpike(v_d − θ); v ← (1 − z)·v_d, the reset not detached (spikes and
+gradients; with ``norse_reset: detached`` against the same equations with z detached in the reset).
+snnTorch reproduces its spikes when set to
 ``Synaptic(alpha=1−b, beta=1−a, reset_mechanism="zero", reset_delay=False)`` and driven by a·I
 (with its default ``reset_delay=True`` it zeroes the whole membrane one step after a spike, so a
 neuron cannot spike twice in a row, whereas Norse's restarts from the new current a·j at once);
-its gradients differ even then, because its immediate reset passes gradient through the spike,
-which Norse detaches. So gradients are tested against the float64 reference only.
+with its fast sigmoid at slope 1 (SuperSpike's 1/(|x| + 1)²) its gradients equal ours as well (to
+float32 rounding),
+its immediate reset passing gradient through the spike as Norse's does.
 """
 
 import copy
+import functools
 import itertools
 import math
 import pickle
@@ -126,8 +132,8 @@ def test_params_round_trip_and_coercion():
     params = models.build_params("qsnn", {"f_max": 20, "dt": 0.05, "num_steps": 5, "hidden": 12})
     assert params.f_max == 20.0 and isinstance(params.f_max, float)
     assert models.build_params("qsnn", params.to_dict()) == params
-    keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "neuron", "init"}
-    keys |= {"quantum_backend", "n_qubits", "n_layers"}
+    keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "neuron", "norse_reset", "init", "readout"}
+    keys |= {"quantum_backend", "n_qubits", "n_layers", "scaling_init"}
     assert set(params.to_dict()) == keys
     with pytest.raises(AttributeError):
         params.f_max = 1.0  # frozen
@@ -154,10 +160,15 @@ def test_norse_neuron_ignores_the_encoder_step():
     """The default neuron integrates with Norse's 1 ms step whatever Δt: a = 1 ms/τ_mem, b = 1 ms/τ_syn."""
     for dt in (0.01, 0.2):
         net = models.build_network("qsnn", {"dt": dt, "tau_mem": 0.04, "tau_syn": 0.005})
-        assert net.hparams.neuron == "norse" and net.hparams.init == "firing"
+        assert net.hparams.neuron == "norse" and net.hparams.init == "torch"
+        assert (net.hparams.norse_reset, net.hparams.readout, net.hparams.scaling_init) == ("graph", "mean", "uniform")
         for neuron in net.stack.neurons:
             assert isinstance(neuron, spiking.NorseLIF)
-            assert (neuron.mem_rate, neuron.syn_rate) == pytest.approx((0.025, 0.2))
+            assert (neuron.mem_rate, neuron.syn_rate, neuron.reset) == (
+                pytest.approx(0.025),
+                pytest.approx(0.2),
+                "graph",
+            )
             assert list(neuron.parameters()) == [] and list(neuron.buffers()) == []
 
 
@@ -188,7 +199,8 @@ def test_unknown_hyperparameter_lists_the_allowed_keys():
     with pytest.raises(ConfigError) as info:
         models.build_params("snn", {"fmax": 100})
     assert str(info.value).endswith(
-        "allowed: ['dt', 'f_max', 'hidden', 'init', 'neuron', 'num_steps', 'tau_mem', 'tau_syn']"
+        "allowed: ['dt', 'f_max', 'hidden', 'init', 'neuron', 'norse_reset', 'num_steps', 'readout', "
+        "'tau_mem', 'tau_syn']"
     )
 
 
@@ -198,9 +210,22 @@ def test_neuron_and_init_choices(agent):
         models.build_params(agent, {"neuron": "bogus"})
     with pytest.raises(ConfigError, match=f"init='xavier' is invalid for {agent}: choose one of firing, torch$"):
         models.build_params(agent, {"init": "xavier"})
-    for neuron, init in itertools.product(models.NEURONS, models.INITS):
-        net = models.build_network(agent, {"neuron": neuron, "init": init})
+    for neuron, init, readout in itertools.product(models.NEURONS, models.INITS, models.READOUTS):
+        net = models.build_network(agent, {"neuron": neuron, "init": init, "readout": readout})
         assert models.count_parameters(net) == {"snn": 1985, "qsnn": 1977}[agent]
+    net = models.build_network(agent, {"norse_reset": "detached"})
+    assert models.count_parameters(net) == {"snn": 1985, "qsnn": 1977}[agent]
+    assert all(neuron.reset == "detached" for neuron in net.stack.neurons)
+    with pytest.raises(ConfigError, match="norse_reset='detached' is invalid .*: it applies to neuron norse only"):
+        models.build_params(agent, {"neuron": "exact", "norse_reset": "detached"})
+
+
+@pytest.mark.parametrize("agent", ["qmlp", "qsnn"])
+def test_scaling_init_choices_keep_the_parameter_count(agent):
+    for scaling_init in models.SCALING_INITS:
+        net = models.build_network(agent, {"scaling_init": scaling_init})
+        assert models.count_parameters(net) == 1977
+        assert torch.all(net.vqc.scaling == 1) == (scaling_init == "ones")
 
 
 @pytest.mark.parametrize(
@@ -221,6 +246,10 @@ def test_neuron_and_init_choices(agent):
         ("qsnn", "n_qubits", 1, "integer >= 2"),
         ("snn", "neuron", "Norse", "choose one of norse, exact"),
         ("qsnn", "init", None, "choose one of firing, torch"),
+        ("snn", "norse_reset", "none", "choose one of graph, detached"),
+        ("qsnn", "readout", "last", "choose one of mean, max"),
+        ("qsnn", "scaling_init", "zeros", "choose one of uniform, ones"),
+        ("qmlp", "scaling_init", 1.0, "choose one of uniform, ones"),
     ],
 )
 def test_invalid_values(agent, key, value, message):
@@ -305,6 +334,42 @@ def test_forward_is_forward_spikes_of_encode(agent, neuron):
         assert torch.equal(net.circuit_inputs(x, gen(7)), rates[-1])
 
 
+@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_max_readout_is_the_maximum_over_steps_of_the_last_layer(agent, neuron):
+    """``readout: max``: the last spiking layer's spikes reach the readout as their maximum over T
+    (0 or 1 per neuron), the earlier layers' rates stay means; the same network's mean readout differs."""
+    torch.manual_seed(5)
+    hparams = {"num_steps": 10, "dt": 0.05, "neuron": neuron, "init": "firing"}
+    net = models.build_network(agent, {**hparams, "readout": "max"})
+    mean = models.build_network(agent, hparams)
+    mean.load_state_dict(net.state_dict())
+    x = states(32)
+    spikes = net.encode(x, gen(3))
+    by_hand = spikes
+    for linear, layer in zip(net.stack.linears, net.stack.neurons, strict=True):
+        by_hand = models.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
+    rates = net.spike_rates(x, gen(3))
+    assert torch.equal(rates[-1], by_hand.amax(dim=0))
+    assert set(rates[-1].unique().tolist()) == {0.0, 1.0}
+    assert torch.equal(rates[0], mean.spike_rates(x, gen(3))[0])
+    assert torch.equal(net.forward_spikes(spikes), net.readout(by_hand.amax(dim=0)))
+    assert not torch.equal(net.forward_spikes(spikes), mean.forward_spikes(spikes))
+    if agent == "qsnn":
+        assert torch.equal(net.circuit_inputs(x, gen(3)), rates[-1])
+
+
+def test_max_over_steps_gradient_by_hand():
+    """The authors' fold m_t = max(m_{t−1}, s_t) from m_0 = 0 with torch.max, whose gradient a tie
+    splits in halves: s = (1, 1, 0) gets (1/2, 1/2, 0); s = (0, 0, 0) gets (1/8, 1/4, 1/2)."""
+    spikes = torch.tensor([[[1.0, 0.0]], [[1.0, 0.0]], [[0.0, 0.0]]], requires_grad=True)  # (T=3, B=1, n=2)
+    result = models.max_over_steps(spikes)
+    assert result.tolist() == [[1.0, 0.0]]
+    result.sum().backward()
+    assert spikes.grad[:, 0, 0].tolist() == [0.5, 0.5, 0.0]
+    assert spikes.grad[:, 0, 1].tolist() == [0.125, 0.25, 0.5]
+
+
 def test_forward_spikes_refuses_bad_shapes():
     net = models.build_network("snn", {"num_steps": 4})
     for bad in (torch.zeros(5, 2, 29), torch.zeros(4, 2, 28), torch.zeros(4, 29), [[0.0]]):
@@ -381,17 +446,39 @@ class SuperSpike(torch.autograd.Function):
         return grad / (x.abs() + 1.0) ** 2
 
 
-def norse_reference(current: torch.Tensor, tau_mem: float, tau_syn: float) -> torch.Tensor:
-    """Norse 1.1.0's LIFCell (dt = 1 ms, v_leak = v_reset = 0, θ = 1) step by step, with autograd."""
-    dt = 0.001
+def norse_reference(current: torch.Tensor, tau_mem: float, tau_syn: float, detached: bool = False) -> torch.Tensor:
+    """The equations of Norse 1.1.0's ``lif_feed_forward_step`` (dt = 1 ms, v_leak = v_reset = 0,
+    θ = 1) step by step from rest, with autograd; ``detached`` takes z out of the reset's gradient."""
+    dt, v_leak, v_th, v_reset = 0.001, 0.0, 1.0, 0.0
     v = i = torch.zeros_like(current[0])
     spikes = []
     for step in current:
         i = i + step
-        v = v + dt / tau_mem * ((0.0 - v) + i)
+        v_decayed = v + dt / tau_mem * ((v_leak - v) + i)
         i = i - dt / tau_syn * i
-        z = SuperSpike.apply(v - 1.0)
-        v = (1 - z.detach()) * v
+        z = SuperSpike.apply(v_decayed - v_th)
+        reset = z.detach() if detached else z
+        v = (1 - reset) * v_decayed + reset * v_reset
+        spikes.append(z)
+    return torch.stack(spikes)
+
+
+def norse_cell_run(current: torch.Tensor, tau_mem: float, tau_syn: float) -> torch.Tensor:
+    """Norse 1.1.0's own ``LIFCell`` (its p with our τ's, dt = 1 ms) stepped over T from rest."""
+    norse = pytest.importorskip(
+        "norse.torch", reason="Norse is in the [reference] extra: pip install 'qspirl[reference]'"
+    )
+    constant = functools.partial(torch.tensor, dtype=current.dtype)
+    p = norse.LIFParameters(
+        tau_syn_inv=constant(1.0 / tau_syn),
+        tau_mem_inv=constant(1.0 / tau_mem),
+        v_leak=constant(0.0),
+        v_th=constant(1.0),
+        v_reset=constant(0.0),
+    )
+    cell, state, spikes = norse.LIFCell(p=p, dt=0.001), None, []
+    for step in current:
+        z, state = cell(step, state)
         spikes.append(z)
     return torch.stack(spikes)
 
@@ -403,17 +490,16 @@ def norse_current(tau_mem: float, tau_syn: float, steps: int, seed: int) -> torc
     return (noise + 1.0) / spiking.norse_gain(tau_mem, tau_syn, steps)
 
 
-@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE)
-def test_norse_equals_the_float64_reference(tau_mem, tau_syn, steps):
+def check_norse_against(reference, neuron: spiking.NorseLIF, steps: int) -> None:
     """Spikes equal exactly; gradients to the current, and through a Linear to its weights, to 1e-10."""
-    neuron = spiking.NorseLIF(tau_mem, tau_syn)
+    tau_mem, tau_syn = neuron.tau_mem, neuron.tau_syn
     current = norse_current(tau_mem, tau_syn, steps, seed=steps).requires_grad_()
     weights = torch.randn(steps, 7, 5, generator=gen(1), dtype=torch.float64)
-    reference = norse_reference(current, tau_mem, tau_syn)
+    expected = reference(current)
     ours = neuron(current)
-    assert ours.dtype == torch.float64 and torch.equal(ours, reference.detach())
+    assert ours.dtype == torch.float64 and torch.equal(ours, expected.detach())
     assert 0 < ours.mean() < 1 and ours[:-1].sum() > 0  # resets happen before the last step
-    (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
+    (grad_reference,) = torch.autograd.grad((expected * weights).sum(), current)
     (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
     torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-10)
     assert grad_ours.abs().max() > 1e-3
@@ -424,12 +510,49 @@ def test_norse_equals_the_float64_reference(tau_mem, tau_syn, steps):
         linear.bias.fill_(0.5 / spiking.norse_gain(tau_mem, tau_syn, steps))
     inputs = torch.bernoulli(torch.full((steps, 7, 9), 0.5, dtype=torch.float64), generator=gen(2))
     grads = []
-    for run in (neuron, lambda c: norse_reference(c, tau_mem, tau_syn)):
+    for run in (neuron, reference):
         out = run(linear(inputs))
         grads.append(torch.autograd.grad((out * weights).sum(), (linear.weight, linear.bias)))
     for ours_grad, reference_grad in zip(*grads, strict=True):
         torch.testing.assert_close(ours_grad, reference_grad, rtol=0, atol=1e-10)
         assert ours_grad.abs().max() > 1e-3
+
+
+@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE)
+def test_norse_equals_the_float64_equations(tau_mem, tau_syn, steps):
+    """The default reset passes the surrogate gradient, as Norse's ``lif_feed_forward_step``."""
+    reference = functools.partial(norse_reference, tau_mem=tau_mem, tau_syn=tau_syn)
+    check_norse_against(reference, spiking.NorseLIF(tau_mem, tau_syn), steps)
+
+
+@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE)
+def test_detached_norse_reset_equals_the_float64_equations_with_z_detached(tau_mem, tau_syn, steps):
+    """``norse_reset: detached``: the same spikes, the gradient of the equations with z detached in the reset."""
+    reference = functools.partial(norse_reference, tau_mem=tau_mem, tau_syn=tau_syn, detached=True)
+    check_norse_against(reference, spiking.NorseLIF(tau_mem, tau_syn, "detached"), steps)
+
+
+@pytest.mark.parametrize("tau_mem, tau_syn, steps", CASES_NORSE)
+def test_norse_equals_norse_lifcell(tau_mem, tau_syn, steps):
+    """Against Norse 1.1.0's ``LIFCell`` itself: spikes, input and weight gradients."""
+    reference = functools.partial(norse_cell_run, tau_mem=tau_mem, tau_syn=tau_syn)
+    check_norse_against(reference, spiking.NorseLIF(tau_mem, tau_syn), steps)
+
+
+def test_the_two_resets_differ_in_gradient_only():
+    """Same spikes; the detached reset's input gradient differs in every case of the grid."""
+    for tau_mem, tau_syn, steps in CASES_NORSE:
+        current = norse_current(tau_mem, tau_syn, steps, seed=steps).requires_grad_()
+        weights = torch.randn(steps, 7, 5, generator=gen(1), dtype=torch.float64)
+        outputs = [spiking.NorseLIF(tau_mem, tau_syn, reset)(current) for reset in spiking.NORSE_RESETS]
+        assert torch.equal(*outputs)
+        graph, detached = (torch.autograd.grad((out * weights).sum(), current)[0] for out in outputs)
+        assert (graph - detached).abs().max() > 1e-3, (tau_mem, tau_syn, steps)
+
+
+def test_unknown_norse_reset():
+    with pytest.raises(ValueError, match="unknown Norse reset 'none': choose one of graph, detached"):
+        spiking.NorseLIF(0.02, 0.01, "none")
 
 
 def test_norse_float32_spikes_match_the_reference():
@@ -450,7 +573,8 @@ def test_norse_float32_spikes_match_the_reference():
 def test_norse_spikes_equal_snntorch_zero_reset_without_delay(tau_mem, tau_syn, steps):
     """snnTorch's Synaptic with α = 1 − b, β = 1 − a, reset to zero *without* its one-step delay, fed
     a·I, gives Norse's spikes: its syn is a·j and its membrane u, and its immediate reset multiplies
-    the membrane by 1 − z. Its gradients differ: that reset is not detached. snnTorch's default
+    the membrane by 1 − z. With the fast sigmoid of slope 1, SuperSpike's 1/(|x| + 1)², its gradients
+    equal ours too, to float32 rounding: that reset is not detached either, as Norse's. snnTorch's default
     ``reset_delay=True`` gives other spikes (see the module docstring)."""
     a, b = 0.001 / tau_mem, 0.001 / tau_syn
     current = norse_current(tau_mem, tau_syn, steps, seed=steps).requires_grad_()
@@ -477,7 +601,8 @@ def test_norse_spikes_equal_snntorch_zero_reset_without_delay(tau_mem, tau_syn, 
         else:
             assert torch.equal(theirs, ours)
             (grad_theirs,) = torch.autograd.grad((theirs * weights).sum(), current)
-            assert not torch.allclose(grad_theirs, grad_ours)
+            # to float32 rounding: snnTorch's FastSigmoid returns a float32 spike, so the gradient through it is rounded
+            torch.testing.assert_close(grad_theirs, grad_ours, rtol=1e-5, atol=1e-7)
 
 
 def test_decay_matrix_by_hand():
@@ -532,7 +657,7 @@ def test_torch_init_is_pytorch_default(agent):
     torch.manual_seed(4)
     plain = models.build_network(agent, {"init": "torch"})
     torch.manual_seed(4)
-    firing = models.build_network(agent, {})
+    firing = models.build_network(agent, {"init": "firing"})
     torch.manual_seed(4)
     for linear, other in zip(plain.stack.linears, firing.stack.linears, strict=True):
         default = torch.nn.Linear(linear.in_features, linear.out_features)
@@ -568,7 +693,7 @@ def test_every_spiking_layer_fires_for_every_grid_config(agent, neuron, one_thre
     x = states(64, seed=1)
     twice = torch.cat([x, x])  # two Poisson realisations of the same 64 states in one pass
     for config in GRID:
-        net = models.build_network(agent, {**dict(zip(KEYS, config, strict=False)), "neuron": neuron})
+        net = models.build_network(agent, {**dict(zip(KEYS, config, strict=False)), "neuron": neuron, "init": "firing"})
         with torch.no_grad():
             rates = net.spike_rates(twice, gen(5))
             q = net.readout(rates[-1][:64])
@@ -603,7 +728,7 @@ def test_same_seed_same_init(agent):
 
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
 def test_same_generator_seed_same_output(agent):
-    net = models.build_network(agent, {"f_max": 20.0, "dt": 0.05})  # p = 0.63: noisy input
+    net = models.build_network(agent, {"f_max": 20.0, "dt": 0.05, "init": "firing"})  # p = 0.63: noisy input
     x = states(16)
     state = torch.random.get_rng_state()
     assert torch.equal(net(x, gen(9)), net(x, gen(9)))
@@ -613,7 +738,16 @@ def test_same_generator_seed_same_output(agent):
 
 @pytest.mark.parametrize(
     "agent, hparams",
-    [("mlp", {}), ("qmlp", {}), *((a, {"num_steps": 5, "neuron": n}) for a in ("snn", "qsnn") for n in models.NEURONS)],
+    [
+        ("mlp", {}),
+        ("qmlp", {}),
+        *(
+            (a, {"num_steps": 5, "neuron": n, "init": "firing", "readout": r})
+            for a in ("snn", "qsnn")
+            for n in models.NEURONS
+            for r in models.READOUTS
+        ),
+    ],
 )
 def test_gradients_reach_every_parameter(agent, hparams):
     torch.manual_seed(0)
@@ -622,6 +756,18 @@ def test_gradients_reach_every_parameter(agent, hparams):
     (q * torch.randn(64, 5)).sum().backward()
     for name, parameter in net.named_parameters():
         assert parameter.grad is not None and parameter.grad.abs().sum() > 0, name
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_a_silent_start_still_trains_the_first_layer(agent):
+    """With ``init: torch`` the default first layer may be silent (then the next Linear sees no spike and
+    gets no gradient), but the surrogate gradient reaches the first Linear, so training can wake it."""
+    torch.manual_seed(0)
+    net = models.build_network(agent, {"num_steps": 5})
+    with torch.no_grad():
+        assert net.spike_rates(states(64), gen(0))[0].max() == 0
+    (net(states(64), gen(0)) * torch.randn(64, 5)).sum().backward()
+    assert net.stack.linears[0].weight.grad.abs().sum() > 0 and net.stack.linears[0].bias.grad.abs().sum() > 0
 
 
 @pytest.mark.parametrize("agent", models.NETWORK_AGENTS)

@@ -18,7 +18,7 @@ from qspirl.vqc import pennylane_qnode, qiskit_circuit, z_observables
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 #: The modules of the extras; the core library must import without any of them.
-EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane")
+EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane", "norse")
 CORE_MODULES = (
     "env", "state", "models", "vqc", "train", "evaluate", "qtable", "metrics", "select", "stats", "report",
     "figures", "config", "artefacts", "cli", "names", "layout", "hparams", "train_config", "exploration",
@@ -105,10 +105,10 @@ def test_core_dependencies_leave_the_pipeline_the_hardware_and_the_reference_to_
     core = {name(requirement) for requirement in project["dependencies"]}
     extras = {extra: {name(r) for r in rs} for extra, rs in project["optional-dependencies"].items()}
     assert core.isdisjoint({"snakemake", "snakemake-executor-plugin-slurm", "qiskit", "qiskit-aer",
-                            "qiskit-ibm-runtime", "pennylane", "pytest"})  # fmt: skip
+                            "qiskit-ibm-runtime", "pennylane", "norse", "pytest"})  # fmt: skip
     assert extras["workflow"] == {"snakemake", "snakemake-executor-plugin-slurm"}
     assert extras["hardware"] == {"qiskit", "qiskit-aer", "qiskit-ibm-runtime", "pylatexenc"}
-    assert extras["reference"] == {"pennylane"}
+    assert extras["reference"] == {"pennylane", "norse"}
     assert {"pytest", "hypothesis"} <= extras["dev"]
 
 

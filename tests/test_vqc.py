@@ -230,9 +230,38 @@ def test_layer_has_144_parameters_and_the_documented_init():
     layer = VQC()
     assert sum(p.numel() for p in layer.parameters() if p.requires_grad) == 144
     assert layer.scaling.shape == layer.weights.shape == SHAPE
-    assert bool((layer.scaling == 1).all())
-    weights = layer.weights.detach()
-    assert 0 <= float(weights.min()) and float(weights.max()) < 2 * math.pi
+    for angles in (layer.scaling.detach(), layer.weights.detach()):
+        assert 0 <= float(angles.min()) and float(angles.max()) < 2 * math.pi
+        assert float(angles.max()) - float(angles.min()) > math.pi  # spread over the range, not a constant
+    torch.manual_seed(0)
+    ones = VQC(scaling_init="ones")
+    assert sum(p.numel() for p in ones.parameters() if p.requires_grad) == 144
+    assert bool((ones.scaling == 1).all())
+    torch.manual_seed(0)
+    assert torch.equal(ones.weights, VQC().scaling)  # weights drawn as the default's first draw
+
+
+def test_default_init_draws_as_pennylane_torchlayer():
+    """PennyLane's TorchLayer without init_method draws every weight uniformly in [0, 2π), in the order
+    of weight_shapes: the authors' {"scaling": (L, q, 3), "weights": (L, q, 3)} gives our default's bits.
+    The draw does not depend on the circuit, only on the QNode's signature (TorchLayer's ``inputs``)."""
+
+    def circuit(inputs, scaling, weights):
+        return [qml.expval(qml.PauliZ(0))]
+
+    qnode = qml.qnode(qml.device("default.qubit", wires=1), interface="torch")(circuit)
+    for seed in (0, 7):
+        torch.manual_seed(seed)
+        reference = qml.qnn.TorchLayer(qnode, {"scaling": SHAPE, "weights": SHAPE})
+        torch.manual_seed(seed)
+        ours = VQC()
+        assert torch.equal(ours.scaling, reference.qnode_weights["scaling"])
+        assert torch.equal(ours.weights, reference.qnode_weights["weights"])
+
+
+def test_unknown_scaling_init_is_a_config_error_naming_the_choices():
+    with pytest.raises(ConfigError, match="scaling_init 'zeros': choose one of uniform, ones"):
+        VQC(scaling_init="zeros")
 
 
 def test_layer_backends_agree_and_train():

@@ -23,6 +23,13 @@ ACTIVATION_NAMES: tuple[str, ...] = ("relu", "tanh", "sigmoid")
 NEURONS: tuple[str, ...] = ("norse", "exact")
 #: Initialisations of the spiking layers' Linears: rescaled to fire, or PyTorch's default.
 INITS: tuple[str, ...] = ("firing", "torch")
+#: The ``norse`` neuron's reset: passing the surrogate gradient (Norse's ``LIFCell``) or detached.
+NORSE_RESETS: tuple[str, ...] = ("graph", "detached")
+#: How the last spiking layer's spikes become the readout's input: their mean over T (the paper's
+#: text) or their maximum over T (the authors' code).
+READOUTS: tuple[str, ...] = ("mean", "max")
+#: Initial VQC ``scaling``: uniform in [0, 2π) like ``weights`` (PennyLane TorchLayer's draw), or 1.
+SCALING_INITS: tuple[str, ...] = ("uniform", "ones")
 
 
 def _invalid(params: object, name: str, requirement: str) -> ConfigError:
@@ -80,7 +87,9 @@ class DenseParams(TableParams):
 @dataclass(frozen=True, kw_only=True)
 class SpikingParams(TableParams):
     """SNN hyperparameters: Poisson f_max (Hz), T steps of Δt (s), time constants τ_mem, τ_syn (s),
-    width, the neuron model (one of :data:`NEURONS`) and the spiking layers' init (one of :data:`INITS`)."""
+    width, the neuron model (one of :data:`NEURONS`) with the ``norse`` one's reset (one of
+    :data:`NORSE_RESETS`), the spiking layers' init (one of :data:`INITS`) and the readout over T
+    (one of :data:`READOUTS`)."""
 
     agent: ClassVar[str] = "snn"
     f_max: float = 100.0
@@ -90,7 +99,9 @@ class SpikingParams(TableParams):
     tau_syn: float = 0.01
     hidden: int = 30
     neuron: str = "norse"
-    init: str = "firing"
+    norse_reset: str = "graph"
+    init: str = "torch"
+    readout: str = "mean"
 
     def __post_init__(self) -> None:
         """Validate every field; numbers are stored as floats."""
@@ -99,7 +110,11 @@ class SpikingParams(TableParams):
         _check_int(self, "num_steps", 1)
         _check_int(self, "hidden", 1)
         _check_choice(self, "neuron", NEURONS)
+        _check_choice(self, "norse_reset", NORSE_RESETS)
+        if self.neuron != "norse" and self.norse_reset != "graph":
+            raise _invalid(self, "norse_reset", f"it applies to neuron norse only, not {self.neuron}; leave it out")
         _check_choice(self, "init", INITS)
+        _check_choice(self, "readout", READOUTS)
 
     @property
     def alpha(self) -> float:
@@ -126,15 +141,18 @@ class SpikingParams(TableParams):
 
 @dataclass(frozen=True, kw_only=True)
 class QuantumMixin:
-    """The VQC's settings (paper: q = 8 qubits, L = 3 layers) and its simulator backend."""
+    """The VQC's settings (paper: q = 8 qubits, L = 3 layers), its simulator backend and the initial
+    ``scaling`` (one of :data:`SCALING_INITS`)."""
 
     quantum_backend: str = "torch"
     n_qubits: int = N_QUBITS
     n_layers: int = N_LAYERS
+    scaling_init: str = "uniform"
 
     def check_quantum(self) -> None:
         """Validate the VQC fields."""
         _check_choice(self, "quantum_backend", VQC_BACKENDS)
+        _check_choice(self, "scaling_init", SCALING_INITS)
         _check_int(self, "n_qubits", 2)
         _check_int(self, "n_layers", 1)
 

@@ -38,7 +38,11 @@ CHOICES: dict[str, tuple[str, str]] = {
     "train.spike_replay": ("silent", "each visited state encoded once; the spike train is stored and replayed"),
     "hparams.neuron": ("LIF with τ_mem, τ_syn, Δt (hyperparameter table)",
                        "Norse LIFCell, integration step 1 ms whatever Δt"),
+    "hparams.norse_reset": ("silent", "Norse LIFCell: the surrogate gradient flows through the reset"),
     "hparams.init": ("silent", "PyTorch's default initialisation"),
+    "hparams.readout": ("the last spiking layer's outputs mean-pooled over time (§III-B)",
+                        "the maximum over T of the last spiking layer's spikes"),
+    "hparams.scaling_init": ("silent", "TorchLayer's default: scaling and weights uniform in [0, 2π)"),
     "evaluate.mask_invalid": ("greedy policy (§III-E)", "greedy over the valid actions"),
     "selection.unit": ("one run per configuration (§III-C)", "one run per configuration"),
 }  # fmt: skip

@@ -12,11 +12,14 @@ The Q-table agent has no network and no hyperparameters.
 Spiking layers are ``nn.Linear`` followed by LIF neurons with a synaptic current and threshold 1
 (paper §III-B), of one of two models (hyperparameter ``neuron``, see :mod:`qspirl.spiking`):
 ``norse`` (default), the authors' Norse ``LIFCell``, an Euler step of 1 ms whatever the encoder's
-Δt, reset to zero, SuperSpike surrogate gradient; or ``exact``, snnTorch ``Synaptic`` neurons with
+Δt, reset to zero, SuperSpike surrogate gradient, through the reset (``norse_reset: graph``,
+default, as Norse) or not (``detached``); or ``exact``, snnTorch ``Synaptic`` neurons with
 decay factors α = exp(−Δt/τ_syn) and β = exp(−Δt/τ_mem), reset by subtraction, snnTorch's
-fast-sigmoid surrogate gradient (slope 25). With ``init: firing`` (default) their Linear layers
-are rescaled at construction so that every spiking layer fires for every config of the paper's
-grid (see the comment above :func:`init_spiking_linear`); ``init: torch`` keeps PyTorch's default.
+fast-sigmoid surrogate gradient (slope 25). ``init: torch`` (default, the authors') keeps
+PyTorch's default Linear layers; with ``init: firing`` they are rescaled at construction so that
+every spiking layer fires for every config of the paper's grid (see the comment above
+:func:`init_spiking_linear`). The last spiking layer's spikes reach the readout as their mean over
+T (``readout: mean``, default, the paper's text) or their maximum over T (``max``, the authors' code).
 """
 
 from __future__ import annotations
@@ -48,6 +51,8 @@ from qspirl.hparams import (
 from qspirl.hparams import INITS as INITS
 from qspirl.hparams import NEURONS as NEURONS
 from qspirl.hparams import PARAMS as PARAMS
+from qspirl.hparams import READOUTS as READOUTS
+from qspirl.hparams import SCALING_INITS as SCALING_INITS
 from qspirl.hparams import QuantumMixin as QuantumMixin
 from qspirl.names import AGENTS as AGENTS
 from qspirl.names import NUM_ACTIONS
@@ -169,7 +174,7 @@ class QMLP(QNetwork):
         h, q = hparams.hidden, hparams.n_qubits
         act = ACTIVATIONS[hparams.activation]
         self.pre = nn.Sequential(nn.Linear(ONE_HOT_DIM, h), act(), nn.Linear(h, q))
-        self.vqc = VQC(n_qubits=q, n_layers=hparams.n_layers, backend=hparams.quantum_backend)
+        self.vqc = VQC(q, hparams.n_layers, hparams.quantum_backend, hparams.scaling_init)
         self.post = _dense_head(q, h, hparams.activation)
 
     def forward(self, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -181,7 +186,7 @@ def spiking_neurons(hparams: SpikingParams) -> nn.Module:
     """One layer's neurons of the model ``hparams.neuron``, with the config's time constants."""
     if hparams.neuron == "exact":
         return snn.Synaptic(alpha=hparams.alpha, beta=hparams.beta, threshold=THRESHOLD, spike_grad=fast_sigmoid_spike)
-    return NorseLIF(hparams.tau_mem, hparams.tau_syn)
+    return NorseLIF(hparams.tau_mem, hparams.tau_syn, hparams.norse_reset)
 
 
 def spiking_gain(hparams: SpikingParams) -> float:
@@ -191,8 +196,18 @@ def spiking_gain(hparams: SpikingParams) -> float:
     return norse_gain(hparams.tau_mem, hparams.tau_syn, hparams.num_steps)
 
 
+def max_over_steps(spikes: torch.Tensor) -> torch.Tensor:
+    """The running maximum of spikes (T, B, n) over T from 0, as the authors' readout folds it step by
+    step with ``torch.max``, whose gradient a tie splits in halves between its two sides."""
+    result = torch.zeros_like(spikes[0])
+    for step in spikes:
+        result = torch.maximum(result, step)
+    return result
+
+
 class SpikingStack(nn.Module):
-    """Linear + LIF layers on input spikes (T, B, width_0); returns each layer's spike rate over T."""
+    """Linear + LIF layers on input spikes (T, B, width_0); returns each layer's spike rate over T
+    (the last layer's maximum over T instead with ``readout: max``)."""
 
     def __init__(self, widths: Sequence[int], hparams: SpikingParams) -> None:
         super().__init__()
@@ -207,12 +222,15 @@ class SpikingStack(nn.Module):
                 rates = torch.full((linear.out_features,), HIDDEN_RATES[hparams.neuron])
 
     def forward(self, spikes: torch.Tensor) -> list[torch.Tensor]:
-        """Mean firing rate per neuron (B, n) of each spiking layer, for input spikes (T, B, width_0)."""
+        """Mean firing rate per neuron (B, n) of each spiking layer, for input spikes (T, B, width_0);
+        with ``readout: max`` the last entry is the last layer's maximum over T."""
         rates = []
         for linear, neuron in zip(self.linears, self.neurons, strict=True):
             current = linear(spikes)  # one matmul for all T steps
             spikes = run_synaptic(neuron, current) if self.hparams.neuron == "exact" else neuron(current)
             rates.append(spikes.mean(dim=0))
+        if self.hparams.readout == "max":
+            rates[-1] = max_over_steps(spikes)
         return rates
 
 
@@ -238,7 +256,7 @@ class SpikingNetwork(QNetwork):
         return spikes.to(self.stack.linears[0].weight.dtype)
 
     def spike_rates(self, x: torch.Tensor, generator: torch.Generator) -> list[torch.Tensor]:
-        """Mean firing rate per neuron (B, n) of each spiking layer, in order."""
+        """Mean firing rate per neuron (B, n) of each spiking layer, in order (the last: the readout's input)."""
         return self.stack(self.encode(x, generator))
 
     def readout(self, rates: torch.Tensor) -> torch.Tensor:
@@ -255,7 +273,7 @@ class SpikingNetwork(QNetwork):
 
 
 class SNN(SpikingNetwork):
-    """Poisson encoder; Linear 29 → h + LIF; Linear h → h + LIF; mean over T; Linear h → 5."""
+    """Poisson encoder; Linear 29 → h + LIF; Linear h → h + LIF; mean (or max) over T; Linear h → 5."""
 
     def __init__(self, hparams: SpikingParams) -> None:
         super().__init__(hparams)
@@ -269,13 +287,13 @@ class SNN(SpikingNetwork):
 
 
 class QSNN(SpikingNetwork):
-    """Poisson encoder; Linear 29 → h + LIF; Linear h → q + LIF; mean over T; VQC; Linear q → h, ReLU, → 5."""
+    """Poisson encoder; Linear 29 → h + LIF; Linear h → q + LIF; mean (or max) over T; VQC; Linear q → h, ReLU, → 5."""
 
     def __init__(self, hparams: QuantumSpikingParams) -> None:
         super().__init__(hparams)
         h, q = hparams.hidden, hparams.n_qubits
         self.stack = SpikingStack((ONE_HOT_DIM, h, q), hparams)
-        self.vqc = VQC(n_qubits=q, n_layers=hparams.n_layers, backend=hparams.quantum_backend)
+        self.vqc = VQC(q, hparams.n_layers, hparams.quantum_backend, hparams.scaling_init)
         self.post = _dense_head(q, h, "relu")
 
     def readout(self, rates: torch.Tensor) -> torch.Tensor:
@@ -283,7 +301,7 @@ class QSNN(SpikingNetwork):
         return self.head(self.vqc(rates))
 
     def circuit_inputs(self, x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """The VQC's inputs (B, q): the last spiking layer's rates, for one Poisson realisation."""
+        """The VQC's inputs (B, q): the last spiking layer's readout, for one Poisson realisation."""
         return self.spike_rates(x, generator)[-1]
 
     def head(self, expvals: torch.Tensor) -> torch.Tensor:

@@ -5,8 +5,9 @@ and driven by an input current I (T, B, n) (a Linear layer applied to the input 
 steps at once):
 
 * ``norse`` (the authors'): Norse 1.1.0's ``LIFCell`` with its default Euler step of 1 ms
-  (:data:`NORSE_DT`), whatever the encoder's Δt; reset to zero, SuperSpike surrogate gradient.
-  Run by :class:`NorseLIF`.
+  (:data:`NORSE_DT`), whatever the encoder's Δt; reset to zero, SuperSpike surrogate gradient,
+  which flows through the reset as in Norse (``reset: graph``) or not (``reset: detached``, one of
+  :data:`NORSE_RESETS`). Run by :class:`NorseLIF`.
 * ``exact``: snnTorch's ``Synaptic`` with the exact decay factors α = exp(−Δt/τ_syn) and
   β = exp(−Δt/τ_mem) of the encoder's step Δt; reset by subtraction, fast-sigmoid surrogate.
   Run by :func:`run_synaptic`.
@@ -14,7 +15,8 @@ steps at once):
 Between resets both recursions are linear, so each is computed as one (T, T) decay-matrix matmul
 for all steps, then a loop over T that carries only what the resets change, with a hand-written
 backpropagation through time (:class:`_NorseBPTT`, :class:`_SynapticBPTT`). tests/test_models.py
-checks both against step-by-step references with autograd. :func:`norse_gain` and
+checks the first against Norse's own ``LIFCell`` and a float64 step-by-step implementation of its
+equations with autograd, the second against snnTorch's ``Synaptic``. :func:`norse_gain` and
 :func:`synaptic_gain` give each neuron's mean membrane under a constant unit current, which the
 firing initialisation of the layers uses.
 """
@@ -27,6 +29,8 @@ import snntorch as snn
 import torch
 from snntorch import surrogate
 from torch import nn
+
+from qspirl.hparams import NORSE_RESETS
 
 #: Membrane threshold θ of every spiking neuron.
 THRESHOLD: float = 1.0
@@ -113,30 +117,34 @@ class NorseLIF(nn.Module):
     """A layer of Norse 1.1.0 ``LIFCell`` neurons at its default 1 ms step (v_leak = v_reset = 0, θ = 1).
 
     ``forward(current (T, B, n)) -> spikes (T, B, n)``, from rest, by :class:`_NorseBPTT`. It has
-    no parameters and no buffers; a = 1 ms/τ_mem and b = 1 ms/τ_syn are its per-step rates.
+    no parameters and no buffers; a = 1 ms/τ_mem and b = 1 ms/τ_syn are its per-step rates, and
+    ``reset`` (one of :data:`NORSE_RESETS`) says whether the reset passes gradient.
     """
 
-    def __init__(self, tau_mem: float, tau_syn: float) -> None:
+    def __init__(self, tau_mem: float, tau_syn: float, reset: str = "graph") -> None:
         super().__init__()
+        if reset not in NORSE_RESETS:
+            raise ValueError(f"unknown Norse reset {reset!r}: choose one of {', '.join(NORSE_RESETS)}")
         self.tau_mem = tau_mem
         self.tau_syn = tau_syn
+        self.reset = reset
         self.mem_rate = NORSE_DT / tau_mem
         self.syn_rate = NORSE_DT / tau_syn
 
     def forward(self, current: torch.Tensor) -> torch.Tensor:
         """Spikes (T, B, n) of 0.0/1.0 in ``current``'s dtype."""
-        return _NorseBPTT.apply(current, self.mem_rate, self.syn_rate)
+        return _NorseBPTT.apply(current, self.mem_rate, self.syn_rate, self.reset == "graph")
 
     def extra_repr(self) -> str:
         """Shown by print(module)."""
-        return f"tau_mem={self.tau_mem}, tau_syn={self.tau_syn}, dt={NORSE_DT}"
+        return f"tau_mem={self.tau_mem}, tau_syn={self.tau_syn}, dt={NORSE_DT}, reset={self.reset!r}"
 
 
 class _NorseBPTT(torch.autograd.Function):
     """Norse's LIF recursion with a hand-written backpropagation through time.
 
-    Norse's step (i += I_t; v += a·((0 − v) + i); i −= b·i; z = H(v − θ); v = (1 − z)·v with z
-    detached) is, with j_t the current after its jump and u_t the membrane before the reset,
+    Norse's step (i += I_t; v += a·((0 − v) + i); i −= b·i; z = H(v − θ); v = (1 − z)·v) is, with
+    j_t the current after its jump and u_t the membrane before the reset,
 
         j_t = (1−b)·j_{t−1} + I_t,   u_t = (1−a)·v_{t−1} + a·j_t,   z_t = H(u_t − θ),
         v_t = k_t·u_t with k_t = 1 − z_t = [u_t ≤ θ],   j_0 = v_0 = 0.
@@ -144,16 +152,19 @@ class _NorseBPTT(torch.autograd.Function):
     The current part is one matmul, a·j = (a·D_{1−b}) I, so the loop over T carries only the
     membrane, two small kernels a step: u_t = a·j_t + (1−a)·k_{t−1}·u_{t−1} and k_t = [u_t ≤ θ].
 
-    Backward, with k_t a constant (the detached reset) and SuperSpike's surrogate as Norse 1.1.0
-    computes it, σ'(x) = 1/(|x| + 1)²: the gradient g_t = ∂L/∂u_t obeys, backwards in time,
+    Backward, with SuperSpike's surrogate as Norse 1.1.0 computes it, σ'(x) = 1/(|x| + 1)² (its
+    ``alpha`` unused): v_t = (1 − z_t)·u_t passes ∂v_t/∂u_t = c_t to the membrane, with
+    c_t = k_t − u_t·σ'(u_t − θ) when the gradient flows through z_t (``graph``, Norse's
+    ``lif_feed_forward_step``) and c_t = k_t when z_t is a constant there (``detached``). The
+    gradient g_t = ∂L/∂u_t obeys, backwards in time,
 
-        g_t = σ'(u_t − θ)·∂L/∂z_t + (1−a)·k_t·g_{t+1},   g_{T+1} = 0,
+        g_t = σ'(u_t − θ)·∂L/∂z_t + (1−a)·c_t·g_{t+1},   g_{T+1} = 0,
 
     one kernel a step, and ∂L/∂I = (a·D_{1−b})ᵀ g, again one matmul.
     """
 
     @staticmethod
-    def forward(ctx, current, mem_rate, syn_rate):
+    def forward(ctx, current, mem_rate, syn_rate, reset_in_graph):
         steps = current.shape[0]
         kernel = _norse_kernel(float(mem_rate), float(syn_rate), steps, current.dtype)
         leak = 1.0 - mem_rate
@@ -165,16 +176,19 @@ class _NorseBPTT(torch.autograd.Function):
             torch.le(membrane[t], THRESHOLD, out=keep[t])
         ctx.save_for_backward(membrane, keep, kernel)
         ctx.leak = leak
+        ctx.reset_in_graph = reset_in_graph
         return 1.0 - keep
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_spikes):
         membrane, keep, kernel = ctx.saved_tensors
-        grad = grad_spikes / ((membrane - THRESHOLD).abs() + 1.0) ** 2  # σ'(u_t − θ)·∂L/∂z_t, then g_t
+        surrogate = ((membrane - THRESHOLD).abs() + 1.0).pow_(-2)  # σ'(u_t − θ)
+        carry = keep.addcmul(membrane, surrogate, value=-1.0) if ctx.reset_in_graph else keep  # c_t
+        grad = grad_spikes * surrogate  # σ'(u_t − θ)·∂L/∂z_t, then g_t
         for t in range(grad.shape[0] - 2, -1, -1):
-            grad[t].addcmul_(keep[t], grad[t + 1], value=ctx.leak)
-        return (kernel.T @ grad.flatten(1)).view_as(grad_spikes), None, None
+            grad[t].addcmul_(carry[t], grad[t + 1], value=ctx.leak)
+        return (kernel.T @ grad.flatten(1)).view_as(grad_spikes), None, None, None
 
 
 # ----------------------------------------------------------------------------------------------

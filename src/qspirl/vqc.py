@@ -29,6 +29,7 @@ import torch
 from torch import nn
 
 from qspirl.errors import ConfigError, import_extra
+from qspirl.hparams import SCALING_INITS
 from qspirl.names import N_LAYERS, N_QUBITS, VQC_BACKENDS
 
 if TYPE_CHECKING:
@@ -409,23 +410,35 @@ def z_observables(n_qubits: int = N_QUBITS) -> list[SparsePauliOp]:
 # ----------------------------------------------------------------------------------------------
 
 
+def _uniform_angles(shape: tuple[int, ...]) -> torch.Tensor:
+    """Angles uniform in [0, 2π) from torch's global generator, as TorchLayer's default init draws them."""
+    return torch.nn.init.uniform_(torch.empty(shape), b=2 * math.pi)
+
+
 class VQC(nn.Module):
     """The VQC as a torch layer (q inputs -> q outputs ⟨Z_i⟩ in [-1, 1]) with 2·L·q·3 parameters.
 
-    Initialisation (chosen): ``scaling`` = 1 and ``weights`` uniform in [0, 2π), the default of
-    PennyLane's TorchLayer, drawn from torch's global generator (seed it with torch.manual_seed).
+    Initialisation, from torch's global generator (seed it with torch.manual_seed): with
+    ``scaling_init="uniform"`` (default) ``scaling`` then ``weights`` uniform in [0, 2π), drawn as
+    PennyLane's ``TorchLayer(qnode, {"scaling": …, "weights": …})`` draws them without an
+    ``init_method`` (the authors' layer); with ``"ones"``, ``scaling`` = 1 and ``weights`` so drawn.
     """
 
-    def __init__(self, n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, backend: str = "torch") -> None:
+    def __init__(
+        self, n_qubits: int = N_QUBITS, n_layers: int = N_LAYERS, backend: str = "torch", scaling_init: str = "uniform"
+    ) -> None:
         super().__init__()
         if backend not in BACKENDS:
             raise ConfigError(f"unknown VQC backend {backend!r}: choose one of {', '.join(BACKENDS)}")
         if n_qubits < 2 or n_layers < 1:
             raise ConfigError(f"VQC needs n_qubits >= 2 and n_layers >= 1, got {n_qubits} and {n_layers}")
+        if scaling_init not in SCALING_INITS:
+            raise ConfigError(f"unknown VQC scaling_init {scaling_init!r}: choose one of {', '.join(SCALING_INITS)}")
         self.n_qubits, self.n_layers, self.backend = n_qubits, n_layers, backend
         shape = (n_layers, n_qubits, N_ANGLES)
-        self.scaling = nn.Parameter(torch.ones(shape))
-        self.weights = nn.Parameter(torch.rand(shape) * (2 * math.pi))
+        scaling = _uniform_angles(shape) if scaling_init == "uniform" else torch.ones(shape)
+        self.scaling = nn.Parameter(scaling)
+        self.weights = nn.Parameter(_uniform_angles(shape))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """⟨Z_i⟩ of shape (B, q) for x of shape (B, q), by the torch simulator or PennyLane."""
