@@ -5,7 +5,7 @@
 # The default runs are the main pipeline's (results/runs/20/...); each training variant retrains the
 # first candidate of every agent it names (results/ablation/<variant>/...). Output:
 # results/tables/ledger.parquet and results/paper/ledger.tex (also in the report).
-# 9 default + 75 variant trainings (about 2.5 core-hours here).
+# 9 default + 90 variant trainings (about 3 core-hours here).
 
 envs: [20]
 agents: [qtable, snn, qsnn]
@@ -25,6 +25,9 @@ ablation:
     - {switch: train.tabular_lr, value: 0.1, agents: [qtable]}
     - {switch: train.spike_replay, value: fresh, agents: [snn, qsnn]}
     - {switch: hparams.neuron, value: exact, agents: [snn, qsnn]}
-    - {switch: hparams.init, value: torch, agents: [snn, qsnn]}
+    - {switch: hparams.norse_reset, value: detached, agents: [snn, qsnn]}
+    - {switch: hparams.init, value: firing, agents: [snn, qsnn]}
+    - {switch: hparams.readout, value: max, agents: [snn, qsnn]}
+    - {switch: hparams.scaling_init, value: ones, agents: [qsnn]}
     - {switch: evaluate.mask_invalid, value: false}
     - {switch: selection.unit, value: run}

@@ -1,5 +1,5 @@
 # The reproduction ledger without the QSNN, for a laptop: config/ablation.yaml's switches on the 20×20
-# Q-table and SNN with three training seeds (6 default + 48 variant trainings, about 40 minutes on two
+# Q-table and SNN with three training seeds (6 default + 54 variant trainings, about 45 minutes on two
 # cores; the full ledger with the QSNN takes about 2 hours more). An overlay on the default config;
 # build only the ledger (the main tables stay the default run's):
 #   snakemake --cores 2 results/tables/ledger.parquet results/paper/ledger.tex --configfile config/ablation_quick.yaml
@@ -24,6 +24,8 @@ ablation:
     - {switch: train.tabular_lr, value: 0.1, agents: [qtable]}
     - {switch: train.spike_replay, value: fresh, agents: [snn]}
     - {switch: hparams.neuron, value: exact, agents: [snn]}
-    - {switch: hparams.init, value: torch, agents: [snn]}
+    - {switch: hparams.norse_reset, value: detached, agents: [snn]}
+    - {switch: hparams.init, value: firing, agents: [snn]}
+    - {switch: hparams.readout, value: max, agents: [snn]}
     - {switch: evaluate.mask_invalid, value: false}
     - {switch: selection.unit, value: run}

@@ -40,7 +40,10 @@ ablation:
     - {switch: train.tabular_lr, value: 0.1, agents: [qtable]}
     - {switch: train.spike_replay, value: fresh, agents: [snn]}
     - {switch: hparams.neuron, value: exact, agents: [snn]}
-    - {switch: hparams.init, value: torch, agents: [snn]}
+    - {switch: hparams.norse_reset, value: detached, agents: [snn]}
+    - {switch: hparams.init, value: firing, agents: [snn]}
+    - {switch: hparams.readout, value: max, agents: [snn]}
+    - {switch: hparams.scaling_init, value: ones, agents: [qmlp]}
     - {switch: evaluate.mask_invalid, value: false}
     - {switch: selection.unit, value: run, agents: [qtable, mlp]}
 

@@ -178,10 +178,26 @@ $defs:
           snn, qsnn: the LIF model: norse (the authors' Norse LIFCell, an Euler step of 1 ms whatever
           dt) or exact (snnTorch Synaptic with decays exp(-dt/τ))
         $ref: "#/$defs/hparam_value"
+      norse_reset:
+        description: >
+          snn, qsnn with neuron norse: graph (default: the surrogate gradient flows through the
+          reset v = (1 - z) v, as Norse's LIFCell computes it, the authors') or detached (no gradient
+          through the reset)
+        $ref: "#/$defs/hparam_value"
       init:
         description: >
-          snn, qsnn: the spiking layers' initialisation: firing (rescaled so every layer fires) or
-          torch (PyTorch's default, the authors')
+          snn, qsnn: the spiking layers' initialisation: torch (default: PyTorch's, the authors'; some
+          configs start with a silent layer) or firing (rescaled so every layer fires at init)
+        $ref: "#/$defs/hparam_value"
+      readout:
+        description: >
+          snn, qsnn: what the readout gets of the last spiking layer's spikes: mean (default: the
+          rate over T, the paper's text) or max (the maximum over T, the authors' code)
+        $ref: "#/$defs/hparam_value"
+      scaling_init:
+        description: >
+          qmlp, qsnn: the circuit's initial input scaling: uniform (default: U[0, 2π) like the
+          weights, PennyLane TorchLayer's draw, the authors') or ones (scaling = 1)
         $ref: "#/$defs/hparam_value"
       quantum_backend:
         description: "qmlp, qsnn: the circuit's simulator: torch (batched, trains) or pennylane (the reference)"
