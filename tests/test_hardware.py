@@ -62,7 +62,9 @@ from qspirl.train import TrainConfig, train
 from qspirl.vqc import pennylane_qnode, qiskit_circuit
 
 ENV20 = EnvConfig.for_size(20)
-QSNN_HPARAMS = {"f_max": 100, "num_steps": 5, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
+# init: firing, so that the barely trained network's circuit inputs depend on the state and the spike draw
+# (PyTorch's default initialisation, the default, starts this config's spiking layers silent).
+QSNN_HPARAMS = {"f_max": 100, "num_steps": 5, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01, "init": "firing"}
 ENCODING_SEED = 0
 
 
