@@ -3,6 +3,8 @@
 Run: python benchmarks/bench_env.py [--steps N]
 Prints the fast path used by training (``step_fast``) and the Gymnasium ``step`` that builds the
 observation, both on one core, resets included (a random policy ends an episode every few steps).
+Numerics: pinned (``import qspirl``, docs/reproducibility.md); the environment's arithmetic is
+Python's ``math``, which the pins leave alone.
 """
 
 import argparse

@@ -8,6 +8,8 @@ one torch import more than Snakemake's own start. ``snakemake -n --quiet`` runs 
 config and on each ``--configfile`` overlay (default: config/smoke.yaml). ``--baseline DIR``
 measures another checkout (e.g. ``git worktree add DIR <commit>``) in the same rounds, each round
 alternating the two, with ``DIR/src`` as its ``qspirl``; without it, this checkout's ``src``.
+Numerics: pinned like every process that imports qspirl, which no figure here depends on (it
+times imports and planning, no arithmetic).
 """
 
 import argparse

@@ -4,19 +4,24 @@ Run: python benchmarks/bench_train.py [--repeats N] [--rounds N] [--episodes N]
 For QMLP and QSNN (T = 20) the same figures with ``quantum_backend: pennylane`` are measured in
 the same run, in alternating rounds, and printed as a ratio (issue target: a QSNN training step
 ≥ 10× faster with torch).
+Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread, as in training;
+benchmarks/bench_pins.py measures what the pins cost.
 """
 
 import argparse
 import statistics
 import time
 
-import numpy as np
-import pandas as pd
-import torch
+from qspirl import numerics
 
-from qspirl.dqn import DQNLearner
-from qspirl.env import EnvConfig
-from qspirl.train import TrainConfig, train
+numerics.pin()
+
+import numpy as np  # noqa: E402  (after the pins)
+import pandas as pd  # noqa: E402
+
+from qspirl.dqn import DQNLearner  # noqa: E402
+from qspirl.env import EnvConfig  # noqa: E402
+from qspirl.train import TrainConfig, train  # noqa: E402
 
 SPIKING = {"f_max": 100, "num_steps": 20, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
 CASES = {
@@ -93,7 +98,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--out", default="/tmp/qspirl-bench")
     args = parser.parse_args()
-    torch.set_num_threads(1)
+    numerics.pin_threads()
     learners = {name: ready_learner(name.split("/")[0], hparams) for name, hparams in CASES.items()}
     costs = interleaved_costs(learners, args.repeats, args.rounds)
     print(f"{'agent':16s} {'update ms':>10s} {'action ms':>10s} {'step ms':>9s} {'train steps/s':>14s}")

@@ -4,6 +4,7 @@ Run: /tmp/lockvenv/bin/python benchmarks/bench_vqc.py
 Prints the median milliseconds of forward+backward for a batch of 128 and of a single-state
 forward without gradients, for both, and their ratio. Medians of wall time and of this process's
 CPU time are both shown: on a shared machine the CPU time is the steadier of the two.
+Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread.
 """
 
 from __future__ import annotations
@@ -12,9 +13,13 @@ import statistics
 import time
 from collections.abc import Callable
 
-import torch
+from qspirl import numerics
 
-from qspirl.vqc import N_LAYERS, N_QUBITS, expval_z, pennylane_expval_z
+numerics.pin()
+
+import torch  # noqa: E402  (after the pins)
+
+from qspirl.vqc import N_LAYERS, N_QUBITS, expval_z, pennylane_expval_z  # noqa: E402
 
 BATCH = 128
 REPEATS = {"torch": 30, "pennylane": 7}
@@ -46,7 +51,7 @@ def single_forward(simulate: Callable, x: torch.Tensor, scaling: torch.Tensor, w
 
 def main() -> None:
     """Measure both simulators in the same run and print a small table."""
-    torch.set_num_threads(1)
+    numerics.pin_threads()
     generator = torch.Generator().manual_seed(0)
     shape = (N_LAYERS, N_QUBITS, 3)
     scaling = torch.ones(shape, requires_grad=True)

@@ -2,12 +2,16 @@
 
 Run: python benchmarks/profile_step.py qsnn --num-steps 20
 A quick probe for profiling work; benchmarks/bench_train.py gives the full table.
+Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread.
 """
 
 import argparse
 
-import torch
-from bench_train import SPIKING, ready_learner, step_costs
+from qspirl import numerics
+
+numerics.pin()
+
+from bench_train import SPIKING, ready_learner, step_costs  # noqa: E402
 
 
 def main() -> None:
@@ -16,7 +20,7 @@ def main() -> None:
     parser.add_argument("--num-steps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
-    torch.set_num_threads(1)
+    numerics.pin_threads()
     hparams = {**SPIKING, "num_steps": args.num_steps} if "snn" in args.agent else {"activation": "relu"}
     update, action = step_costs(ready_learner(args.agent, hparams), args.repeats)
     print(f"{args.agent}: update {update:.2f} ms, action {action:.2f} ms")

@@ -21,6 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from . import numerics
 from .errors import ArtefactError
 
 #: Packages whose versions are recorded in every artefact's provenance.
@@ -233,12 +234,14 @@ def torch_notice(build: Mapping[str, str | None] | None) -> str:
 
 
 def provenance(config: Mapping[str, Any] | None = None, seed: int | None = None) -> dict[str, Any]:
-    """Config, seed, versions, torch build, git commit and time: what every artefact records about its making."""
+    """Config, seed, versions, torch build, numerics (pins, CPU, capability), git commit and time: what every
+    artefact records about its making."""
     return {
         "config": dict(config or {}),
         "seed": seed,
         "versions": package_versions(),
         "torch": torch_build(),
+        "numerics": numerics.report(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "git_commit": git_commit(),

@@ -11,9 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
-
-from . import __version__, metrics
+from . import __version__, metrics, numerics
 from .artefacts import provenance, write_parquet
 from .config import candidates, env_config_of, load_config, train_config_of
 from .env import EnvConfig
@@ -199,7 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qspirl`` console script."""
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(message)s")
-    torch.set_num_threads(1)
+    numerics.pin()
+    numerics.pin_threads()
     try:
         args.func(args)
     except QspirlError as exc:

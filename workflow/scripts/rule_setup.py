@@ -1,4 +1,8 @@
-"""The start every rule script shares: log to the rule's log file, pin torch's threads, find qspirl."""
+"""The start every rule script shares: find qspirl, pin the numerics, log to the rule's log file.
+
+Snakemake's script preamble imports neither numpy nor torch, and every script imports this module
+first, so the numeric pins (docs/reproducibility.md) are in force before either is imported.
+"""
 
 import importlib.util
 import logging
@@ -8,9 +12,11 @@ from pathlib import Path
 if importlib.util.find_spec("qspirl") is None:  # a conda-deployed job: use the checkout's library
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "src"))
 
+from qspirl import numerics  # noqa: E402  (importing qspirl applies the pins)
+
 
 def start(snakemake, torch_threads=False):
-    """Send logging (and an uncaught error) to ``snakemake.log[0]``; set torch to the rule's threads."""
+    """Send logging (and an uncaught error) to ``snakemake.log[0]``; set torch's threads (pinned: one)."""
     logging.basicConfig(
         filename=snakemake.log[0],
         level=logging.INFO,
@@ -28,6 +34,7 @@ def start(snakemake, torch_threads=False):
     if torch_threads:
         import torch
 
-        torch.set_num_threads(snakemake.threads)
+        numerics.pin_threads(snakemake.threads)
         torch.set_num_interop_threads(snakemake.threads)
+    log.info("numerics: %s", numerics.report())
     return log
