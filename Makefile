@@ -17,7 +17,7 @@ STAMP := $(VENV)/.installed
 # Rule scripts and shell commands started by Snakemake find the venv's python first.
 IN_VENV := PATH="$(VENV_BIN):$$PATH" VIRTUAL_ENV="$(CURDIR)/$(VENV)"
 
-.PHONY: help venv paper smoke test lint bench lock clean-results clean-venv
+.PHONY: help venv paper smoke test golden golden-digests lint bench lock clean-results clean-venv
 
 help: ## List the targets.
 	@grep -E '^[a-z.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z.-]+):.*## /  make \1\t/'
@@ -52,6 +52,12 @@ test: $(STAMP) ## Run the test suite (fails when no tests are collected).
 	  echo "error: no tests ran (pytest exit 5): tests/ holds none, or PYTEST_ARGS selected none." >&2; \
 	fi; \
 	exit $$status
+
+golden: $(STAMP) ## Run the golden tests: this machine trains the same bits as tests/golden/digests.json.
+	$(IN_VENV) $(VENV_BIN)/python -m pytest -m golden tests/test_golden.py
+
+golden-digests: $(STAMP) ## Rewrite tests/golden/digests.json (only for an intended change of the numbers).
+	$(IN_VENV) $(VENV_BIN)/python tests/golden/compute.py --write
 
 # Every check runs, and the target fails if any did: the workflow's (snakemake --lint, snakefmt
 # for the Snakefile and workflow/rules) and the Python files' (ruff, configured in pyproject.toml).

@@ -8,7 +8,6 @@ share this machine's drift. The rate excludes the process's start (it is read fr
 """
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -38,7 +37,7 @@ def child(agent: str, episodes: int) -> None:
 
 def rate(agent: str, episodes: int, native: bool) -> float:
     """Steps/s of one fresh training process, pinned or native."""
-    environ = {key: value for key, value in os.environ.items() if key not in (*numerics.ENV_PINS, numerics.OPT_OUT)}
+    environ = numerics.without_pins()
     if native:
         environ[numerics.OPT_OUT] = "1"
     command = [sys.executable, __file__, "--child", agent, "--episodes", str(episodes)]

@@ -5,7 +5,6 @@ After an intended change of the numbers: python tests/golden/compute.py --write
 """
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -50,7 +49,7 @@ def test_trained_weights_and_qtable_match_the_committed_digests(agent):
 
 
 def test_forced_lower_capabilities_do_not_reach_through_the_pins():
-    host = {key: value for key, value in os.environ.items() if key not in (*numerics.ENV_PINS, numerics.OPT_OUT)}
+    host = numerics.without_pins()
     forced = {**host, **FORCED, "PYTHONPATH": str(Path(numerics.__file__).parents[1])}
     assert digests_in_subprocess(forced, SENSITIVE) == committed()[SENSITIVE]
     unpinned = digests_in_subprocess({**forced, numerics.OPT_OUT: "1"}, SENSITIVE)

@@ -1,5 +1,6 @@
 """The numeric pins: applied over the user's settings (and recorded), idempotent, opted out by one variable."""
 
+import json
 import logging
 import sys
 
@@ -15,7 +16,8 @@ def test_pins_replace_user_settings_and_say_so(caplog):
     with caplog.at_level(logging.WARNING, logger="qspirl.numerics"):
         replaced = numerics.pin(environ)
     assert replaced == {"ATEN_CPU_CAPABILITY": "default", "NPY_ENABLE_CPU_FEATURES": "SSE42"}
-    assert environ == {**numerics.ENV_PINS, "X": "1"}
+    assert environ == {**numerics.ENV_PINS, "X": "1", numerics.REPLACED: json.dumps(replaced, sort_keys=True)}
+    assert numerics.replaced_settings(environ) == replaced  # a child process started with it records them too
     assert "numeric pin: ATEN_CPU_CAPABILITY=default replaced by avx2" in caplog.text
     assert numerics.pin(environ) == {} and numerics.in_force(environ)
 

@@ -9,6 +9,7 @@ why, and its measured cost). Light: no torch or numpy at module level, so it can
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import platform
@@ -33,8 +34,8 @@ THREADS = 1
 OPT_OUT = "QSPIRL_NATIVE_NUMERICS"
 #: The modules whose first import reads the pinned variables.
 READERS: tuple[str, ...] = ("torch", "numpy")
-
-_overridden: dict[str, str] = {}
+#: Where the pins keep the user settings they replaced (JSON), so that child processes record them too.
+REPLACED = "QSPIRL_NUMERICS_REPLACED"
 
 
 def native(environ: MutableMapping[str, str] = os.environ) -> bool:
@@ -63,12 +64,22 @@ def pin(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
     for name in ENV_CLEARED:
         environ.pop(name, None)
     environ.update(ENV_PINS)
-    if environ is os.environ:
-        late = [module for module in READERS if module in sys.modules]
-        if late:
-            log.warning("numeric pins applied after %s was imported: they may not be in force", ", ".join(late))
-        _overridden.update(replaced)
+    if replaced:
+        environ[REPLACED] = json.dumps({**replaced_settings(environ), **replaced}, sort_keys=True)
+    late = [module for module in READERS if module in sys.modules]
+    if late and environ is os.environ:
+        log.warning("numeric pins applied after %s was imported: they may not be in force", ", ".join(late))
     return replaced
+
+
+def replaced_settings(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
+    """The user settings that the pins replaced, in this process or in the one that started it."""
+    return json.loads(environ.get(REPLACED, "{}"))
+
+
+def without_pins(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
+    """A copy of ``environ`` without the pins, their record and the opt-out: a host's own environment."""
+    return {key: value for key, value in environ.items() if key not in (*ENV_PINS, REPLACED, OPT_OUT)}
 
 
 def pin_threads(requested: int = THREADS) -> int:
@@ -106,7 +117,7 @@ def report() -> dict[str, Any]:
     return {
         "pinned": not native(),
         "pins": {name: os.environ.get(name) for name in ENV_PINS},
-        "replaced": dict(_overridden),
+        "replaced": replaced_settings(),
         "torch_threads": torch.get_num_threads() if torch is not None else None,
         "cpu_model": cpu_model(),
         "cpu_capability": cpu_capability(),
