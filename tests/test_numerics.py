@@ -38,7 +38,7 @@ def test_provenance_records_the_pins_the_cpu_and_its_capability():
     block = provenance()["numerics"]
     assert block["pinned"] and block["pins"] == numerics.ENV_PINS and block["torch_threads"] == 1
     assert block["cpu_capability"] == torch.backends.cpu.get_cpu_capability()
-    assert block["cpu_model"] and isinstance(block["replaced"], dict)
+    assert block["cpu_model"] and isinstance(block["replaced"], dict) and block["imported_before_pins"] == []
 
 
 def test_the_cpu_capability_is_none_before_torch_is_imported(monkeypatch):

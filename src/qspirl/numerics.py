@@ -37,6 +37,10 @@ READERS: tuple[str, ...] = ("torch", "numpy")
 #: Where the pins keep the user settings they replaced (JSON), so that child processes record them too.
 REPLACED = "QSPIRL_NUMERICS_REPLACED"
 
+#: The readers this process had imported when it applied the pins (numpy's pin then misses it; torch's
+#: MKL and ATen read theirs at the first operation, so theirs still hold).
+_late: list[str] = []
+
 
 def native(environ: MutableMapping[str, str] = os.environ) -> bool:
     """Whether the user opted out of the pins with ``QSPIRL_NATIVE_NUMERICS=1``."""
@@ -66,9 +70,10 @@ def pin(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
     environ.update(ENV_PINS)
     if replaced:
         environ[REPLACED] = json.dumps({**replaced_settings(environ), **replaced}, sort_keys=True)
-    late = [module for module in READERS if module in sys.modules]
-    if late and environ is os.environ:
-        log.warning("numeric pins applied after %s was imported: they may not be in force", ", ".join(late))
+    if environ is os.environ:
+        _late.extend(module for module in READERS if module in sys.modules)
+        if _late:
+            log.info("numeric pins applied after %s was imported", ", ".join(_late))
     return replaced
 
 
@@ -118,6 +123,7 @@ def report() -> dict[str, Any]:
         "pinned": not native(),
         "pins": {name: os.environ.get(name) for name in ENV_PINS},
         "replaced": replaced_settings(),
+        "imported_before_pins": list(_late),
         "torch_threads": torch.get_num_threads() if torch is not None else None,
         "cpu_model": cpu_model(),
         "cpu_capability": cpu_capability(),
