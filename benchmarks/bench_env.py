@@ -1,9 +1,11 @@
-"""Environment steps per second under a uniformly random policy on 40×40 (issue target: ≥ 50,000/s).
+"""Environment steps per second under a uniformly random policy on 40×40 (target: ≥ 50,000/s).
 
 Run: python benchmarks/bench_env.py [--steps N]
 Prints the fast path used by training (``step_fast``) and the Gymnasium ``step`` that builds the
 observation, both on one core, resets included (a random policy ends an episode every few steps),
 and the time of one ``rgb_array`` frame (what ``gymnasium.wrappers.RecordVideo`` records per step).
+Numerics: pinned (``import qspirl``, docs/reproducibility.md); the environment's arithmetic is
+Python's ``math``, which the pins leave alone.
 """
 
 import argparse

@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from . import __version__
+from . import __version__, numerics
 from .errors import QspirlError
 from .names import AGENTS, TEST_SEEDS, VALIDATION_SEEDS
 
@@ -256,10 +256,8 @@ def cmd_params(_: argparse.Namespace) -> None:
 
 
 def _light_torch() -> None:
-    """One CPU thread for torch, as the pipeline's jobs (the command line runs one job)."""
-    import torch
-
-    torch.set_num_threads(1)
+    """Import torch only now, on the pinned thread count (docs/reproducibility.md), as the pipeline's jobs."""
+    numerics.pin_threads()
 
 
 # ----------------------------------------------------------------------------------------------
