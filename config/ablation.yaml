@@ -26,5 +26,7 @@ ablation:
     - {switch: train.spike_replay, value: fresh, agents: [snn, qsnn]}
     - {switch: hparams.neuron, value: exact, agents: [snn, qsnn]}
     - {switch: hparams.init, value: torch, agents: [snn, qsnn]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn, qsnn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run}
+    - {switch: selection.split, value: test}

@@ -25,5 +25,7 @@ ablation:
     - {switch: train.spike_replay, value: fresh, agents: [snn]}
     - {switch: hparams.neuron, value: exact, agents: [snn]}
     - {switch: hparams.init, value: torch, agents: [snn]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run}
+    - {switch: selection.split, value: test}

@@ -32,14 +32,20 @@ selection:
   threshold: 0.95
   # What competes with several training seeds: config (seeds pooled) or run (the best single run).
   unit: config
+  # The seeds candidates are compared on: validation; test flatters the reported numbers (a switch).
+  split: validation
 
 evaluate:
-  # Greedy over the valid actions only (the authors' evaluation); false: argmax over all five.
-  mask_invalid: true
+  # Every evaluation plays both greedy protocols; this one is the headline. false: the argmax over
+  # all five actions, the paper's π (§III-D) and the authors' evaluation routine; true: over the
+  # valid actions only.
+  mask_invalid: false
 
 qtable:
-  # Seed of the single Poisson realisation a spiking network's Q-table is built from (chosen).
+  # Seed of the Poisson realisations a spiking network's Q-table is built from (chosen).
   encoding_seed: 0
+  # Realisations averaged per state: 1, the paper's text; the authors' code averages 10.
+  encoding_draws: 1
 
 # Candidates per agent. A list value is a set of values to search (see config/search.yaml);
 # `envs` restricts an entry to some sizes. These are the paper's selected values.

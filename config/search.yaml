@@ -20,15 +20,17 @@ seeds:
 selection:
   threshold: 0.95
   unit: config
+  split: validation
 
 evaluate:
-  mask_invalid: true
+  mask_invalid: false
 
 ablation:
   variants: []
 
 qtable:
   encoding_seed: 0
+  encoding_draws: 1
 
 candidates:
   qtable:

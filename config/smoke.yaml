@@ -24,9 +24,10 @@ seeds:
 selection:
   threshold: 0.95
   unit: config
+  split: validation
 
 evaluate:
-  mask_invalid: true
+  mask_invalid: false
 
 # Every switch of the ledger flipped once, on the cheapest agent it applies to.
 ablation:
@@ -41,11 +42,14 @@ ablation:
     - {switch: train.spike_replay, value: fresh, agents: [snn]}
     - {switch: hparams.neuron, value: exact, agents: [snn]}
     - {switch: hparams.init, value: torch, agents: [snn]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run, agents: [qtable, mlp]}
+    - {switch: selection.split, value: test, agents: [qtable, mlp]}
 
 qtable:
   encoding_seed: 0
+  encoding_draws: 1
 
 candidates:
   qtable:

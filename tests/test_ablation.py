@@ -29,11 +29,15 @@ def ablation_config() -> dict:
     return load_config(CONFIG / "config.yaml", CONFIG / "ablation.yaml")
 
 
-def episodes(successes: list[bool], spl: float = 1.0) -> pd.DataFrame:
-    """Test episodes: each success on an optimal path scaled to SPL ``spl`` (L* = spl·L)."""
-    return pd.DataFrame({"seed": range(2000, 2000 + len(successes)), "success": successes,
-                         "path_length": [10.0] * len(successes), "shortest_path_length": [10.0 * spl] * len(successes),
-                         "turn_rate": [0.5] * len(successes)})  # fmt: skip
+def episodes(successes: list[bool], spl: float = 1.0, masked: list[bool] | None = None) -> pd.DataFrame:
+    """Test episodes of both protocols: each success on an optimal path scaled to SPL ``spl`` (L* = spl·L);
+    the masked protocol's successes are ``masked`` (by default the same)."""
+    frames = []
+    for protocol, runs in (("unmasked", successes), ("masked", successes if masked is None else masked)):
+        frames.append(pd.DataFrame({"protocol": protocol, "seed": range(2000, 2000 + len(runs)), "success": runs,
+                                    "path_length": [10.0] * len(runs), "shortest_path_length": [10.0 * spl] * len(runs),
+                                    "turn_rate": [0.5] * len(runs)}))  # fmt: skip
+    return pd.concat(frames, ignore_index=True)
 
 
 def test_the_shipped_ablation_names_every_switch(ablation_config):
@@ -41,14 +45,20 @@ def test_the_shipped_ablation_names_every_switch(ablation_config):
     switches = [variant.switch for variant in variants]
     assert switches == ["env.layout", "env.obstacle_distance", "env.goal_step_penalty", "train.episode_seeds",
                         "train.tau_schedule", "train.explore_valid_only", "train.tabular_lr", "train.spike_replay",
-                        "hparams.neuron", "hparams.init", "evaluate.mask_invalid", "selection.unit"]  # fmt: skip
+                        "hparams.neuron", "hparams.init", "qtable.encoding_draws", "evaluate.mask_invalid",
+                        "selection.unit", "selection.split"]  # fmt: skip
     assert sum(len(v.agents) * 3 for v in variants if v.trains) == 75  # retrainings, 3 seeds each
     by_switch = {variant.switch: variant for variant in variants}
     assert default_value(ablation_config, by_switch["hparams.neuron"]) == "norse"
     assert default_value(ablation_config, by_switch["train.tau_schedule"]) == "per_step"
-    assert default_value(ablation_config, by_switch["evaluate.mask_invalid"]) is True
+    assert default_value(ablation_config, by_switch["evaluate.mask_invalid"]) is False
+    assert default_value(ablation_config, by_switch["qtable.encoding_draws"]) == 1
+    assert default_value(ablation_config, by_switch["selection.split"]) == "validation"
     assert by_switch["train.tabular_lr"].name == "train.tabular_lr-0.1"
-    assert by_switch["evaluate.mask_invalid"].name == "evaluate.mask_invalid-false"
+    assert by_switch["evaluate.mask_invalid"].name == "evaluate.mask_invalid-true"
+    assert by_switch["qtable.encoding_draws"].converts and not by_switch["qtable.encoding_draws"].trains
+    assert by_switch["qtable.encoding_draws"].tested and by_switch["qtable.encoding_draws"].agents == ("snn", "qsnn")
+    assert not any(by_switch[s].tested for s in ("evaluate.mask_invalid", "selection.unit", "selection.split"))
 
 
 def test_a_variant_changes_its_switch_and_nothing_else(ablation_config):
@@ -81,7 +91,8 @@ def test_a_variant_applies_to_the_configured_agents_only(ablation_config):
 
 def test_ledger_numbers_by_hand():
     """Three seeds: default SR 1/2, 1, 1/2; the variant 0, 1/2, 1/2 (SPL = SR here: optimal paths)."""
-    config = {"envs": [20], "agents": ["qtable"], "selection": {"threshold": 0.95, "unit": "config"}}
+    config = {"envs": [20], "agents": ["qtable"], "selection": {"threshold": 0.95, "unit": "config"},
+              "evaluate": {"mask_invalid": False}}  # fmt: skip
     variant = Variant("train.tabular_lr", 0.1, ("qtable",))
     selection = Variant("selection.unit", "run", ("qtable",))
     default = {1: [True, False], 2: [True, True], 3: [False, True]}
@@ -106,3 +117,26 @@ def test_ledger_numbers_by_hand():
     assert table.iloc[0]["sr_mean"] == pytest.approx(2 / 3) and math.isnan(table.iloc[0]["delta_sr_mean"])
     latex = ledger_latex(table)
     assert r"train.tabular\_lr = 0.1 & Q-Table (20) & 0.33 [" in latex and latex.count(r"\midrule") == 3
+
+
+def test_ledger_reads_the_other_protocol_and_selects_on_the_test_seeds_by_hand():
+    """Default (unmasked) SR 1/2, 1, 1/2 over seeds 1–3; masked 1, 1, 1. The mask row reads the masked
+    episodes of the same runs (Δ 1/2, 0, 1/2); selecting on the test seeds picks seed 2, the only one
+    at SR ≥ 0.95 there, and reports its test SR 1 (Δ 1/3 against the mean 2/3): the flattery."""
+    config = {"envs": [20], "agents": ["qtable"], "ablation": {"variants": []},
+              "selection": {"threshold": 0.95, "unit": "config", "split": "validation"},
+              "evaluate": {"mask_invalid": False}}  # fmt: skip
+    mask = Variant("evaluate.mask_invalid", True, ("qtable",))
+    split = Variant("selection.split", "test", ("qtable",))
+    default = {1: [True, False], 2: [True, True], 3: [False, True]}
+    test = {(BASELINE, 20, "qtable", seed): episodes(runs, masked=[True, True]) for seed, runs in default.items()}
+    validation = {(20, "qtable", seed): episodes([True] * 4) for seed in default}  # all pass: seed 1 wins (id)
+    table = ledger_table(config, [mask, split], test, validation)
+    assert table["switch"].tolist() == ["(default)", "evaluate.mask_invalid", "selection.split"]
+    masked, chosen = table.iloc[1], table.iloc[2]
+    assert masked["sr_mean"] == 1.0 and masked["delta_sr_mean"] == pytest.approx(1 / 3)
+    assert masked["value"] == "true" and masked["default"] == "false" and masked["n_seeds"] == 3
+    assert chosen["sr_mean"] == 1.0 and chosen["n_seeds"] == 1 and math.isnan(chosen["sr_low"])
+    assert chosen["delta_sr_mean"] == pytest.approx(1 / 3) and chosen["default"] == "validation"
+    headline_masked = ledger_table({**config, "evaluate": {"mask_invalid": True}}, [], test, validation)
+    assert headline_masked.iloc[0]["sr_mean"] == 1.0

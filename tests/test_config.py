@@ -166,6 +166,8 @@ def test_schema_enums_are_the_library_choices():
                          ("spike_replay", train.SPIKE_REPLAYS)):  # fmt: skip
         assert tuple(train_props[key]["enum"]) == choices
     assert tuple(props["selection"]["properties"]["unit"]["enum"]) == select.UNITS
+    assert tuple(props["selection"]["properties"]["split"]["enum"]) == select.SPLITS
+    assert ablation.PROTOCOL_SWITCHES["selection.split"] == select.SPLITS
     assert tuple(props["report"]["properties"]["engine"]["enum"]) == document.ENGINE_CHOICES
     assert tuple(props["hardware"]["properties"]["channel"]["enum"]) == CHANNELS
     switch = props["ablation"]["properties"]["variants"]["items"]["properties"]["switch"]["pattern"]
@@ -255,7 +257,16 @@ def test_merge_is_deep_for_mappings_and_replaces_lists():
         ),
         (
             {"ablation.variants": [{"switch": "selection.threshold", "value": 0.5}]},
-            r"protocol switches are evaluate.mask_invalid, selection.unit",
+            r"protocol switches are evaluate.mask_invalid, selection.unit, selection.split, qtable.encoding_draws",
+        ),
+        (
+            {"ablation.variants": [{"switch": "qtable.encoding_draws", "value": 0}]},
+            r"qtable.encoding_draws=0 cannot be applied \(the number of encoding draws is a whole number, at least 1\)",
+        ),
+        (
+            {"qtable.encoding_draws": 10},
+            r"qtable.encoding_draws is 10, but the hardware run replays one Poisson realisation per state; "
+            r"set hardware.backend: none",
         ),
         (
             {"seeds.train": [0], "train.episodes": 1500, "seeds.validation": {"first": 5000, "count": 100}},
@@ -344,8 +355,9 @@ def test_schema_fills_defaults():
         del config[section]
     del config["hardware"]["shots"]
     apply_schema(config, SCHEMA)
-    assert config["selection"] == {"threshold": 0.95, "unit": "config"} and config["qtable"] == {"encoding_seed": 0}
-    assert config["evaluate"] == {"mask_invalid": True} and config["ablation"] == {"variants": []}
+    assert config["evaluate"] == {"mask_invalid": False} and config["ablation"] == {"variants": []}
+    assert config["qtable"] == {"encoding_seed": 0, "encoding_draws": 1}
+    assert config["selection"] == {"threshold": 0.95, "unit": "config", "split": "validation"}
     assert config["statistics"] == {"n_resamples": 10000, "seed": 0} and config["report"] == {"engine": "auto"}
     assert config["figures"] == {"trajectory_agent": "qsnn", "rolling_window": 50}
     assert config["hardware"]["shots"] == 1024 and config["env"] == {}

@@ -1,4 +1,4 @@
-"""Greedy evaluation: the valid-action mask, path lengths in metres, the unmasked protocol."""
+"""Greedy evaluation: both protocols (unmasked, the paper's; masked), path lengths in metres."""
 
 import math
 
@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 from qspirl.env import EnvConfig, GridNavEnv
-from qspirl.evaluate import evaluate_policy, masked_argmax, run_episode, table_policy
+from qspirl.errors import ArtefactError
+from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, masked_argmax, run_episode, table_policy
+from qspirl.metrics import of_protocol
+from qspirl.names import protocol_of
 
 ENV20 = EnvConfig.for_size(20)
 
@@ -22,10 +25,41 @@ def test_masked_policy_never_leaves_the_grid_where_the_table_would():
     (2, 0) heading south-east, then south off the grid; masked, it never picks a move off the grid."""
     table = np.zeros((2560, 5))
     table[:, 1] = 1.0
-    unmasked = evaluate_policy(table, ENV20, [2000, 2001], mask_invalid=False)
-    masked = evaluate_policy(table, ENV20, [2000, 2001])
+    episodes = evaluate_policy(table, ENV20, [2000, 2001])
+    unmasked, masked = of_protocol(episodes, "unmasked"), of_protocol(episodes, "masked")
     assert (unmasked["outcome"] == "out_of_bounds").all() and (unmasked["steps"] == 2).all()
     assert not (masked["outcome"] == "out_of_bounds").any()
+    assert list(unmasked["seed"]) == list(masked["seed"]) == [2000, 2001]
+
+
+def test_every_evaluation_plays_both_protocols_the_papers_first():
+    """One row per protocol and seed, unmasked (the paper's argmax over all five) first; the unmasked
+    rows are exactly the default table policy's episodes, the masked ones the masked policy's."""
+    table = np.random.default_rng(0).normal(size=(2560, 5))
+    episodes = evaluate_policy(table, ENV20, [2000, 2001, 2002])
+    assert list(episodes.columns) == list(EPISODE_COLUMNS)
+    assert episodes["protocol"].tolist() == ["unmasked"] * 3 + ["masked"] * 3
+    env = GridNavEnv(ENV20, training=False)
+    for mask_invalid in (False, True):
+        rows = of_protocol(episodes, protocol_of(mask_invalid))
+        expected = [run_episode(table_policy(table, mask_invalid), env, seed) for seed in (2000, 2001, 2002)]
+        assert rows["actions"].tolist() == [episode["actions"] for episode in expected]
+    only = evaluate_policy(table, ENV20, [2000], protocols=("masked",))
+    assert only["protocol"].tolist() == ["masked"]
+    with pytest.raises(ValueError, match="protocol 'greedy' is unknown; choose one of unmasked, masked"):
+        evaluate_policy(table, ENV20, [2000], protocols=("greedy",))
+    with pytest.raises(ArtefactError, match="no masked rows"):
+        of_protocol(episodes.iloc[:3], "masked")
+    with pytest.raises(ArtefactError, match="no protocol column"):
+        of_protocol(episodes.drop(columns="protocol"), "masked")
+
+
+def test_the_default_table_policy_is_the_papers_argmax_over_all_five():
+    """π(s) = argmax_a Q(s, a) (paper §III-D): an invalid action is taken where it scores highest."""
+    table = np.zeros((2560, 5))
+    table[:, 0] = 1.0
+    assert table_policy(table)(7, [False, True, True, True, True]) == 0
+    assert table_policy(table, mask_invalid=True)(7, [False, True, True, True, True]) == 1
 
 
 def test_policies_see_the_valid_mask():

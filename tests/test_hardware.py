@@ -55,7 +55,7 @@ from qspirl.hardware import (
     write_noisy_outputs,
     write_outputs,
 )
-from qspirl.metrics import summarize
+from qspirl.metrics import of_protocol, summarize
 from qspirl.models import build_network
 from qspirl.qtable import build_qtable, greedy_policy, load_model, network_from_payload
 from qspirl.train import TrainConfig, train
@@ -206,6 +206,7 @@ def test_noiseless_aer_episode_takes_the_qtables_actions(trained):
     network, table = trained
     run = run_hardware_episode(network, table, ENV20, HardwareConfig(backend="aer", shots=200_000, max_steps=20),
                                ENCODING_SEED, mask_invalid=False)  # fmt: skip
+    assert run.metrics["protocol"] == "unmasked"
     steps = run.steps
     greedy = greedy_policy(table)[steps["state_index"].to_numpy()]
     assert len(steps) == run.metrics["steps"] >= 1
@@ -431,8 +432,11 @@ def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_p
     assert list(summary.columns) == list(NOISY_COLUMNS) and list(summary["condition"]) == list(NOISY_CONDITIONS)
     assert list(summary["backend"]) == ["exact", "aer", "fake_fez"] and list(summary["shots"]) == [0, 256, 256]
     exact_episodes = evaluate_policy(table, ENV20, seeds)
-    for key, value in summarize(exact_episodes).items():
+    for key, value in summarize(of_protocol(exact_episodes, "unmasked")).items():
         assert summary.loc[0, key] == pytest.approx(value, nan_ok=True)
+    masked = summarize(of_protocol(exact_episodes, "masked"))
+    assert (summary["protocol"] == "unmasked").all() and summary.loc[0, "sr_unmasked"] == summary.loc[0, "sr"]
+    assert summary.loc[0, "sr_masked"] == masked["sr"] and summary.loc[0, "spl_masked"] == pytest.approx(masked["spl"])
     assert summary.loc[0, "changed_actions"] == 0 and summary.loc[0, "n_states"] == 2560
     device = result.tables["device_noise"]
     assert device.circuit["layout"]["physical_qubits"] and device.circuit["two_qubit_gates"] > 0
@@ -449,7 +453,8 @@ def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_p
     assert "one noisy draw per state" in parquet_meta(paths["summary_path"])["method"]
     for condition, path in names.items():
         frame = read_parquet(path)
-        assert list(frame.columns) == list(EPISODE_COLUMNS) and list(frame["seed"]) == seeds
+        assert list(frame.columns) == list(EPISODE_COLUMNS) and list(frame["seed"]) == seeds * 2
+        assert frame["protocol"].tolist() == ["unmasked"] * 3 + ["masked"] * 3
         assert parquet_meta(path)["condition"] == condition
     scalars = ["seed", "outcome", "success", "steps", "path_length", "shortest_path_length", "spl", "turn_rate"]
     exact_frame = read_parquet(names["exact"])

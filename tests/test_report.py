@@ -11,6 +11,7 @@ import pytest
 
 from qspirl.errors import ArtefactError
 from qspirl.metrics import mean_se, summarize
+from qspirl.names import PROTOCOLS
 from qspirl.paper import load_paper_results
 from qspirl.report import (
     MAIN_COLUMNS,
@@ -81,16 +82,23 @@ def test_hyperparameter_values_as_the_paper_prints_them(value, search, text):
 # ----------------------------------------------------------------------------------------------
 
 
+def both_protocols(*frames: pd.DataFrame) -> pd.DataFrame:
+    """Episodes of the unmasked protocol, then of the masked one, in one frame (as play writes them)."""
+    return pd.concat([frame.assign(protocol=name) for frame, name in zip(frames, PROTOCOLS, strict=True)],
+                     ignore_index=True)  # fmt: skip
+
+
 def test_results_table_summarises_each_env_and_agent():
+    """The headline columns are the configured protocol's; every protocol's columns stand beside them."""
     rng = np.random.default_rng(0)
-    frames, selections = {}, {}
+    frames, selections, parts = {}, {}, {}
     for env in (30, 20):
         for agent in reversed(AGENTS):
-            success = rng.random(20) < 0.8
-            frames[(env, agent)] = pd.DataFrame({
-                "success": success, "path_length": rng.uniform(20, 30, 20),
+            parts[(env, agent)] = [pd.DataFrame({
+                "success": rng.random(20) < 0.8, "path_length": rng.uniform(20, 30, 20),
                 "shortest_path_length": np.full(20, 20.0), "turn_rate": rng.uniform(0, 0.5, 20),
-            })  # fmt: skip
+            }) for _ in PROTOCOLS]  # fmt: skip
+            frames[(env, agent)] = both_protocols(*parts[(env, agent)])
             selections[(env, agent)] = {"config": f"cfg-{agent}", "seed": 1, "below_threshold": agent == "mlp"}
     table = results_table(frames, selections)
     assert list(table.columns) == list(MAIN_COLUMNS)
@@ -98,10 +106,17 @@ def test_results_table_summarises_each_env_and_agent():
         (env, agent) for env in (20, 30) for agent in AGENTS
     ]
     row = table.iloc[7]  # 30, snn
-    expected = summarize(frames[(30, "snn")])
+    unmasked, masked = (summarize(part) for part in parts[(30, "snn")])
     for key in MAIN_COLUMNS[2:12]:
-        assert row[key] == pytest.approx(expected[key])
+        assert row[key] == pytest.approx(unmasked[key])
+    for metric, suffix in (("sr", ""), ("sr", "_se"), ("spl", ""), ("pl", ""), ("tr", "_se")):
+        assert row[f"{metric}_unmasked{suffix}"] == pytest.approx(unmasked[metric + suffix])
+        assert row[f"{metric}_masked{suffix}"] == pytest.approx(masked[metric + suffix])
+    assert row["protocol"] == "unmasked" and row["sr_masked"] != row["sr"]
     assert row["config"] == "cfg-snn" and table.loc[table["agent"] == "mlp", "below_threshold"].all()
+    headline_masked = results_table(frames, selections, protocol="masked").iloc[7]
+    assert headline_masked["protocol"] == "masked" and headline_masked["sr"] == pytest.approx(masked["sr"])
+    assert headline_masked["sr_unmasked"] == row["sr_unmasked"]
 
 
 def seed_rows(n_seeds: int = 3) -> pd.DataFrame:
@@ -115,6 +130,7 @@ def seed_rows(n_seeds: int = 3) -> pd.DataFrame:
 def test_results_table_takes_its_seed_columns_from_the_seed_summary():
     frame = pd.DataFrame({"success": [True, False], "path_length": [20.0, 5.0], "shortest_path_length": [20.0, 4.0],
                           "turn_rate": [0.1, 0.9]})  # fmt: skip
+    frame = both_protocols(frame, frame)
     keys = [(20, "snn"), (20, "qsnn")]
     selections = {key: {"config": "c", "seed": 1, "below_threshold": False} for key in keys}
     table = results_table({key: frame for key in keys}, selections, seed_rows())
@@ -162,6 +178,22 @@ def test_seed_summary_table():
     assert "95\\% t-interval across seeds" in tex
     one = seed_summary_latex(seed_rows(1))
     assert row_of(one, "SNN") == r"& SNN & 1 & 0.900 & 0.8000 & 17.0000 & 0.2000 \\"
+
+
+def test_main_table_shows_the_other_protocols_sr_and_spl_beside_the_headline():
+    """With both protocols in the table: two more columns, the masked SR and SPL of the same rows."""
+    table = paper_table()
+    table["protocol"] = "unmasked"
+    table["sr_masked"], table["sr_masked_se"], table["spl_masked"], table["spl_masked_se"] = 0.5, 0.05, 0.25, 0.02
+    tex = main_results_latex(table)
+    assert_balanced(tex)
+    assert tex.startswith("\\begin{tabular}{llcccccc}\n\\toprule\n")
+    assert r"\textbf{SR (masked) $\uparrow$} & \textbf{SPL (masked) $\uparrow$} \\" in tex
+    assert row_of(tex, "QMLP") == (
+        r"& QMLP & 0.890 $\pm$ 0.0314 & 0.8596 $\pm$ 0.0307 & \textbf{16.4759 $\pm$ 0.1103} & 0.2670 $\pm$ 0.0192 & "
+        r"0.500 $\pm$ 0.0500 & 0.2500 $\pm$ 0.0200 \\"
+    )
+    assert "Metrics under the unmasked greedy protocol" in tex and "under the masked protocol" in tex
 
 
 def test_main_table_has_the_paper_layout_and_bold_best_values():

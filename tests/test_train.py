@@ -8,13 +8,15 @@ import pandas as pd
 import pytest
 import torch
 
+from qspirl import state as state_codec
 from qspirl import train as train_module
 from qspirl.artefacts import parquet_meta
 from qspirl.env import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluate_with
 from qspirl.metrics import summarize
-from qspirl.qtable import build_qtable, greedy_policy, load_qtable, save_qtable
+from qspirl.models import build_network
+from qspirl.qtable import build_qtable, greedy_policy, load_qtable, save_qtable, table_from_network
 from qspirl.train import Observation, ReplayBuffer, TrainConfig, boltzmann_action, run_streams, train
 
 ENV20 = EnvConfig.for_size(20)
@@ -189,7 +191,7 @@ def test_every_agent_trains_converts_and_evaluates(agent, tmp_path):
     loaded, loaded_meta = load_qtable(tmp_path / "q.npz")
     np.testing.assert_array_equal(loaded, table)
     assert loaded_meta == {"encoding_seed": 0}
-    episodes = evaluate_policy(table, ENV20, [1000, 1001, 1002])
+    episodes = evaluate_policy(table, ENV20, [1000, 1001, 1002], protocols=("unmasked",))
     assert list(episodes.columns) == list(EPISODE_COLUMNS) and len(episodes) == 3
     assert summarize(episodes)["n_episodes"] == 3
 
@@ -198,6 +200,28 @@ def test_spiking_qtable_is_one_recorded_realisation(tmp_path):
     model = train("snn", {**HPARAMS["snn"], "dt": 0.01, "f_max": 20}, ENV20, SHORT, 1, tmp_path)
     np.testing.assert_array_equal(build_qtable(model, 7), build_qtable(model, 7))
     assert not np.array_equal(build_qtable(model, 7), build_qtable(model, 8))
+
+
+def test_encoding_draws_average_successive_realisations_of_one_seeded_generator():
+    """One draw is the one-realisation table bit for bit (the network on every one-hot state, one
+    generator seeded by the encoding seed); ten are the mean of the ten single-draw tables that one
+    generator draws in turn (the authors' ``load_from_model(num_samples=10)``); a dense network is
+    queried once whatever the count."""
+    torch.manual_seed(0)
+    network = build_network("snn", {**HPARAMS["snn"], "dt": 0.01, "f_max": 20}).eval()
+    states = torch.from_numpy(np.array(state_codec.one_hot_table()))
+    with torch.no_grad():
+        generator = torch.Generator().manual_seed(7)
+        singles = [network(states, generator=generator).double().numpy() for _ in range(10)]
+    np.testing.assert_array_equal(table_from_network(network, 7), singles[0])
+    np.testing.assert_array_equal(table_from_network(network, 7, encoding_draws=1), singles[0])
+    averaged = table_from_network(network, 7, encoding_draws=10)
+    np.testing.assert_allclose(averaged, np.mean(singles, axis=0), rtol=0, atol=1e-12)
+    assert not np.array_equal(averaged, singles[0])
+    dense = build_network("mlp", HPARAMS["mlp"]).eval()
+    np.testing.assert_array_equal(table_from_network(dense, 7, encoding_draws=10), table_from_network(dense, 7))
+    with pytest.raises(ValueError, match="encoding_draws is 0; a Q-table needs at least one encoding draw"):
+        table_from_network(network, 7, encoding_draws=0)
 
 
 @pytest.mark.parametrize("agent", ["mlp", "qsnn"])

@@ -116,6 +116,18 @@ def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+def test_selection_on_the_test_split_plays_every_candidate_run_on_the_test_seeds(tmp_path):
+    """``selection.split: test``: rule select reads each candidate run's test episodes (rule run_test),
+    not its validation ones; nothing else of the chain changes."""
+    root = copy_workflow(tmp_path)
+    (root / "split.yaml").write_text(yaml.safe_dump({"selection": {"split": "test"}}))
+    result = snakemake(root, "-n", "--configfile", "split.yaml")
+    assert result.returncode == 0, result.stderr
+    counts = {rule: sum(1 for name, _ in planned_jobs(result.stdout) if name == rule)
+              for rule in ("run_test", "validate", "select", "evaluate")}  # fmt: skip
+    assert counts == {"run_test": 15, "validate": 0, "select": 15, "evaluate": 15}
+
+
 def test_conda_environment_pins_the_lock():
     environment = yaml.safe_load((ROOT / "workflow" / "envs" / "qspirl.yaml").read_text())
     pip = next(item["pip"] for item in environment["dependencies"] if isinstance(item, dict))

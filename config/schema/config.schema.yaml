@@ -364,7 +364,7 @@ properties:
     description: how the reported candidate of each env and agent is chosen (paper section III-C)
     type: object
     propertyNames:
-      enum: [threshold, unit]
+      enum: [threshold, unit, split]
     properties:
       threshold:
         description: keep candidates with validation success rate >= threshold (paper section III-C)
@@ -378,29 +378,47 @@ properties:
           (every training run on its own, the best single run reported, as the paper's one-run search)
         enum: [config, run]
         default: config
+      split:
+        description: >
+          the seeds selection compares candidates on: validation (the reserved validation layouts) or test
+          (the test layouts the results are reported on, which flatters them; the paper names no validation set)
+        enum: [validation, test]
+        default: validation
     default: {}
   evaluate:
-    description: the greedy episodes of validation, test and hardware (paper section III-E)
+    description: >
+      the greedy episodes of validation, test, hardware and the noisy evaluation (paper section III-E); every
+      evaluation plays both protocols, unmasked and masked
     type: object
     propertyNames:
       enum: [mask_invalid]
     properties:
       mask_invalid:
-        description: greedy over the valid actions only in validation, test and hardware episodes (the authors' evaluation)
+        description: >
+          the headline protocol, which selection, the main metrics and the hardware episode use: false, the
+          argmax over all five actions (the paper's policy, and the authors' evaluation routine); true, over the
+          valid actions only
         type: boolean
-        default: true
+        default: false
     default: {}
   qtable:
     description: the Q-table conversion (paper section III-D)
     type: object
     propertyNames:
-      enum: [encoding_seed]
+      enum: [encoding_seed, encoding_draws]
     properties:
       encoding_seed:
-        description: seed of the one Poisson realisation a spiking network's Q-table is built from
+        description: seed of the generator that draws a spiking network's Poisson realisations for its Q-table
         type: integer
         minimum: 0
         default: 0
+      encoding_draws:
+        description: >
+          Poisson realisations a spiking network's Q-values are averaged over per state: 1 (the paper's text)
+          or more (the authors' code averages 10); needs hardware.backend none when above 1
+        type: integer
+        minimum: 1
+        default: 1
     default: {}
   candidates:
     description: per agent, the candidate hyperparameters (a grid) to train and select from
@@ -487,7 +505,7 @@ properties:
             switch:
               description: "a dotted key: env.<field>, train.<field>, hparams.<field>, evaluate.<field> or selection.<field>"
               type: string
-              pattern: "^(env|train|hparams|evaluate|selection)[.][a-z_]+$"
+              pattern: "^(env|train|hparams|qtable|evaluate|selection)[.][a-z_]+$"
             value:
               description: the value the switch takes in this variant (not its default)
               type: [number, string, boolean]

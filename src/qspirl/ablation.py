@@ -2,9 +2,12 @@
 
 A *variant* flips one switch from the configuration's default (``ablation.variants`` in
 ``config/ablation.yaml``): an ``env``, ``train`` or ``hparams`` switch retrains the configured
-agents on every training seed; an ``evaluate`` switch replays the default runs' Q-tables under the
-other protocol; ``selection.unit: run`` reports, of the default runs, the single run that is best
-on the validation seeds (as the paper's one-run-per-configuration search would pick among seeds).
+agents on every training seed; ``qtable.encoding_draws`` converts the default runs' models again
+and plays the new tables; ``evaluate.mask_invalid`` reads the default runs' test episodes of the
+other greedy protocol (every evaluation plays both); ``selection.unit: run`` reports, of the default
+runs, the single run that is best on the validation seeds (as the paper's
+one-run-per-configuration search would pick among seeds), and ``selection.split: test`` the one
+best on the test seeds themselves (how much selecting on the reported layouts flatters them).
 Every variant is evaluated on the configured test layouts (by default the paper's 100);
 :mod:`qspirl.ledger` compares them with the default. This module stays light (the config, the
 environment and the networks' hyperparameters): :func:`qspirl.config.validate_config` calls it.
@@ -23,13 +26,16 @@ from .hparams import build_params
 #: The name of the default configuration's runs in the ledger and in results/ablation/.
 BASELINE: str = "default"
 #: Sections a switch may live in, and those whose switches retrain.
-SECTIONS: tuple[str, ...] = ("env", "train", "hparams", "evaluate", "selection")
+SECTIONS: tuple[str, ...] = ("env", "train", "hparams", "qtable", "evaluate", "selection")
 TRAINED: tuple[str, ...] = ("env", "train", "hparams")
-#: Switches of the evaluation and the selection that a variant may flip.
+#: Switches of the evaluation and the selection that a variant may flip, with their values.
 PROTOCOL_SWITCHES: dict[str, tuple[Any, ...]] = {
     "evaluate.mask_invalid": (True, False),
     "selection.unit": ("config", "run"),
+    "selection.split": ("validation", "test"),
 }
+#: Switches of the Q-table conversion (a whole number of encoding draws, at least one).
+CONVERSION_SWITCHES: tuple[str, ...] = ("qtable.encoding_draws",)
 
 
 class Variant(NamedTuple):
@@ -53,14 +59,19 @@ class Variant(NamedTuple):
         return self.section in TRAINED
 
     @property
+    def converts(self) -> bool:
+        """Whether the variant converts the default runs' models into Q-tables of its own."""
+        return self.section == "qtable"
+
+    @property
     def tested(self) -> bool:
-        """Whether the variant has test episodes of its own: all but ``selection.unit``, which picks
-        among the default runs."""
-        return self.switch != "selection.unit"
+        """Whether the variant has test episodes of its own: not the ``evaluate`` one (the default
+        runs' episodes hold both protocols) nor the ``selection`` ones (they pick among the default runs)."""
+        return self.section not in ("evaluate", "selection")
 
     @property
     def name(self) -> str:
-        """A path-safe name, e.g. ``train.tau_schedule-per_episode`` or ``evaluate.mask_invalid-false``."""
+        """A path-safe name, e.g. ``train.tau_schedule-per_episode`` or ``evaluate.mask_invalid-true``."""
         return f"{self.switch}-{value_text(self.value)}"
 
 
@@ -123,8 +134,11 @@ def _check_applies(config: Mapping[str, Any], variant: Variant) -> None:
             for agent in variant.agents:
                 variant_hparams(config, int(env), agent, variant)
         variant_train(config, variant)
+    elif variant.switch in CONVERSION_SWITCHES:
+        if isinstance(variant.value, bool) or not isinstance(variant.value, int) or variant.value < 1:
+            raise ConfigError("the number of encoding draws is a whole number, at least 1")
     elif variant.switch not in PROTOCOL_SWITCHES:
-        raise ConfigError(f"protocol switches are {', '.join(PROTOCOL_SWITCHES)}")
+        raise ConfigError(f"protocol switches are {', '.join([*PROTOCOL_SWITCHES, *CONVERSION_SWITCHES])}")
     elif variant.value not in PROTOCOL_SWITCHES[variant.switch]:
         raise ConfigError(f"choose one of {PROTOCOL_SWITCHES[variant.switch]}")
     if variant.value == default_value(config, variant):

@@ -18,7 +18,8 @@ from .artefacts import provenance, write_parquet
 from .config import candidates, env_config_of, load_config, train_config_of
 from .env import EnvConfig
 from .errors import QspirlError
-from .evaluate import evaluate_policy
+from .evaluate import PROTOCOLS, evaluate_policy
+from .metrics import of_protocol
 from .models import parameter_counts
 from .names import AGENTS, TEST_SEEDS, VALIDATION_SEEDS
 from .qtable import build_qtable, load_qtable, save_qtable
@@ -124,16 +125,17 @@ def cmd_train(args: argparse.Namespace) -> None:
 
 
 def cmd_qtable(args: argparse.Namespace) -> None:
-    table = build_qtable(args.model, args.encoding_seed)
-    meta = provenance({"model": str(args.model), "encoding_seed": args.encoding_seed}, seed=args.encoding_seed)
-    print(save_qtable(args.out, table, {**meta, "encoding_seed": args.encoding_seed}))
+    table = build_qtable(args.model, args.encoding_seed, encoding_draws=args.encoding_draws)
+    conversion = {"encoding_seed": args.encoding_seed, "encoding_draws": args.encoding_draws}
+    meta = provenance({"model": str(args.model), **conversion}, seed=args.encoding_seed)
+    print(save_qtable(args.out, table, {**meta, **conversion}))
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     table, _ = load_qtable(args.qtable)
     seeds = _seeds(args.seeds)
     episodes = evaluate_policy(table, EnvConfig.for_size(args.size), seeds)
-    summary = metrics.summarize(episodes)
+    summary = {protocol: metrics.summarize(of_protocol(episodes, protocol)) for protocol in PROTOCOLS}
     if args.out:
         write_parquet(args.out, episodes, provenance({"qtable": str(args.qtable), "seeds": args.seeds}))
     print(json.dumps(summary, indent=2))
@@ -180,10 +182,12 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("qtable", help="convert a trained model into its 2560×5 Q-table (.npz)")
     p.add_argument("model", type=Path, help="model.pt of a run")
     p.add_argument("--encoding-seed", type=int, default=0, help="seed of the Poisson realisation (spiking agents)")
+    p.add_argument("--encoding-draws", type=int, default=1,
+                   help="realisations averaged per state (spiking agents; the authors' 10)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=cmd_qtable)
 
-    p = sub.add_parser("evaluate", help="greedy episodes from a Q-table; prints SR, SPL, PL, TR ± SE")
+    p = sub.add_parser("evaluate", help="greedy episodes from a Q-table, both protocols; prints SR, SPL, PL, TR ± SE")
     p.add_argument("qtable", type=Path)
     p.add_argument("--size", type=int, default=20)
     p.add_argument("--seeds", default="test", help="'validation', 'test', 'A-B' or 'a,b,c' (default test)")

@@ -28,7 +28,7 @@ import yaml
 from .env import EnvConfig
 from .errors import ConfigError, CredentialsError
 from .hparams import build_params
-from .names import NOISELESS_BACKEND
+from .names import NOISELESS_BACKEND, SKIP_BACKEND
 from .train_config import TrainConfig
 
 if TYPE_CHECKING:
@@ -164,6 +164,17 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _check_figures(config, agents)
     ablation_variants(config)
     check_backend(config["hardware"]["backend"])
+    _check_conversion(config)
+
+
+def _check_conversion(config: Mapping[str, Any]) -> None:
+    """A Q-table averaged over several encodings has no one circuit input per state for the hardware run."""
+    draws = int(config["qtable"]["encoding_draws"])
+    if draws > 1 and config["hardware"]["backend"] != SKIP_BACKEND:
+        raise ConfigError(
+            f"qtable.encoding_draws is {draws}, but the hardware run replays one Poisson realisation per state; "
+            "set hardware.backend: none, or qtable.encoding_draws: 1"
+        )
 
 
 def _check_agents(config: Mapping[str, Any]) -> list[str]:

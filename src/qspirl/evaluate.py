@@ -1,11 +1,14 @@
 """Greedy evaluation (paper §III-E, §III-F): one episode per seed, actions from a policy over states.
 
-A policy sees the state index and the mask of valid actions (the next cell inside the grid). The
-default greedy policy of a Q-table takes the argmax over the valid actions only, as the authors'
-evaluation did: with valid-only exploration an action never taken in training keeps its initial Q,
-so an unmasked argmax walks out of the grid wherever the tried actions look worse
-(``mask_invalid=False`` is that unmasked protocol). Path lengths are in metres (``cell_size_m``
-per axis-aligned move, as the paper's PL (m) column).
+A policy sees the state index and the mask of valid actions (the next cell inside the grid). Two
+greedy protocols of a Q-table: ``unmasked``, the argmax over all five actions, the paper's
+π(s) = argmax_a Q(s, a) (§III-D) and what the authors' evaluation routine computes; ``masked``, the
+argmax over the valid actions only (``evaluate.mask_invalid: true``). With valid-only exploration an
+action never taken in training keeps its initial Q, so the unmasked argmax walks out of the grid
+wherever the tried actions look worse. Both are cheap, so every evaluation plays both: a frame
+holds one row per protocol and seed, told apart by its ``protocol`` column, and
+:func:`of_protocol` takes one protocol's rows. Path lengths are in metres (``cell_size_m`` per
+axis-aligned move, as the paper's PL (m) column).
 """
 
 from __future__ import annotations
@@ -18,11 +21,13 @@ import pandas as pd
 
 from . import metrics
 from .env import FORWARD_ACTION, EnvConfig, GridNavEnv
+from .metrics import check_protocol
+from .names import PROTOCOLS
 from .qtable import greedy_policy
 
 #: Columns of a per-episode evaluation frame, in order.
 EPISODE_COLUMNS = (
-    "seed", "outcome", "success", "steps", "path_length", "shortest_path_length", "spl", "turn_rate",
+    "protocol", "seed", "outcome", "success", "steps", "path_length", "shortest_path_length", "spl", "turn_rate",
     "actions", "agent_path", "dynamic_paths", "static_obstacles",
 )  # fmt: skip
 
@@ -72,7 +77,7 @@ def masked_argmax(q_values: Sequence[float], valid: Sequence[bool]) -> int:
     return max(choices, key=lambda a: (q_values[a], -a))
 
 
-def table_policy(table: np.ndarray, mask_invalid: bool = True) -> Policy:
+def table_policy(table: np.ndarray, mask_invalid: bool = False) -> Policy:
     """The deterministic greedy policy of a Q-table, over the valid actions or over all five."""
     if not mask_invalid:
         actions = greedy_policy(table).tolist()
@@ -82,14 +87,21 @@ def table_policy(table: np.ndarray, mask_invalid: bool = True) -> Policy:
 
 
 def evaluate_policy(
-    table: np.ndarray, env_config: EnvConfig, seeds: Iterable[int], mask_invalid: bool = True
+    table: np.ndarray, env_config: EnvConfig, seeds: Iterable[int], protocols: Sequence[str] = PROTOCOLS
 ) -> pd.DataFrame:
-    """One greedy episode per seed, without the training-only obstacle; one row per episode."""
-    return evaluate_with(table_policy(table, mask_invalid), env_config, seeds)
+    """One greedy episode per protocol and seed, without the training-only obstacle; one row each."""
+    seeds = list(seeds)
+    frames = []
+    for protocol in protocols:
+        check_protocol(protocol)
+        frames.append(evaluate_with(table_policy(table, protocol == "masked"), env_config, seeds, protocol))
+    return pd.concat(frames, ignore_index=True)
 
 
-def evaluate_with(policy: Policy, env_config: EnvConfig, seeds: Iterable[int]) -> pd.DataFrame:
-    """:func:`evaluate_policy` for any policy over state indices (e.g. one that runs a circuit)."""
+def evaluate_with(
+    policy: Policy, env_config: EnvConfig, seeds: Iterable[int], protocol: str = "unmasked"
+) -> pd.DataFrame:
+    """The episodes of any policy over state indices (e.g. one that runs a circuit), labelled ``protocol``."""
     env = GridNavEnv(env_config, training=False)
-    rows = [run_episode(policy, env, seed) for seed in seeds]
+    rows = [{"protocol": protocol, **run_episode(policy, env, seed)} for seed in seeds]
     return pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))

@@ -1,8 +1,11 @@
 """The reproduction ledger: what flipping each choice where the paper is silent changes.
 
 Per env × agent, each variant's (:mod:`qspirl.ablation`) mean test SR and SPL over the training
-seeds with a 95% t-interval, and their difference from the default runs, paired by training seed;
-the ``selection.unit: run`` variant reports the default runs' single best one on validation.
+seeds with a 95% t-interval, and their difference from the default runs, paired by training seed.
+Every test-episode file holds both greedy protocols; every row reads the configured one
+(``evaluate.mask_invalid``) but the ``evaluate.mask_invalid`` row, which reads the other protocol's
+episodes of the default runs. The ``selection.unit: run`` variant reports the default runs' single
+best one on validation, ``selection.split: test`` the single best one on the test seeds themselves.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ import pandas as pd
 
 from . import metrics
 from .ablation import BASELINE, Variant, default_value, value_text
-from .names import AGENT_LABELS
+from .metrics import of_protocol
+from .names import AGENT_LABELS, protocol_of
 from .report import format_interval
 from .select import select_candidate
 from .stats import seed_interval
@@ -39,8 +43,12 @@ CHOICES: dict[str, tuple[str, str]] = {
     "hparams.neuron": ("LIF with τ_mem, τ_syn, Δt (hyperparameter table)",
                        "Norse LIFCell, integration step 1 ms whatever Δt"),
     "hparams.init": ("silent", "PyTorch's default initialisation"),
-    "evaluate.mask_invalid": ("greedy policy (§III-E)", "greedy over the valid actions"),
+    "qtable.encoding_draws": ("one Poisson realisation per state (§III-D)",
+                              "the mean over 10 Poisson encodings per state (load_from_model)"),
+    "evaluate.mask_invalid": ("π(s) = argmax over all five actions (§III-D)",
+                              "argmax over all five (run_episode_qtable)"),
     "selection.unit": ("one run per configuration (§III-C)", "one run per configuration"),
+    "selection.split": ("no validation set named (§III-C)", "no selection code published"),
 }  # fmt: skip
 #: Columns of the ledger table, in order.
 LEDGER_COLUMNS: tuple[str, ...] = (
@@ -55,9 +63,10 @@ LEDGER_COLUMNS: tuple[str, ...] = (
 Episodes = Mapping[tuple[str, int, str, int], pd.DataFrame]
 
 
-def _per_seed(frames: Mapping[int, pd.DataFrame]) -> dict[int, dict[str, float]]:
-    """Training seed → SR and SPL of its test episodes."""
-    return {seed: {key: metrics.summarize(frame)[key] for key in ("sr", "spl")} for seed, frame in frames.items()}
+def _per_seed(frames: Mapping[int, pd.DataFrame], protocol: str) -> dict[int, dict[str, float]]:
+    """Training seed → SR and SPL of its test episodes under ``protocol``."""
+    return {seed: {key: metrics.summarize(of_protocol(frame, protocol))[key] for key in ("sr", "spl")}
+            for seed, frame in frames.items()}  # fmt: skip
 
 
 def _interval_columns(prefix: str, values: Sequence[float]) -> dict[str, float]:
@@ -92,9 +101,9 @@ def _row(
     return row
 
 
-def best_validation_seed(validation: Mapping[int, pd.DataFrame], threshold: float) -> int:
-    """The training seed whose run the selection rule prefers on its own validation episodes."""
-    summaries = {f"seed{seed:06d}": metrics.summarize(frame) for seed, frame in validation.items()}
+def best_seed(episodes: Mapping[int, pd.DataFrame], threshold: float, protocol: str) -> int:
+    """The training seed whose run the selection rule prefers on its own episodes under ``protocol``."""
+    summaries = {f"seed{seed:06d}": metrics.summarize(of_protocol(frame, protocol)) for seed, frame in episodes.items()}
     return int(select_candidate(summaries, threshold)["winner"].removeprefix("seed"))
 
 
@@ -108,8 +117,10 @@ def ledger_table(
 
     ``test`` maps (variant name or :data:`BASELINE`, env, agent, training seed) to test episodes;
     ``validation`` maps (env, agent, seed) to the default runs' validation episodes (the
-    ``selection.unit`` variant picks among them).
+    ``selection.unit`` variant picks among them; ``selection.split`` among the default runs' test ones).
     """
+    protocol = protocol_of(bool(config["evaluate"]["mask_invalid"]))
+    threshold = config["selection"]["threshold"]
     rows = []
     for env in (int(e) for e in config["envs"]):
         for agent in config["agents"]:
@@ -117,22 +128,28 @@ def ledger_table(
                            if (name, e, a) == (BASELINE, env, agent)}  # fmt: skip
             if not base_frames:
                 continue
-            baseline = _per_seed(base_frames)
+            baseline = _per_seed(base_frames, protocol)
             rows.append(_row("(default)", "", "", env, agent, baseline, {}))
             for variant in variants:
                 if agent not in variant.agents:
                     continue
-                if not variant.tested:
-                    frames = {seed: validation[(env, agent, seed)] for seed in base_frames}
-                    seed = best_validation_seed(frames, config["selection"]["threshold"])
+                default = default_value(config, variant)
+                if variant.section == "selection":
+                    pool = base_frames if variant.switch == "selection.split" else {
+                        seed: validation[(env, agent, seed)] for seed in base_frames}  # fmt: skip
+                    seed = best_seed(pool, threshold, protocol)
                     chosen = {seed: baseline[seed]}
-                    rows.append(_row(variant.switch, variant.value, default_value(config, variant), env, agent,
-                                     chosen, {}))  # fmt: skip
+                    rows.append(_row(variant.switch, variant.value, default, env, agent, chosen, {}))
                     rows[-1] |= _paired_to_mean(chosen[seed], baseline)
                     continue
+                if variant.section == "evaluate":
+                    other = protocol_of(bool(variant.value))
+                    rows.append(_row(variant.switch, variant.value, default, env, agent,
+                                     _per_seed(base_frames, other), baseline))  # fmt: skip
+                    continue
                 frames = {seed: test[(variant.name, env, agent, seed)] for seed in base_frames}
-                rows.append(_row(variant.switch, variant.value, default_value(config, variant), env, agent,
-                                 _per_seed(frames), baseline))  # fmt: skip
+                rows.append(_row(variant.switch, variant.value, default, env, agent, _per_seed(frames, protocol),
+                                 baseline))  # fmt: skip
     order = {switch: index for index, switch in enumerate(["(default)", *(v.switch for v in variants)])}
     agents = list(config["agents"])
     rows.sort(key=lambda row: (order[row["switch"]], row["env"], agents.index(row["agent"])))

@@ -18,7 +18,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from qspirl.errors import ConfigError, UnreachableGoalError
+from qspirl.errors import ArtefactError, ConfigError, UnreachableGoalError
+from qspirl.names import PROTOCOLS
 
 SQRT2: float = math.sqrt(2.0)
 #: The eight king moves (dx, dy): four axis-aligned, then four diagonal.
@@ -206,3 +207,20 @@ def summarize(episodes: pd.DataFrame) -> dict[str, float | int]:
     summary["n_episodes"] = int(success.size)
     summary["n_success"] = int(success.sum())
     return summary
+
+
+def check_protocol(protocol: str) -> None:
+    """Refuse a protocol name that is not one of :data:`PROTOCOLS`."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol {protocol!r} is unknown; choose one of {', '.join(PROTOCOLS)}")
+
+
+def of_protocol(episodes: pd.DataFrame, protocol: str) -> pd.DataFrame:
+    """The rows of one protocol of an evaluation frame, with a fresh index."""
+    check_protocol(protocol)
+    if "protocol" not in episodes.columns:
+        raise ArtefactError("the episodes have no protocol column; rerun the rule that played them")
+    chosen = episodes[episodes["protocol"] == protocol].reset_index(drop=True)
+    if chosen.empty and len(episodes):
+        raise ArtefactError(f"the episodes hold no {protocol} rows; rerun the rule that played them")
+    return chosen

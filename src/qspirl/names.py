@@ -37,3 +37,11 @@ TEST_SEEDS: range = range(2000, 2100)
 N_QUBITS: int = 8
 N_LAYERS: int = 3
 VQC_BACKENDS: tuple[str, ...] = ("torch", "pennylane")
+#: The greedy protocols of the evaluation, the paper's first: argmax over all five actions
+#: (§III-D's π), over the valid ones only (``evaluate.mask_invalid: true``).
+PROTOCOLS: tuple[str, ...] = ("unmasked", "masked")
+
+
+def protocol_of(mask_invalid: bool) -> str:
+    """The protocol ``evaluate.mask_invalid`` names: ``masked`` or ``unmasked``."""
+    return "masked" if mask_invalid else "unmasked"

@@ -1,7 +1,10 @@
-"""Q-table conversion (paper §III-D): query a trained model on every one of the 2560 states, once.
+"""Q-table conversion (paper §III-D): query a trained model on every one of the 2560 states.
 
-The dense networks see the one-hot vector; the spiking ones one Poisson realisation drawn from a
-recorded ``encoding_seed``, so the stochasticity of spike generation ends at this table.
+The dense networks see the one-hot vector, once; the spiking ones one Poisson realisation drawn
+from a recorded ``encoding_seed`` (the paper's text), so the stochasticity of spike generation ends
+at this table. ``encoding_draws`` > 1 is the authors' conversion (their ``load_from_model`` averages
+each state's Q-values over 10 encodings): the mean of that many successive realisations drawn from
+the same seeded generator, the first of them the one-draw table's.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import torch
 from . import state as state_codec
 from .artefacts import atomic_path, rebuild_hint
 from .errors import ArtefactError
-from .models import QNetwork, build_network
+from .models import QNetwork, SpikingNetwork, build_network
 from .names import NUM_ACTIONS
 
 TABLE_SHAPE = (state_codec.NUM_STATES, NUM_ACTIONS)
@@ -69,18 +72,28 @@ def on_every_state(query: Callable[[torch.Tensor, torch.Generator], torch.Tensor
         return query(states, generator)
 
 
-def table_from_network(network: QNetwork, encoding_seed: int) -> np.ndarray:
-    """Q(s, ·) for every state index, in canonical order; one Poisson draw for spiking networks."""
-    q = on_every_state(lambda states, generator: network(states, generator=generator), encoding_seed)
-    return q.double().numpy()
+def table_from_network(network: QNetwork, encoding_seed: int, encoding_draws: int = 1) -> np.ndarray:
+    """Q(s, ·) for every state index, in canonical order; for spiking networks the mean over
+    ``encoding_draws`` Poisson realisations (one by default), dense ones queried once."""
+    if encoding_draws < 1:
+        raise ValueError(f"encoding_draws is {encoding_draws}; a Q-table needs at least one encoding draw")
+    draws = encoding_draws if isinstance(network, SpikingNetwork) else 1
+
+    def query(states: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        tables = [network(states, generator=generator).double() for _ in range(draws)]
+        return tables[0] if draws == 1 else torch.stack(tables).mean(dim=0)
+
+    return on_every_state(query, encoding_seed).numpy()
 
 
-def build_qtable(model_path: str | Path, encoding_seed: int, agent: str | None = None) -> np.ndarray:
+def build_qtable(
+    model_path: str | Path, encoding_seed: int, agent: str | None = None, encoding_draws: int = 1
+) -> np.ndarray:
     """The (2560, 5) table of a trained model (the tabular agent's own table, or its network's)."""
     payload = load_model(model_path, agent)
     if payload["agent"] == "qtable":
         return payload["table"].double().numpy()
-    return table_from_network(network_from_payload(payload), encoding_seed)
+    return table_from_network(network_from_payload(payload), encoding_seed, encoding_draws)
 
 
 def greedy_policy(table: np.ndarray) -> np.ndarray:

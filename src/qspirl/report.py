@@ -23,17 +23,24 @@ import pandas as pd
 
 from . import metrics
 from .errors import ArtefactError
-from .names import AGENT_LABELS, AGENTS
+from .metrics import of_protocol
+from .names import AGENT_LABELS, AGENTS, PROTOCOLS
 
 #: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
 SEED_COLUMNS: tuple[str, ...] = (
     "n_seeds", "sr_seed_mean", "sr_seed_low", "sr_seed_high", "spl_seed_mean", "spl_seed_low", "spl_seed_high",
     "pl_seed_mean", "pl_seed_low", "pl_seed_high", "tr_seed_mean", "tr_seed_low", "tr_seed_high",
 )  # fmt: skip
-#: Columns of ``results/tables/main_results.parquet``, in order: the reported run, then its seeds.
+#: The reported run's metrics under each greedy protocol (``{metric}_{protocol}`` and its ``_se``).
+PROTOCOL_COLUMNS: tuple[str, ...] = tuple(
+    f"{metric}_{protocol}{suffix}" for protocol in PROTOCOLS for metric in ("sr", "spl", "pl", "tr")
+    for suffix in ("", "_se")
+)  # fmt: skip
+#: Columns of ``results/tables/main_results.parquet``, in order: the reported run under the headline
+#: protocol (``protocol``), then under each protocol, then its seeds.
 MAIN_COLUMNS: tuple[str, ...] = (
     "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
-    "n_episodes", "n_success", "config", "seed", "below_threshold", *SEED_COLUMNS,
+    "n_episodes", "n_success", "config", "seed", "below_threshold", "protocol", *PROTOCOL_COLUMNS, *SEED_COLUMNS,
 )  # fmt: skip
 #: Metric column → (header, decimals of the mean, decimals of the SE, higher is better).
 METRICS: dict[str, tuple[str, int, int, bool]] = {
@@ -42,6 +49,8 @@ METRICS: dict[str, tuple[str, int, int, bool]] = {
     "pl": (r"\textbf{PL (m) $\downarrow$}", 4, 4, False),
     "tr": (r"\textbf{TR $\downarrow$}", 4, 4, False),
 }
+#: The metrics the main table also shows under the other greedy protocol.
+SIDE_METRICS: tuple[str, ...] = ("sr", "spl")
 #: Hyperparameter families of the hyperparameter table: group label, classical agent, quantum agent.
 FAMILIES: tuple[tuple[str, str, str], ...] = (("SNN", "snn", "qsnn"), ("MLP", "mlp", "qmlp"))
 #: Row order and LaTeX label of known hyperparameters.
@@ -72,17 +81,23 @@ SUMMARY_NOTE: str = (
 # ----------------------------------------------------------------------------------------------
 
 
-def results_row(env: int, agent: str, episodes: pd.DataFrame, selection: Mapping[str, Any]) -> dict[str, Any]:
-    """One row of the main table: test metrics of an env × agent and how its model was selected."""
-    summary = metrics.summarize(episodes)
+def results_row(
+    env: int, agent: str, episodes: pd.DataFrame, selection: Mapping[str, Any], protocol: str = "unmasked"
+) -> dict[str, Any]:
+    """One row of the main table: test metrics of an env × agent under ``protocol`` and under each
+    protocol (``episodes`` holds both), and how its model was selected."""
+    both = {name: metrics.summarize(of_protocol(episodes, name)) for name in PROTOCOLS}
     return {
         "env": int(env),
         "agent": agent,
-        **{key: summary[key] for key in MAIN_COLUMNS[2:12]},
+        **{key: both[protocol][key] for key in MAIN_COLUMNS[2:12]},
         "config": str(selection["config"]),
         "seed": int(selection["seed"]),
         "below_threshold": bool(selection["below_threshold"]),
-    }
+        "protocol": protocol,
+        **{f"{m}_{name}{suffix}": both[name][f"{m}{suffix}"] for name in PROTOCOLS for m in ("sr", "spl", "pl", "tr")
+           for suffix in ("", "_se")},
+    }  # fmt: skip
 
 
 def seed_columns(row: Mapping[str, Any], seeds: pd.DataFrame | None) -> dict[str, Any]:
@@ -104,13 +119,15 @@ def results_table(
     episodes: Mapping[tuple[int, str], pd.DataFrame],
     selections: Mapping[tuple[int, str], Mapping[str, Any]],
     seeds: pd.DataFrame | None = None,
+    protocol: str = "unmasked",
 ) -> pd.DataFrame:
     """The main results: one row per env × agent, envs ascending, agents in the paper's order.
 
-    ``seeds`` is the seed summary (``qspirl.stats.seed_summary``) the seed columns come from.
+    ``seeds`` is the seed summary (``qspirl.stats.seed_summary``) the seed columns come from;
+    ``protocol`` the headline protocol of the metric columns (the seed summary's too).
     """
     keys = sorted(episodes, key=lambda key: (int(key[0]), AGENTS.index(key[1])))
-    rows = [results_row(env, agent, episodes[(env, agent)], selections[(env, agent)]) for env, agent in keys]
+    rows = [results_row(env, agent, episodes[(env, agent)], selections[(env, agent)], protocol) for env, agent in keys]
     rows = [{**row, **seed_columns(row, seeds)} for row in rows]
     return pd.DataFrame(rows, columns=list(MAIN_COLUMNS))
 
@@ -170,23 +187,48 @@ def _note(threshold: float | None) -> str:
 # ----------------------------------------------------------------------------------------------
 
 
+def protocol_note(other: str) -> str:
+    """What the main table's two last columns are."""
+    headline = next(name for name in PROTOCOLS if name != other)
+    words = {"unmasked": "the argmax over all five actions, the paper's policy",
+             "masked": "the argmax over the valid actions only"}  # fmt: skip
+    return (f"Metrics under the {headline} greedy protocol ({words[headline]}); the last two columns: the same "
+            f"Q-tables under the {other} protocol ({words[other]}).")  # fmt: skip
+
+
 def _multi_seed(table: pd.DataFrame) -> bool:
     """Whether any row of a main table averages several training seeds."""
     return "n_seeds" in table.columns and bool((table["n_seeds"].fillna(1) > 1).any())
 
 
-def _seed_row(row: Mapping[str, Any]) -> str:
-    """The second row of an agent in a multi-seed main table: means over seeds and their intervals."""
+def _seed_row(row: Mapping[str, Any], extra: int = 0) -> str:
+    """The second row of an agent in a multi-seed main table: means over seeds and their intervals
+    (``extra`` empty cells under the other protocol's columns)."""
     cells = [format_interval(row[f"{m}_seed_mean"], row[f"{m}_seed_low"], row[f"{m}_seed_high"], spec[1])
              for m, spec in METRICS.items()]  # fmt: skip
     label = f"over {int(row['n_seeds'])} seeds"
-    return " & ".join(["", *(f"{{\\footnotesize {text}}}" for text in [label, *cells])]) + r" \\"
+    return " & ".join(["", *(f"{{\\footnotesize {text}}}" for text in [label, *cells]), *[""] * extra]) + r" \\"
+
+
+def other_protocol(table: pd.DataFrame) -> str | None:
+    """The protocol beside a main table's headline one, when the table holds its SR and SPL (else None)."""
+    if "protocol" not in table.columns or table["protocol"].isna().all():
+        return None
+    (headline,) = set(table["protocol"])
+    return next(name for name in PROTOCOLS if name != headline)
 
 
 def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> str:
-    """The main results table in the paper's layout (booktabs, one multirow block per environment)."""
-    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", *(spec[0] for spec in METRICS.values())])
-    lines = [r"\begin{tabular}{llcccc}", r"\toprule", header + r" \\", r"\midrule"]
+    """The main results table in the paper's layout (booktabs, one multirow block per environment), with
+    the other greedy protocol's SR and SPL in two more columns when the table holds them."""
+    other = other_protocol(table)
+    side = [] if other is None else [(f"{key}_{other}", key) for key in SIDE_METRICS]
+    headers = [spec[0] for spec in METRICS.values()]
+    headers += (
+        [METRICS[key][0].replace(r"$\uparrow$", f"({other}) $\\uparrow$") for key in SIDE_METRICS] if side else []
+    )
+    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", *headers])
+    lines = [rf"\begin{{tabular}}{{ll{'c' * len(headers)}}}", r"\toprule", header + r" \\", r"\midrule"]
     multi = _multi_seed(table)
     envs = sorted(table["env"].unique())
     for index, env in enumerate(envs):
@@ -207,13 +249,16 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
                 text = cells[key][position]
                 bold = format_number(row[key], METRICS[key][1]) in best[key]
                 values.append(f"\\textbf{{{text}}}" if bold else text)
+            for column, key in side:
+                values.append(format_mean_se(row[column], row[f"{column}_se"], METRICS[key][1], METRICS[key][2]))
             lines.append(f"& {label} & " + " & ".join(values) + r" \\")
             if multi:
-                lines.append(_seed_row(row))
+                lines.append(_seed_row(row, len(side)))
         if index < len(envs) - 1:
             lines.append(r"\midrule")
     lines += [r"\bottomrule", r"\end{tabular}"]
     notes = ([SEED_NOTE] if multi else []) + ([_note(threshold)] if table["below_threshold"].any() else [])
+    notes += [protocol_note(other)] if other is not None else []
     if notes:
         lines += [r"\par\smallskip", f"{{\\footnotesize {' '.join(notes)}\\par}}"]
     return "\n".join(lines) + "\n"

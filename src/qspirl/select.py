@@ -41,6 +41,9 @@ CANDIDATE_FIELDS: tuple[str, ...] = (
 )
 #: What competes in :func:`select_run`: configs (seeds pooled) or single runs.
 UNITS: tuple[str, ...] = ("config", "run")
+#: The seeds candidates are compared on (``selection.split``): the validation layouts, or the test
+#: layouts the results are reported on (a switch that shows how much that choice flatters them).
+SPLITS: tuple[str, ...] = ("validation", "test")
 _RULE_TAIL: str = (
     "keep SR >= threshold; of those the smallest PL over successful episodes (ties: higher SPL, then id); "
     "if none reaches the threshold, the highest SR (then smallest PL, higher SPL, id)"

@@ -1,7 +1,9 @@
 # The reproduction ledger (qspirl.ablation, config/ablation.yaml): each variant flips one switch
 # from the default; those of the environment, training or network retrain the first candidate of
-# every agent it names on every training seed; every variant is played on the test seeds, and the
-# ledger rule compares each with the default runs (the main pipeline's, under results/runs).
+# every agent it names on every training seed, the conversion's one converts the default runs'
+# models again; those variants are played on the test seeds, and the ledger rule compares each with
+# the default runs (the main pipeline's, under results/runs), whose test episodes also serve the
+# evaluation and selection variants (both protocols are in every test-episode file).
 
 
 rule ablation_train:
@@ -32,7 +34,7 @@ rule ablation_train:
 
 rule ablation_qtable:
     input:
-        model=rules.ablation_train.output.model,
+        model=ablation_model,
     output:
         table=f"{ABLATION_RUN}/qtable.npz",
     log:
@@ -42,6 +44,7 @@ rule ablation_qtable:
     threads: 1
     params:
         encoding_seed=config["qtable"]["encoding_seed"],
+        encoding_draws=ablation_draws,
         code=library_code("run_qtable.py"),
     script:
         "../scripts/run_qtable.py"
@@ -61,7 +64,6 @@ rule ablation_test:
         env_config=env_config,
         seeds=TEST_SEEDS,
         seed_set="test",
-        mask_invalid=ablation_mask,
         code=library_code("play.py"),
     script:
         "../scripts/play.py"

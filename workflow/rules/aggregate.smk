@@ -21,6 +21,7 @@ rule seed_summary:
         "../envs/qspirl.yaml"
     params:
         models=seed_keys(),
+        protocol=PROTOCOL,
         code=library_code("seed_summary.py"),
     script:
         "../scripts/seed_summary.py"
@@ -41,6 +42,7 @@ rule aggregate:
         "../envs/qspirl.yaml"
     params:
         pairs=pairs(),
+        protocol=PROTOCOL,
         code=library_code("aggregate.py"),
     script:
         "../scripts/aggregate.py"

@@ -24,7 +24,7 @@ from qspirl.config import (
     train_config_of,
 )
 from qspirl.document import find_engine
-from qspirl.names import AGENTS
+from qspirl.names import AGENTS, protocol_of
 from qspirl.provenance import script_digest
 from qspirl.report import FAMILIES
 
@@ -47,6 +47,8 @@ ENV_CONFIGS = {env: env_config_of(config, env).to_dict() for env in ENVS}
 TRAIN_CONFIG = asdict(train_config_of(config))
 VALIDATION_SEEDS = seed_list(config, "validation")
 TEST_SEEDS = seed_list(config, "test")
+# Every evaluation plays both greedy protocols; selection and the headline numbers use this one.
+PROTOCOL = protocol_of(config["evaluate"]["mask_invalid"])
 RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
 # The ledger's variants (config ablation.variants) by name, and where their runs live.
 VARIANTS = {variant.name: variant for variant in ablation_variants(config)}
@@ -100,6 +102,13 @@ def candidate_files(env, agent, pattern, seed=None):
 def run_files(pattern):
     """Input function: ``pattern`` of every candidate run of the job's env × agent."""
     return lambda wildcards: candidate_files(wildcards.env, wildcards.agent, pattern)
+
+
+def selection_episodes():
+    """Input function of the select rule, every candidate run's episodes on the selection split's seeds."""
+    if config["selection"]["split"] == "test":
+        return run_files(rules.run_test.output.episodes)
+    return run_files(rules.validate.output.episodes)
 
 
 def candidate_runs(env=None, agent=None):
@@ -262,23 +271,30 @@ def final_outputs(wildcards):
 
 
 def ablation_table(wildcards):
-    """Input of a variant's test episodes: its own Q-table if it retrains, else the default run's."""
+    """Input of a variant's test episodes: its own Q-table if it retrains or converts, else the default run's."""
     variant = VARIANTS.get(wildcards.variant)
-    retrained = variant is not None and variant.trains
-    table = (
-        rules.ablation_qtable.output.table
-        if retrained
-        else rules.run_qtable.output.table
-    )
+    own = variant is not None and (variant.trains or variant.converts)
+    table = rules.ablation_qtable.output.table if own else rules.run_qtable.output.table
     return table.format(**wildcards)
 
 
-def ablation_mask(wildcards):
-    """Params: whether a variant's test episodes are greedy over the valid actions only."""
-    variant = VARIANTS.get(wildcards.variant)
-    if variant is not None and variant.switch == "evaluate.mask_invalid":
-        return bool(variant.value)
-    return config["evaluate"]["mask_invalid"]
+def ablation_model(wildcards):
+    """Input of a variant's Q-table: its own model if it retrains, else (a conversion variant) the default run's."""
+    variant = VARIANTS[wildcards.variant]
+    model = (
+        rules.ablation_train.output.model
+        if variant.trains
+        else rules.train.output.model
+    )
+    return model.format(**wildcards)
+
+
+def ablation_draws(wildcards):
+    """Params: the encoding draws of a variant's Q-table (its own for a conversion variant)."""
+    variant = VARIANTS[wildcards.variant]
+    if variant.switch == "qtable.encoding_draws":
+        return int(variant.value)
+    return config["qtable"]["encoding_draws"]
 
 
 def ledger_keys(wildcards=None):

@@ -21,6 +21,7 @@ rule compare_agents:
         "../envs/qspirl.yaml"
     params:
         models=seed_keys(),
+        protocol=PROTOCOL,
         statistics=config["statistics"],
         code=library_code("compare_agents.py"),
     script:

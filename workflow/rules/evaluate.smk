@@ -17,7 +17,6 @@ rule evaluate:
         env_config=env_config,
         seeds=TEST_SEEDS,
         seed_set="test",
-        mask_invalid=config["evaluate"]["mask_invalid"],
         code=library_code("play.py"),
     script:
         "../scripts/play.py"
@@ -40,7 +39,6 @@ rule evaluate_seed:
         env_config=env_config,
         seeds=TEST_SEEDS,
         seed_set="test",
-        mask_invalid=config["evaluate"]["mask_invalid"],
         code=library_code("play.py"),
     script:
         "../scripts/play.py"

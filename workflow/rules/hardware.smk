@@ -111,7 +111,7 @@ if NOISY_EVAL:
             hardware=hardware_params,
             env_config=ENV_CONFIGS.get(HARDWARE_ENV),
             seeds=TEST_SEEDS,
-            mask_invalid=config["evaluate"]["mask_invalid"],
+            protocol=PROTOCOL,
             code=library_code("noisy_eval.py"),
         script:
             "../scripts/noisy_eval.py"

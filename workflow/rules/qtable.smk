@@ -18,6 +18,7 @@ rule run_qtable:
     threads: 1
     params:
         encoding_seed=config["qtable"]["encoding_seed"],
+        encoding_draws=config["qtable"]["encoding_draws"],
         code=library_code("run_qtable.py"),
     script:
         "../scripts/run_qtable.py"

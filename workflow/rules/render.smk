@@ -71,6 +71,7 @@ rule render_trajectories:
     params:
         agent=config["figures"]["trajectory_agent"],
         env_configs=[ENV_CONFIGS[env] for env in ENVS],
+        protocol=PROTOCOL,
         code=library_code("render_trajectories.py"),
     script:
         "../scripts/render_trajectories.py"

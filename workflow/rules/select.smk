@@ -1,9 +1,10 @@
-# Choose the run an env × agent reports (paper §III-C): SR ≥ threshold, then the smallest path length.
+# Choose the run an env × agent reports (paper §III-C): SR ≥ threshold, then the smallest path length,
+# on the validation episodes (selection.split: test, on every candidate run's test episodes instead).
 
 
 rule select:
     input:
-        episodes=run_files(rules.validate.output.episodes),
+        episodes=selection_episodes(),
     output:
         selection="results/selected/{env}/{agent}.json",
     log:
@@ -17,6 +18,8 @@ rule select:
         hparams=candidate_hparams,
         threshold=config["selection"]["threshold"],
         unit=config["selection"]["unit"],
+        split=config["selection"]["split"],
+        protocol=PROTOCOL,
         code=library_code("select_run.py"),
     script:
         "../scripts/select_run.py"

@@ -17,7 +17,28 @@ rule validate:
         env_config=env_config,
         seeds=VALIDATION_SEEDS,
         seed_set="validation",
-        mask_invalid=config["evaluate"]["mask_invalid"],
+        code=library_code("play.py"),
+    script:
+        "../scripts/play.py"
+
+
+# Every candidate run's test episodes, for selection.split: test (selection on the test seeds).
+rule run_test:
+    input:
+        table=rules.run_qtable.output.table,
+    output:
+        episodes=f"{RUN}/test_episodes.parquet",
+    log:
+        "results/logs/run_test/{env}/{agent}/{cfg}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/run_test/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    conda:
+        "../envs/qspirl.yaml"
+    threads: 1
+    params:
+        env_config=env_config,
+        seeds=TEST_SEEDS,
+        seed_set="test",
         code=library_code("play.py"),
     script:
         "../scripts/play.py"

@@ -9,6 +9,6 @@ log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]
 episodes = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=False)}
 selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections, strict=False)}
-table = results_table(episodes, selections, read_parquet(snakemake.input.seeds))
+table = results_table(episodes, selections, read_parquet(snakemake.input.seeds), snakemake.params.protocol)
 write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes)}))
 log.info("%d rows", len(table))

@@ -4,11 +4,15 @@ from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
 from qspirl.compare import agent_comparison_latex
+from qspirl.metrics import of_protocol
 from qspirl.stats import compare_agents
 
 log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]
-frames = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=False)}
+frames = {
+    key: of_protocol(read_parquet(path), snakemake.params.protocol)
+    for key, path in zip(keys, snakemake.input.episodes, strict=False)
+}
 statistics = snakemake.params.statistics
 table = compare_agents(frames, n_resamples=statistics["n_resamples"], seed=statistics["seed"])
 write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes), **statistics}))

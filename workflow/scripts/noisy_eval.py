@@ -25,7 +25,7 @@ result = run_noisy_eval(
     chosen.encoding_seed,
     seeds,
     snakemake.threads,
-    mask_invalid=snakemake.params.mask_invalid,
+    protocol=snakemake.params.protocol,
     progress=sys.stderr.isatty(),
 )
 meta = {

@@ -1,4 +1,4 @@
-"""Rules validate and evaluate: one greedy episode of a Q-table per seed, one Parquet row each."""
+"""Rules validate, run_test, evaluate: one greedy episode of a Q-table per protocol and seed, one Parquet row each."""
 
 from rule_setup import start
 
@@ -10,14 +10,16 @@ from qspirl.qtable import load_qtable
 log = start(snakemake)
 table, table_meta = load_qtable(snakemake.input.table)
 env_config = EnvConfig.from_dict(snakemake.params.env_config)
-episodes = evaluate_policy(table, env_config, snakemake.params.seeds, snakemake.params.mask_invalid)
+episodes = evaluate_policy(table, env_config, snakemake.params.seeds)
 config = {
     "table": snakemake.input.table,
     "seed_set": snakemake.params.seed_set,
     "seeds": list(snakemake.params.seeds),
     "env": env_config.to_dict(),
     "encoding_seed": table_meta.get("encoding_seed"),
-    "mask_invalid": snakemake.params.mask_invalid,
+    "encoding_draws": table_meta.get("encoding_draws", 1),
+    "protocols": sorted(set(episodes["protocol"])),
 }
 write_parquet(snakemake.output.episodes, episodes, provenance(config))
-log.info("%d episodes, %d successful", len(episodes), int(episodes["success"].sum()))
+for protocol, frame in episodes.groupby("protocol", sort=False):
+    log.info("%s: %d episodes, %d successful", protocol, len(frame), int(frame["success"].sum()))

@@ -5,10 +5,11 @@ from rule_setup import start
 from qspirl.artefacts import read_parquet
 from qspirl.env import EnvConfig
 from qspirl.figures import pick_episode, save_figure, trajectories_figure
+from qspirl.metrics import of_protocol
 
 log = start(snakemake)
 panels = [
-    (EnvConfig.from_dict(env_config), pick_episode(read_parquet(path)))
+    (EnvConfig.from_dict(env_config), pick_episode(of_protocol(read_parquet(path), snakemake.params.protocol)))
     for env_config, path in zip(snakemake.params.env_configs, snakemake.input.episodes, strict=False)
 ]
 save_figure(trajectories_figure(panels, snakemake.params.agent), snakemake.output.pdf, snakemake.output.png)

@@ -3,12 +3,18 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
+from qspirl.metrics import of_protocol
 from qspirl.report import seed_summary_latex
 from qspirl.stats import seed_metrics, seed_summary
 
 log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]
-per_seed = seed_metrics({key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=False)})
+per_seed = seed_metrics(
+    {
+        key: of_protocol(read_parquet(path), snakemake.params.protocol)
+        for key, path in zip(keys, snakemake.input.episodes, strict=False)
+    }
+)
 summary = seed_summary(per_seed)
 meta = provenance({"inputs": list(snakemake.input.episodes), "interval": "95% Student t over training seeds"})
 write_parquet(snakemake.output.metrics, per_seed, meta)

@@ -21,6 +21,7 @@ from tqdm.auto import tqdm
 from ..env import EnvConfig, GridNavEnv
 from ..evaluate import masked_argmax, run_episode
 from ..models import QSNN, QNetwork
+from ..names import protocol_of
 from .config import HardwareConfig
 from .exact import head_q
 from .runner import CircuitRunner, circuit_runner, set_up
@@ -43,7 +44,7 @@ class HardwarePolicy:
     z_exact: np.ndarray
     q_exact: np.ndarray
     runner: CircuitRunner
-    mask_invalid: bool = True
+    mask_invalid: bool = False
     rows: list[dict[str, Any]] = field(default_factory=list)
     bar: tqdm | None = None  # advanced by one at every step
 
@@ -106,10 +107,13 @@ def run_hardware_episode(
     config: HardwareConfig,
     encoding_seed: int,
     threads: int = 1,
-    mask_invalid: bool = True,
+    mask_invalid: bool = False,
     progress: bool = False,
 ) -> HardwareRun:
     """Play test episode ``config.seed`` with the VQC on the backend; the exact branch beside it.
+
+    The episode plays one greedy protocol, the headline one (``mask_invalid``): on an IBM device a
+    second episode would pay for a second set of jobs.
 
     Each step is logged as it is taken, each job's id as it is submitted; ``progress`` shows a bar.
     """
@@ -130,6 +134,7 @@ def run_hardware_episode(
     metrics = episode_metrics(episode, steps, config, setup.backend.name) | circuit
     seconds = steps["seconds"]
     metrics["encoding_seed"] = encoding_seed
+    metrics["protocol"] = protocol_of(mask_invalid)
     metrics["seconds"] = {"setup": setup_seconds, "episode": float(seconds.sum()), "per_step": float(seconds.mean())}
     return HardwareRun(episode, steps, metrics)
 

@@ -27,9 +27,9 @@ from tqdm.auto import tqdm
 from .. import state as state_codec
 from ..env import EnvConfig
 from ..evaluate import evaluate_policy
-from ..metrics import summarize
+from ..metrics import of_protocol, summarize
 from ..models import QSNN, QNetwork
-from ..names import NOISELESS_BACKEND
+from ..names import NOISELESS_BACKEND, PROTOCOLS
 from ..qtable import greedy_policy
 from .backends import open_backend
 from .config import HardwareConfig
@@ -52,7 +52,7 @@ NOISY_LABELS: dict[str, str] = {"exact": "Exact (Q-table)", "shot_noise": "Shot 
 NOISY_COLUMNS: tuple[str, ...] = (
     "condition", "backend", "backend_name", "shots", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se",
     "tr", "tr_se", "n_episodes", "n_success", "n_states", "changed_actions", "mean_abs_z_error",
-    "job_ids", "seconds",
+    "job_ids", "seconds", "protocol", "sr_unmasked", "spl_unmasked", "sr_masked", "spl_masked",
 )  # fmt: skip
 #: What the noisy evaluation did, in words, for its outputs' metadata.
 NOISY_METHOD: str = (
@@ -136,16 +136,21 @@ def backend_table(
     return NoisyTable(condition, config.backend, backend.name, jobs[0][2], z, q, states, job_ids, seconds, circuit)
 
 
-def noisy_summary_row(noisy: NoisyTable, exact: NoisyTable, episodes: pd.DataFrame) -> dict[str, Any]:
-    """One condition's summary: SR, SPL, PL, TR ± SE, and how far its table lies from the exact one."""
+def noisy_summary_row(
+    noisy: NoisyTable, exact: NoisyTable, episodes: pd.DataFrame, protocol: str = "unmasked"
+) -> dict[str, Any]:
+    """One condition's summary: SR, SPL, PL, TR ± SE under ``protocol``, SR and SPL under both, and how far
+    its table lies from the exact one."""
     states = noisy.states
     changed = greedy_policy(noisy.q[states]) != greedy_policy(exact.q[states])
+    both = {name: summarize(of_protocol(episodes, name)) for name in PROTOCOLS}
     return {
         "condition": noisy.condition, "backend": noisy.backend, "backend_name": noisy.backend_name,
-        "shots": noisy.shots, **summarize(episodes), "n_states": int(states.size),
+        "shots": noisy.shots, **both[protocol], "n_states": int(states.size),
         "changed_actions": float(changed.mean()),
         "mean_abs_z_error": float(np.abs(noisy.z[states] - exact.z[states]).mean()),
-        "job_ids": list(noisy.job_ids), "seconds": noisy.seconds,
+        "job_ids": list(noisy.job_ids), "seconds": noisy.seconds, "protocol": protocol,
+        **{f"{metric}_{name}": both[name][metric] for name in PROTOCOLS for metric in ("sr", "spl")},
     }  # fmt: skip
 
 
@@ -158,10 +163,11 @@ def run_noisy_eval(
     seeds: Iterable[int],
     threads: int = 1,
     states: Iterable[int] | None = None,
-    mask_invalid: bool = True,
+    protocol: str = "unmasked",
     progress: bool = False,
 ) -> NoisyEval:
-    """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``.
+    """The Q-table exact, with shot noise alone and on ``config.backend``, each played greedily on ``seeds``
+    under both protocols; the summary's metrics are ``protocol``'s, with SR and SPL of both beside them.
 
     Every noisy table holds one measured realisation per state, frozen (see the module docstring).
     ``states`` is for tests only (the pipeline runs all 2560): it restricts the circuits run to
@@ -183,8 +189,8 @@ def run_noisy_eval(
     }  # fmt: skip
     seeds = [int(seed) for seed in seeds]
     log.info("playing the %d tables greedily on %d test seeds", len(tables), len(seeds))
-    episodes = {name: evaluate_policy(noisy.q, env_config, seeds, mask_invalid) for name, noisy in tables.items()}
-    rows = [noisy_summary_row(tables[name], exact, episodes[name]) for name in NOISY_CONDITIONS]
+    episodes = {name: evaluate_policy(noisy.q, env_config, seeds) for name, noisy in tables.items()}
+    rows = [noisy_summary_row(tables[name], exact, episodes[name], protocol) for name in NOISY_CONDITIONS]
     for row in rows:
         log.info("%s: SR %.3f, changed actions %.3f, mean |Δ⟨Z⟩| %.4f", row["condition"], row["sr"],
                  row["changed_actions"], row["mean_abs_z_error"])  # fmt: skip
