@@ -132,6 +132,19 @@ def test_versus_paper_by_hand():
     assert (by_metric.at["tr", "z"], by_metric.at["tr", "verdict"]) == (0.0, "agrees")
 
 
+def test_the_comparison_with_the_paper_reads_the_papers_protocol():
+    """A main table whose headline is masked is compared, and its claims checked, on its unmasked
+    columns (the paper's π over all five actions)."""
+    ours = ours_from_paper()
+    for metric in ("sr", "spl", "pl", "tr"):
+        for suffix in ("", "_se"):
+            ours[f"{metric}_unmasked{suffix}"] = ours[f"{metric}{suffix}"]
+    ours["protocol"], ours["sr"], ours["sr_se"] = "masked", 0.0, 0.001
+    table = versus_paper(ours)
+    assert (table["difference"] == 0).all() and (table["verdict"] == "agrees").all()
+    assert paper_claims(ours)["holds"].equals(paper_claims(ours_from_paper())["holds"])
+
+
 def test_versus_paper_against_the_paper_file_and_refuses_the_paper_as_ours():
     ours = set_values(ours_from_paper(), 40, "mlp", sr=0.97, sr_se=0.0171)
     table = versus_paper(ours)

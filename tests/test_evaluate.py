@@ -8,7 +8,7 @@ import pytest
 from qspirl.env import EnvConfig, GridNavEnv
 from qspirl.errors import ArtefactError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, masked_argmax, run_episode, table_policy
-from qspirl.metrics import of_protocol
+from qspirl.metrics import of_protocol, summarize
 from qspirl.names import protocol_of
 
 ENV20 = EnvConfig.for_size(20)
@@ -48,6 +48,9 @@ def test_every_evaluation_plays_both_protocols_the_papers_first():
     assert only["protocol"].tolist() == ["masked"]
     with pytest.raises(ValueError, match="protocol 'greedy' is unknown; choose one of unmasked, masked"):
         evaluate_policy(table, ENV20, [2000], protocols=("greedy",))
+    with pytest.raises(ValueError, match="several greedy protocols; summarise one"):
+        summarize(episodes)
+    assert summarize(of_protocol(episodes, "masked"))["n_episodes"] == 3
     with pytest.raises(ArtefactError, match="no masked rows"):
         of_protocol(episodes.iloc[:3], "masked")
     with pytest.raises(ArtefactError, match="no protocol column"):

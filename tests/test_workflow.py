@@ -35,7 +35,7 @@ from qspirl.artefacts import parquet_meta, read_json, read_parquet
 from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
 from qspirl.evaluate import EPISODE_COLUMNS
 from qspirl.ledger import LEDGER_COLUMNS
-from qspirl.metrics import summarize
+from qspirl.metrics import of_protocol, summarize
 from qspirl.paper import load_paper_results
 from qspirl.qtable import load_qtable
 from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
@@ -171,9 +171,10 @@ def test_every_run_has_its_artefacts(smoke):
         assert {"config", "seed", "versions", "torch", "git_commit"} <= set(meta)
         assert meta["torch"]["version"] == torch.__version__ and meta["torch"]["cuda"] == torch.version.cuda
         table, meta = load_qtable(run / "qtable.npz")
-        assert table.shape == (2560, 5) and meta["encoding_seed"] == 0
+        assert table.shape == (2560, 5) and meta["encoding_seed"] == 0 and meta["encoding_draws"] == 1
         episodes = read_parquet(run / "val_episodes.parquet")
-        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == VALIDATION
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == VALIDATION * 2
+        assert episodes["protocol"].tolist() == ["unmasked"] * len(VALIDATION) + ["masked"] * len(VALIDATION)
         relative = run.relative_to(smoke / "results/runs")
         assert (smoke / "results/logs/train" / f"{relative}.log").exists()
         assert (smoke / "results/benchmarks/train" / f"{relative}.tsv").exists()
@@ -185,7 +186,7 @@ def test_selection_follows_the_rule(smoke):
     for agent, record in selections(smoke).items():
         scores = {}
         for run in candidate_runs(smoke, agent):
-            episodes = read_parquet(run / "val_episodes.parquet")
+            episodes = of_protocol(read_parquet(run / "val_episodes.parquet"), "unmasked")
             success = episodes["success"].to_numpy(bool)
             lengths = episodes["path_length"].to_numpy(float)[success]
             spl = np.where(success, episodes["shortest_path_length"] / np.maximum(episodes["path_length"],
@@ -204,6 +205,7 @@ def test_selection_follows_the_rule(smoke):
         assert record["met_threshold"] == bool(passing) and record["below_threshold"] == (not passing)
         assert set(record["candidates"]) == set(scores)
         assert record["winner"] == f"{record['config']}/seed{record['seed']}"
+        assert record["protocol"] == "unmasked" and record["split"] == "validation"
 
 
 @pytest.mark.workflow
@@ -218,7 +220,7 @@ def test_selected_tables_and_test_episodes(smoke):
         assert {"versions", "torch", "git_commit"} <= set(meta)
         episodes = read_parquet(smoke / f"results/eval/{ENV}/{agent}.parquet")
         assert parquet_meta(smoke / f"results/eval/{ENV}/{agent}.parquet")["torch"] == meta["torch"]
-        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST * 2
 
 
 @pytest.mark.workflow
@@ -228,9 +230,12 @@ def test_main_results_table(smoke):
     assert list(table["agent"]) == AGENTS and set(table["env"]) == {ENV}
     chosen = selections(smoke)
     for _, row in table.iterrows():
-        expected = summarize(read_parquet(smoke / f"results/eval/{ENV}/{row['agent']}.parquet"))
+        episodes = read_parquet(smoke / f"results/eval/{ENV}/{row['agent']}.parquet")
+        expected, masked = (summarize(of_protocol(episodes, name)) for name in ("unmasked", "masked"))
         for key in MAIN_COLUMNS[2:12]:
             assert row[key] == pytest.approx(expected[key], nan_ok=True)
+        assert row["protocol"] == "unmasked" and row["sr_masked"] == pytest.approx(masked["sr"])
+        assert row["spl_unmasked"] == pytest.approx(expected["spl"])
         assert row["config"] == chosen[row["agent"]]["config"]
         assert row["below_threshold"] == chosen[row["agent"]]["below_threshold"]
 
@@ -436,7 +441,7 @@ def test_noisy_eval_covers_every_test_seed(smoke):
         assert np.array_equal(data["q_exact"], table) and data["q_device_noise"].shape == table.shape
     for condition in summary["condition"]:
         episodes = read_parquet(smoke / f"results/hardware/{BACKEND}/noisy_eval_{condition}.parquet")
-        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST
+        assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST * 2
     assert_latex_fragment((smoke / f"results/paper/noisy_eval_{BACKEND}.tex").read_text())
 
 
@@ -493,6 +498,11 @@ def test_the_ledger_flips_every_switch_once(smoke):
     for variant in trained:
         name = f"{variant['switch']}-{str(variant['value']).lower()}"
         assert list((smoke / "results/ablation" / name).glob("*/*/*/seed1/model.pt")), name
+    converted = list((smoke / "results/ablation/qtable.encoding_draws-10").glob("*/*/*/seed1/qtable.npz"))
+    assert converted and all(load_qtable(path)[1]["encoding_draws"] == 10 for path in converted)
+    assert not list((smoke / "results/ablation/qtable.encoding_draws-10").glob("*/*/*/seed1/model.pt"))
+    for name in ("evaluate.mask_invalid-true", "selection.unit-run", "selection.split-test"):
+        assert not (smoke / "results/ablation" / name).exists(), name  # read from the default runs' files
     assert ledger[["sr_mean", "spl_mean"]].notna().all().all()
     assert_latex_fragment((smoke / "results/paper/ledger.tex").read_text())
 
@@ -547,10 +557,11 @@ def test_two_seeds_select_a_config_and_evaluate_both_of_its_seeds(two_seeds):
         record = read_json(two_seeds / f"results/selected/{ENV}/{agent}.json")
         assert record["seeds"] == [1, 2] and record["winner"] == f"{record['config']}/seed1"
         assert len(record["candidates"]) == 2 * len(record["configs"]) == len(candidate_runs(two_seeds, agent))
-        pooled = pd.concat([read_parquet(two_seeds / f"results/runs/{ENV}/{agent}/{record['config']}/seed{seed}"
-                                         "/val_episodes.parquet") for seed in (1, 2)])  # fmt: skip
+        pooled = pd.concat([of_protocol(read_parquet(two_seeds / f"results/runs/{ENV}/{agent}/{record['config']}"
+                                                     f"/seed{seed}/val_episodes.parquet"), "unmasked")
+                            for seed in (1, 2)])  # fmt: skip
         assert record["configs"][record["config"]]["sr"] == pytest.approx(pooled["success"].mean())
-        assert list(read_parquet(two_seeds / f"results/eval/{ENV}/{agent}/seed2.parquet")["seed"]) == TEST
+        assert list(read_parquet(two_seeds / f"results/eval/{ENV}/{agent}/seed2.parquet")["seed"]) == TEST * 2
         _, meta = load_qtable(two_seeds / f"results/qtables/{ENV}/{agent}/seed2.npz")
         assert meta["selection"]["seed"] == 2 and meta["source"].endswith(f"{record['config']}/seed2/qtable.npz")
     assert not list((two_seeds / "results/eval").glob("*/*/seed1.parquet"))
@@ -565,7 +576,7 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     main = read_parquet(two_seeds / "results/tables/main_results.parquet").set_index("agent")
     for agent in agents:
         paths = (f"results/eval/{ENV}/{agent}.parquet", f"results/eval/{ENV}/{agent}/seed2.parquet")
-        rates = [summarize(read_parquet(two_seeds / path))["sr"] for path in paths]
+        rates = [summarize(of_protocol(read_parquet(two_seeds / path), "unmasked"))["sr"] for path in paths]
         assert summary.at[agent, "n_seeds"] == main.at[agent, "n_seeds"] == 2
         assert summary.at[agent, "sr_mean"] == pytest.approx(np.mean(rates)) == main.at[agent, "sr_seed_mean"]
         assert summary.at[agent, "sr_low"] <= np.mean(rates) <= summary.at[agent, "sr_high"]

@@ -94,6 +94,15 @@ def _verdict(z: float) -> str:
     return "agrees" if abs(z) < Z_AGREES else "differs"
 
 
+def under_papers_protocol(ours: pd.DataFrame) -> pd.DataFrame:
+    """A main table's metric columns under the paper's greedy protocol (the argmax over all five actions,
+    §III-D): its ``{metric}_unmasked`` columns where it has them, whatever its headline protocol."""
+    columns = {f"{m}_unmasked{suffix}": f"{m}{suffix}" for m in COMPARED_METRICS for suffix in ("", "_se")}
+    if not set(columns) <= set(ours.columns):
+        return ours
+    return ours.drop(columns=list(columns.values())).rename(columns=columns)
+
+
 def versus_paper(ours: pd.DataFrame, paper: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per env x agent x metric: ours, the paper's, their difference, z and verdict (module doc).
 
@@ -103,6 +112,7 @@ def versus_paper(ours: pd.DataFrame, paper: pd.DataFrame | None = None) -> pd.Da
     if is_reference(ours):
         raise ArtefactError("versus_paper got the paper's reference table as ours; pass our main_results table")
     paper = load_paper_results() if paper is None else paper
+    ours = under_papers_protocol(ours)
     needed = ["env", "agent", *(f"{m}{suffix}" for m in COMPARED_METRICS for suffix in ("", "_se"))]
     _require(ours, needed, "our results table")
     _require(paper, needed, "the paper's table")
@@ -241,7 +251,9 @@ def _qtable(env: int, block: pd.DataFrame) -> dict[str, object]:
 
 
 def paper_claims(ours: pd.DataFrame) -> pd.DataFrame:
-    """The paper's qualitative claims (a)-(d) checked one by one against a main-results table."""
+    """The paper's qualitative claims (a)-(d) checked one by one against a main-results table, under the
+    paper's greedy protocol (:func:`under_papers_protocol`)."""
+    ours = under_papers_protocol(ours)
     _require(ours, ["env", "agent", *COMPARED_METRICS, "sr_se", "spl_se"], "the results table")
     blocks = _blocks(ours)
     rows = [_trade_off(env, block) for env, block in blocks.items()]

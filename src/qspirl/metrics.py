@@ -184,13 +184,15 @@ def mean_se(values: Iterable[float]) -> tuple[float, float]:
 
 
 def summarize(episodes: pd.DataFrame) -> dict[str, float | int]:
-    """SR and SPL over all episodes, PL and TR over successful ones, each with its SE."""
+    """SR and SPL over all episodes, PL and TR over successful ones, each with its SE (of one protocol)."""
     missing = [column for column in SUMMARY_COLUMNS if column not in episodes.columns]
     if missing:
         raise ValueError(
             f"episode frame lacks column(s) {missing}; it needs {list(SUMMARY_COLUMNS)} "
             "(one row per episode, as qspirl.evaluate.evaluate_policy writes)"
         )
+    if "protocol" in episodes.columns and episodes["protocol"].nunique() > 1:
+        raise ValueError("the episodes hold several greedy protocols; summarise one: of_protocol(episodes, name)")
     success = episodes["success"].to_numpy(dtype=bool)
     spl = [
         episode_spl(s, length, shortest)
