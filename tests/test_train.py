@@ -301,14 +301,15 @@ def test_greedy_policy_takes_the_first_index_on_ties():
 
 
 def test_tabular_agent_and_mlp_learn(tmp_path):
-    """On 20×20 both clearly beat a random policy on the validation seeds (a random policy gets 0)."""
+    """On 20×20 both clearly beat a random policy on the validation seeds (a random policy gets 0), greedy
+    over the valid actions (their exploration never tried the others)."""
     validation = range(1000, 1100)
     rng = np.random.default_rng(0)
     random_sr = summarize(evaluate_with(lambda s, valid: int(rng.integers(5)), ENV20, validation))["sr"]
     assert random_sr <= 0.05
     tabular = train("qtable", {}, ENV20, TrainConfig(), 1, tmp_path / "qtable")
-    tabular_sr = summarize(evaluate_policy(build_qtable(tabular, 0), ENV20, validation))["sr"]
+    tabular_sr = summarize(evaluate_policy(build_qtable(tabular, 0), ENV20, validation, ("masked",)))["sr"]
     mlp = train("mlp", {"activation": "relu"}, ENV20, TrainConfig(episodes=400), 1, tmp_path / "mlp")
-    mlp_sr = summarize(evaluate_policy(build_qtable(mlp, 0), ENV20, validation))["sr"]
+    mlp_sr = summarize(evaluate_policy(build_qtable(mlp, 0), ENV20, validation, ("masked",)))["sr"]
     assert tabular_sr >= random_sr + 0.5
     assert mlp_sr >= random_sr + 0.3
