@@ -7,8 +7,8 @@ argmax over the valid actions only (``evaluate.mask_invalid: true``). With valid
 action never taken in training keeps its initial Q, so the unmasked argmax walks out of the grid
 wherever the tried actions look worse. Both are cheap, so every evaluation plays both: a frame
 holds one row per protocol and seed, told apart by its ``protocol`` column, and
-:func:`of_protocol` takes one protocol's rows. Path lengths are in metres (``cell_size_m`` per
-axis-aligned move, as the paper's PL (m) column).
+:func:`qspirl.metrics.of_protocol` takes one protocol's rows. Path lengths are in metres
+(``cell_size_m`` per axis-aligned move, as the paper's PL (m) column).
 """
 
 from __future__ import annotations
