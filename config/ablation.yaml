@@ -29,5 +29,7 @@ ablation:
     - {switch: hparams.init, value: firing, agents: [snn, qsnn]}
     - {switch: hparams.readout, value: max, agents: [snn, qsnn]}
     - {switch: hparams.scaling_init, value: ones, agents: [qsnn]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn, qsnn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run}
+    - {switch: selection.split, value: test}

@@ -27,5 +27,7 @@ ablation:
     - {switch: hparams.norse_reset, value: detached, agents: [snn]}
     - {switch: hparams.init, value: firing, agents: [snn]}
     - {switch: hparams.readout, value: max, agents: [snn]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run}
+    - {switch: selection.split, value: test}

@@ -24,9 +24,10 @@ seeds:
 selection:
   threshold: 0.95
   unit: config
+  split: validation
 
 evaluate:
-  mask_invalid: true
+  mask_invalid: false
 
 # Every switch of the ledger flipped once, on the cheapest agent it applies to.
 ablation:
@@ -44,11 +45,14 @@ ablation:
     - {switch: hparams.init, value: firing, agents: [snn]}
     - {switch: hparams.readout, value: max, agents: [snn]}
     - {switch: hparams.scaling_init, value: ones, agents: [qmlp]}
-    - {switch: evaluate.mask_invalid, value: false}
+    - {switch: qtable.encoding_draws, value: 10, agents: [snn]}
+    - {switch: evaluate.mask_invalid, value: true}
     - {switch: selection.unit, value: run, agents: [qtable, mlp]}
+    - {switch: selection.split, value: test, agents: [qtable, mlp]}
 
 qtable:
   encoding_seed: 0
+  encoding_draws: 1
 
 candidates:
   qtable:

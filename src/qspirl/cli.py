@@ -206,9 +206,10 @@ def cmd_qtable(args: argparse.Namespace) -> None:
     from .qtable import build_qtable, load_model, save_qtable
 
     size = load_model(args.model)["env"]["size"]
-    table = build_qtable(args.model, args.encoding_seed)
-    meta = provenance({"model": str(args.model), "encoding_seed": args.encoding_seed}, seed=args.encoding_seed)
-    print(save_qtable(args.out, table, {**meta, "encoding_seed": args.encoding_seed, "size": size}))
+    table = build_qtable(args.model, args.encoding_seed, encoding_draws=args.encoding_draws)
+    conversion = {"encoding_seed": args.encoding_seed, "encoding_draws": args.encoding_draws}
+    meta = provenance({"model": str(args.model), **conversion}, seed=args.encoding_seed)
+    print(save_qtable(args.out, table, {**meta, **conversion, "size": size}))
 
 
 def table_size(path: Path, meta: Mapping[str, Any]) -> int | None:
@@ -228,7 +229,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     from . import metrics
     from .artefacts import provenance, write_parquet
     from .env import EnvConfig
-    from .evaluate import evaluate_policy
+    from .evaluate import PROTOCOLS, evaluate_policy
     from .qtable import load_qtable
 
     table, meta = load_qtable(args.qtable)
@@ -241,7 +242,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
         )
     size = recorded if recorded is not None else args.size
     episodes = evaluate_policy(table, EnvConfig.for_size(size), args.seeds)
-    summary = metrics.summarize(episodes)
+    summary = {protocol: metrics.summarize(metrics.of_protocol(episodes, protocol)) for protocol in PROTOCOLS}
     if args.out:
         config = {"qtable": str(args.qtable), "seeds": args.seeds_text, "size": size}
         write_parquet(args.out, episodes, provenance(config))
@@ -315,10 +316,12 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("qtable", help="convert a trained model into its 2560×5 Q-table (.npz)")
     p.add_argument("model", type=Path, help="model.pt of a run")
     p.add_argument("--encoding-seed", type=non_negative, default=0, help="seed of the Poisson realisation (spiking)")
+    p.add_argument("--encoding-draws", type=count, default=1,
+                   help="realisations averaged per state (spiking agents; the authors' 10)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=cmd_qtable)
 
-    p = sub.add_parser("evaluate", help="greedy episodes from a Q-table; prints SR, SPL, PL, TR ± SE")
+    p = sub.add_parser("evaluate", help="greedy episodes from a Q-table, both protocols; prints SR, SPL, PL, TR ± SE")
     p.add_argument("qtable", type=Path, help="a Q-table .npz (qspirl qtable writes one)")
     p.add_argument("--size", type=count, help="the grid size; default: the one the table records (must match)")
     p.add_argument("--seeds", action=_SeedsAction, default=list(TEST_SEEDS),

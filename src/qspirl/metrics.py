@@ -18,7 +18,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from qspirl.errors import ConfigError, UnreachableGoalError
+from qspirl.errors import ArtefactError, ConfigError, UnreachableGoalError
+from qspirl.names import PROTOCOLS
 
 SQRT2: float = math.sqrt(2.0)
 #: The eight king moves (dx, dy): four axis-aligned, then four diagonal.
@@ -183,13 +184,15 @@ def mean_se(values: Iterable[float]) -> tuple[float, float]:
 
 
 def summarize(episodes: pd.DataFrame) -> dict[str, float | int]:
-    """SR and SPL over all episodes, PL and TR over successful ones, each with its SE."""
+    """SR and SPL over all episodes, PL and TR over successful ones, each with its SE (of one protocol)."""
     missing = [column for column in SUMMARY_COLUMNS if column not in episodes.columns]
     if missing:
         raise ValueError(
             f"episode frame lacks column(s) {missing}; it needs {list(SUMMARY_COLUMNS)} "
             "(one row per episode, as qspirl.evaluate.evaluate_policy writes)"
         )
+    if "protocol" in episodes.columns and episodes["protocol"].nunique() > 1:
+        raise ValueError("the episodes hold several greedy protocols; summarise one: of_protocol(episodes, name)")
     success = episodes["success"].to_numpy(dtype=bool)
     spl = [
         episode_spl(s, length, shortest)
@@ -206,3 +209,20 @@ def summarize(episodes: pd.DataFrame) -> dict[str, float | int]:
     summary["n_episodes"] = int(success.size)
     summary["n_success"] = int(success.sum())
     return summary
+
+
+def check_protocol(protocol: str) -> None:
+    """Refuse a protocol name that is not one of :data:`PROTOCOLS`."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol {protocol!r} is unknown; choose one of {', '.join(PROTOCOLS)}")
+
+
+def of_protocol(episodes: pd.DataFrame, protocol: str) -> pd.DataFrame:
+    """The rows of one protocol of an evaluation frame, with a fresh index."""
+    check_protocol(protocol)
+    if "protocol" not in episodes.columns:
+        raise ArtefactError("the episodes have no protocol column; rerun the rule that played them")
+    chosen = episodes[episodes["protocol"] == protocol].reset_index(drop=True)
+    if chosen.empty and len(episodes):
+        raise ArtefactError(f"the episodes hold no {protocol} rows; rerun the rule that played them")
+    return chosen
