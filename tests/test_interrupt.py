@@ -1,4 +1,4 @@
-"""An interrupted pipeline resumes to the same bits (issue 14).
+"""An interrupted pipeline resumes to the same bits.
 
 The smoke config with one agent (the QSNN), trained long enough (100 episodes, a checkpoint every
 10) that a kill lands between checkpoints, and the hardware on noiseless Aer, whose noisy

@@ -1,4 +1,4 @@
-"""Nothing lost, nothing stale (issue 14), in the library: the hardware backend checks done when the
+"""Nothing lost, nothing stale, in the library: the hardware backend checks done when the
 workflow is planned, the digest of the library code a job executes, durable writes, and readers
 whose errors name the corrupt or foreign artefact and the rule that rebuilds it.
 """
@@ -133,7 +133,7 @@ def test_package_data_counts_for_the_module_that_reads_it(tmp_path):
 
 
 # ----------------------------------------------------------------------------------------------
-# Provenance: the torch build (issue 13: whichever build pip found, CPU or CUDA)
+# Provenance: the torch build (whichever build pip found, CPU or CUDA)
 # ----------------------------------------------------------------------------------------------
 
 

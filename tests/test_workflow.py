@@ -427,7 +427,7 @@ def test_report_builds(smoke):
 
 @pytest.mark.workflow
 def test_noisy_eval_covers_every_test_seed(smoke):
-    """The noisy Q-table (issue 7): exact, shot noise and device noise on every test seed; exact = main table."""
+    """The noisy Q-table: exact, shot noise and device noise on every test seed; exact = main table."""
     summary = read_parquet(smoke / f"results/tables/noisy_eval_{BACKEND}.parquet")
     shots = SMOKE["hardware"]["shots"]
     assert list(summary["condition"]) == ["exact", "shot_noise", "device_noise"]
