@@ -206,9 +206,9 @@ def test_encoding_draws_average_successive_realisations_of_one_seeded_generator(
     """One draw is the one-realisation table bit for bit (the network on every one-hot state, one
     generator seeded by the encoding seed); ten are the mean of the ten single-draw tables that one
     generator draws in turn (the authors' ``load_from_model(num_samples=10)``); a dense network is
-    queried once whatever the count."""
+    queried once whatever the count. (The layers start firing, so that the draws differ.)"""
     torch.manual_seed(0)
-    network = build_network("snn", {**HPARAMS["snn"], "dt": 0.01, "f_max": 20}).eval()
+    network = build_network("snn", {**HPARAMS["snn"], "dt": 0.01, "f_max": 20, "init": "firing"}).eval()
     states = torch.from_numpy(np.array(state_codec.one_hot_table()))
     with torch.no_grad():
         generator = torch.Generator().manual_seed(7)

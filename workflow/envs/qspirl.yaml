@@ -33,6 +33,7 @@ dependencies:
       - contourpy==1.3.3
       - cryptography==51.0.1
       - cycler==0.12.1
+      - decorator==4.4.2
       - diastatic-malt==2.15.3
       - dill==0.4.1
       - docutils==0.22.4
@@ -47,12 +48,15 @@ dependencies:
       - GitPython==3.2.1
       - greenlet==3.5.6
       - gymnasium==1.4.0
+      - h5py==3.16.0
       - humanfriendly==10.1
       - hypothesis==6.173.2
       - ibm-cloud-sdk-core==3.28.0
       - ibm-platform-services==0.77.1
       - ibm-quantum-schemas==0.13.20261016
       - idna==3.22
+      - imageio-ffmpeg==0.8.2
+      - imageio==2.38.2
       - immutables==0.21
       - iniconfig==2.3.1
       - Jinja2==3.1.6
@@ -62,10 +66,14 @@ dependencies:
       - kiwisolver==1.5.1
       - MarkupSafe==3.0.4
       - matplotlib==3.11.2
+      - moviepy==1.0.3
       - mpmath==1.3.0
       - mypy_extensions==1.2.0
       - nbformat==5.11.1
       - networkx==3.6.1
+      - nir==1.0.8
+      - nirtorch==2.6
+      - norse==1.1.0
       - numpy==2.4.6
       - openqasm3==1.0.2
       - orjson==3.13.0
@@ -77,6 +85,7 @@ dependencies:
       - pillow==13.0.0
       - platformdirs==4.14.10
       - pluggy==1.7.0
+      - proglog==0.1.12
       - psutil==7.2.2
       - PuLP==3.3.2
       - pyarrow==26.0.1
@@ -134,6 +143,7 @@ dependencies:
       - throttler==1.2.3
       - tomlkit==0.15.3
       - torch==2.13.0
+      - torchvision==0.28.0
       - tqdm==4.70.1
       - traitlets==5.16.1
       - typing-inspection==0.4.5
