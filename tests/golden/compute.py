@@ -20,29 +20,25 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-import yaml  # noqa: E402
 
+from qspirl.config import candidates, load_config, train_config_of  # noqa: E402
 from qspirl.env import EnvConfig  # noqa: E402
+from qspirl.names import AGENTS  # noqa: E402
 from qspirl.qtable import build_qtable, load_model  # noqa: E402
 from qspirl.train import TrainConfig, train  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DIGESTS = Path(__file__).with_name("digests.json")
-#: The first candidate of each agent in config/smoke.yaml.
-HPARAMS = {
-    "qtable": {},
-    "mlp": {"activation": "relu"},
-    "snn": {"f_max": 100, "num_steps": 5, "dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01},
-    "qmlp": {"activation": "relu"},
-    "qsnn": {"f_max": 100, "num_steps": 5, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01},
-}
+SMOKE = load_config(ROOT / "config" / "smoke.yaml")
+#: The first candidate of each agent in config/smoke.yaml, at its first grid size (20).
+HPARAMS = {agent: next(iter(candidates(SMOKE, 20, agent).values())) for agent in AGENTS}
 SEED = 1
 ENCODING_SEED = 0
 
 
 def smoke_train_config() -> TrainConfig:
     """The training budgets of config/smoke.yaml."""
-    return TrainConfig.from_dict(yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())["train"])
+    return train_config_of(SMOKE)
 
 
 def sha256_tensors(tensors: dict[str, torch.Tensor]) -> str:
