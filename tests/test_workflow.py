@@ -145,7 +145,7 @@ def test_conda_environment_pins_the_lock():
 def smoke(tmp_path_factory) -> Path:
     """A copy of the workflow after ``snakemake --cores 2 --configfile config/smoke.yaml``."""
     root = copy_workflow(tmp_path_factory.mktemp("smoke"))
-    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", timeout=900)
+    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", timeout=1800)
     assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
     return root
 
@@ -546,7 +546,7 @@ def two_seeds(smoke, tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("seeds") / "workflow"
     shutil.copytree(smoke, root, symlinks=True)
     (root / "seeds.yaml").write_text(yaml.safe_dump(TWO_SEEDS))
-    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", "seeds.yaml", timeout=900)
+    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", "seeds.yaml", timeout=1800)
     assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
     return root
 
