@@ -258,7 +258,9 @@ def test_latex_tables_carry_the_numbers(smoke):
     assert_latex_fragment(main)
     table = read_parquet(smoke / "results/tables/main_results.parquet")
     for _, row in table.iterrows():
+        other = "masked" if row["protocol"] == "unmasked" else "unmasked"
         cells = [format_mean_se(row[k], row[f"{k}_se"], d, 4) for k, d in (("sr", 3), ("spl", 4), ("pl", 4), ("tr", 4))]
+        cells += [format_mean_se(row[f"{k}_{other}"], row[f"{k}_{other}_se"], d, 4) for k, d in (("sr", 3), ("spl", 4))]
         line = next(line for line in main.splitlines() if re.match(rf"& {re.escape(label(row['agent']))}[$&\s]", line))
         assert [
             cell.replace(r"\textbf{", "").rstrip("}") for cell in re.sub(r"\s*\\\\\s*$", "", line).split(" & ")[1:]
