@@ -70,7 +70,7 @@ def test_train_from_the_config_is_the_pipelines_run_bit_for_bit(tmp_path, smoke)
     assert {k: got[k] for k in ("agent", "hparams", "env", "train", "seed")} == {
         k: want[k] for k in ("agent", "hparams", "env", "train", "seed")
     }
-    assert got["train"]["episodes"] == 3 and got["hparams"] == {"activation": "relu"}
+    assert got["train"]["episodes"] == 3 and got["hparams"] == {"activation": "relu", "hidden": 30}
     assert got["state_dict"].keys() == want["state_dict"].keys()
     for key, tensor in want["state_dict"].items():
         assert torch.equal(got["state_dict"][key], tensor), key

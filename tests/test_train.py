@@ -14,6 +14,7 @@ from qspirl.artefacts import parquet_meta
 from qspirl.env import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError
 from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluate_with
+from qspirl.hparams import build_params
 from qspirl.metrics import summarize
 from qspirl.models import build_network
 from qspirl.qtable import build_qtable, greedy_policy, load_qtable, save_qtable, table_from_network
@@ -183,7 +184,8 @@ def test_every_agent_trains_converts_and_evaluates(agent, tmp_path):
         assert log["mean_loss"].notna().any()  # the DQN update path ran
     meta = json.loads((tmp_path / "meta.json").read_text())
     assert meta["config"]["agent"] == agent and meta["seed"] == 1 and meta["versions"]["torch"]
-    assert parquet_meta(tmp_path / "train_log.parquet")["config"]["hparams"] == HPARAMS[agent]
+    resolved = build_params(agent, HPARAMS[agent]).to_dict()
+    assert parquet_meta(tmp_path / "train_log.parquet")["config"]["hparams"] == resolved
     assert not (tmp_path / "checkpoint.pt").exists()
     table = build_qtable(model, encoding_seed=0)
     assert table.shape == (2560, 5) and np.isfinite(table).all()
@@ -278,6 +280,26 @@ def test_checkpoint_of_another_configuration_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(train_module, "_write_outputs", real)
     with pytest.raises(ArtefactError, match="another configuration; delete it"):
         train("qtable", {}, ENV20, config, 2, tmp_path)
+
+
+def test_a_run_records_every_hyperparameter_so_a_changed_default_cannot_reinterpret_it(tmp_path, monkeypatch):
+    config = TrainConfig(episodes=2, checkpoint_every=1)
+    explicit = torch.load(train("mlp", {"activation": "relu", "hidden": 30}, ENV20, config, 1, tmp_path / "a"),
+                          weights_only=False)  # fmt: skip
+    assert explicit["hparams"] == {"activation": "relu", "hidden": 30}
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    real = train_module._write_outputs
+    monkeypatch.setattr(train_module, "_write_outputs", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        train("mlp", {}, ENV20, config, 1, tmp_path / "b")
+    monkeypatch.setattr(train_module, "_write_outputs", real)
+    # The same mapping under a version whose default hidden width is another: the checkpoint is refused.
+    monkeypatch.setattr(train_module, "build_params", lambda agent, hparams: build_params(agent, {"hidden": 31}))
+    with pytest.raises(ArtefactError, match="another configuration; delete it"):
+        train("mlp", {}, ENV20, config, 1, tmp_path / "b")
 
 
 def test_corrupt_artefacts_raise_clear_errors(tmp_path):

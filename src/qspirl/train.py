@@ -37,6 +37,7 @@ from .dqn import DQNLearner
 from .env import EnvConfig, GridNavEnv
 from .errors import ArtefactError, ConfigError
 from .exploration import TAU_SCHEDULES, boltzmann_action
+from .hparams import build_params
 from .names import AGENTS
 from .replay import Observation, ReplayBuffer
 from .tabular import TabularLearner
@@ -120,8 +121,11 @@ def train(
 
     If ``out_dir/checkpoint.pt`` exists from an interrupted run of the same configuration, training
     resumes from it. Returns the path of ``model.pt``.
+
+    The run records every hyperparameter, defaults resolved, so a model or checkpoint keeps its
+    meaning when a later version changes a default (a checkpoint of another default is refused).
     """
-    hparams = dict(hparams or {})
+    hparams = build_params(agent, hparams).to_dict()
     train_config.check_seeds(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
