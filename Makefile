@@ -17,7 +17,7 @@ STAMP := $(VENV)/.installed
 # Rule scripts and shell commands started by Snakemake find the venv's python first.
 IN_VENV := PATH="$(VENV_BIN):$$PATH" VIRTUAL_ENV="$(CURDIR)/$(VENV)"
 
-.PHONY: help venv paper smoke report-notice test golden golden-digests lint bench lock clean-results clean-venv
+.PHONY: help venv paper smoke report-notice results-page test golden golden-digests lint bench lock clean-results clean-venv
 
 help: ## List the targets.
 	@grep -E '^[a-z.-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z.-]+):.*## /  make \1\t/'
@@ -68,6 +68,10 @@ test: $(STAMP) ## Run the test suite (fails when no tests are collected).
 	  echo "error: no tests ran (pytest exit 5): tests/ holds none, or PYTEST_ARGS selected none." >&2; \
 	fi; \
 	exit $$status
+
+# docs/results.md and its figures, written from a finished run's results/ (every number from its tables).
+results-page: $(STAMP) ## Write docs/results.md from the results of `make paper`.
+	$(IN_VENV) $(VENV_BIN)/python -m qspirl.results_page results docs/results.md
 
 golden: $(STAMP) ## Run the golden tests: this machine trains the same bits as tests/golden/digests.json.
 	$(IN_VENV) $(VENV_BIN)/python -m pytest -m golden tests/test_golden.py

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from test_workflow import copy_workflow, snakemake
+from pipeline_runs import copy_workflow, snakemake
 
 from qspirl.artefacts import read_parquet
 

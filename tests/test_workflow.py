@@ -21,7 +21,6 @@ import re
 import shutil
 import subprocess
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib.image
@@ -30,6 +29,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
+from pipeline_runs import ROOT, SmokeRun, copy_workflow, snakemake
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet
 from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
@@ -39,11 +39,10 @@ from qspirl.metrics import of_protocol, summarize
 from qspirl.paper import load_paper_results
 from qspirl.qtable import load_qtable
 from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
+from qspirl.results_page import write_results_page
 from qspirl.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
 from qspirl.train import LOG_COLUMNS
 
-ROOT = Path(__file__).resolve().parents[1]
-WORKFLOW_FILES = ("Snakefile", "workflow", "config", "profiles")
 SMOKE = yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())
 AGENTS = SMOKE["agents"]
 ENV = SMOKE["envs"][0]
@@ -56,23 +55,6 @@ SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_
                 "report_pdf", "render_fixed_hyperparams"}  # fmt: skip
 #: Whether the report is compiled here: as the workflow decides (report.engine: auto).
 TEX_ENGINE = shutil.which("latexmk") or shutil.which("tectonic")
-
-
-def copy_workflow(destination: Path) -> Path:
-    """The workflow and its configs, copied so that results land in ``destination``."""
-    for name in WORKFLOW_FILES:
-        source = ROOT / name
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, destination / name)
-    return destination
-
-
-def snakemake(
-    cwd: Path, *args: str, timeout: int = 120, env: Mapping[str, str] | None = None
-) -> subprocess.CompletedProcess:
-    """Run snakemake from this interpreter's environment (or ``env``) in ``cwd``."""
-    return subprocess.run(
-        [sys.executable, "-m", "snakemake", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env
-    )
 
 
 def planned_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
@@ -142,12 +124,9 @@ def test_conda_environment_pins_the_lock():
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory) -> Path:
-    """A copy of the workflow after ``snakemake --cores 2 --configfile config/smoke.yaml``."""
-    root = copy_workflow(tmp_path_factory.mktemp("smoke"))
-    result = snakemake(root, "--cores", "2", "--configfile", "config/smoke.yaml", timeout=1800)
-    assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
-    return root
+def smoke(smoke_run: SmokeRun) -> Path:
+    """The session's smoke run (``--configfile config/smoke.yaml``; through Slurm when its tests are on)."""
+    return smoke_run.root
 
 
 def selections(root: Path) -> dict[str, dict]:
@@ -507,6 +486,27 @@ def test_the_ledger_flips_every_switch_once(smoke):
         assert not (smoke / "results/ablation" / name).exists(), name  # read from the default runs' files
     assert ledger[["sr_mean", "spl_mean"]].notna().all().all()
     assert_latex_fragment((smoke / "results/paper/ledger.tex").read_text())
+
+
+@pytest.mark.workflow
+def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
+    page = write_results_page(smoke / "results", tmp_path / "docs" / "results.md").read_text()
+    main = read_parquet(smoke / "results/tables/main_results.parquet")
+    lines = page.splitlines()
+    for row in main.to_dict("records"):
+        cells = [f"{row['sr']:.2f} ± {row['sr_se']:.3f}", f"{row['spl']:.3f} ± {row['spl_se']:.3f}",
+                 f"{row['sr_masked']:.2f} ± {row['sr_masked_se']:.3f}"]  # fmt: skip
+        line = next(line for line in lines if line.startswith(f"| {row['env']} | ") and f"`{row['config']}`" in line)
+        assert all(f" {cell} |" in line for cell in cells), (line, cells)
+    versus = read_parquet(smoke / "results/tables/vs_paper.parquet")
+    assert f"{(versus['verdict'] == 'agrees').sum()} of {len(versus)} metric rows agree" in page
+    ledger = read_parquet(smoke / "results/tables/ledger.parquet")
+    for row in ledger.to_dict("records"):
+        assert any(line.startswith(f"| `{row['switch']}` | `{row['value']}` | {row['env']} |") for line in lines), row
+    depth = read_json(smoke / f"results/hardware/{BACKEND}/metrics.json")["transpiled_depth"]
+    assert f"| {depth} |" in page
+    figures = sorted(path.name for path in (tmp_path / "docs" / "figures").iterdir())
+    assert "training_curves_20.png" in figures and all(f"(figures/{name})" in page for name in figures)
 
 
 @pytest.mark.workflow

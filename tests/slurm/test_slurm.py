@@ -2,7 +2,9 @@
 
 The profile checks at the top need no cluster and always run. The `slurm` tests are opt-in, as
 they take minutes and root: `tests/slurm/cluster.sh up`, then QSPIRL_SLURM_TESTS=1 (.ci/run does
-both). They poll Slurm every 5 s instead of the profile's 40 s; everything else is the profile.
+both). They poll Slurm every 5 s instead of the profile's 40 s; everything else is the profile. The smoke
+pipeline they check is the session's shared smoke run (tests/pipeline_runs.py), which goes through
+the test cluster whenever it is up.
 """
 
 from __future__ import annotations
@@ -15,17 +17,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from pipeline_runs import ACCOUNT, PARTITION, SlurmHang, slurm_skip_reason, snakemake_on_slurm
 from snakemake.cli import parse_args
 from snakemake.profiles import ProfileConfigFileParser
 
 ROOT = Path(__file__).resolve().parents[2]
 PROFILE = ROOT / "profiles" / "slurm"
 HERE = Path(__file__).resolve().parent
-CLUSTER = HERE / "cluster.sh"
-# The test cluster's partition (cluster.sh), and an account: Slurm takes any without accounting.
-PARTITION = "qspirl"
-ACCOUNT = "qspirl-test"
-POLL_SECONDS = "5"
 SUBMITTED = re.compile(r"^Job (\S+) has been submitted with SLURM jobid (\d+) \(log: (\S+)\)", re.M)
 
 
@@ -96,48 +94,12 @@ def test_workflow_profile_keeps_the_cluster_settings(monkeypatch):
     )
 
 
-def skip_reason() -> str | None:
-    """Why the Slurm tests cannot run here, or None when they can."""
-    if os.environ.get("QSPIRL_SLURM_TESTS") != "1":
-        return "opt-in: run `tests/slurm/cluster.sh up` (as root), then set QSPIRL_SLURM_TESTS=1"
-    status = subprocess.run([str(CLUSTER), "status"], capture_output=True, text=True)
-    if status.returncode != 0:
-        return f"test cluster not up ({status.stdout.strip()}): run tests/slurm/cluster.sh up"
-    return None
-
-
 @pytest.fixture(scope="module")
 def cluster() -> None:
     """Skip unless the Slurm tests are switched on and the test cluster is up."""
-    reason = skip_reason()
+    reason = slurm_skip_reason()
     if reason:
         pytest.skip(reason)
-
-
-def snakemake(workdir: Path, *args: str, timeout: int) -> subprocess.CompletedProcess:
-    """Run Snakemake on the test cluster in ``workdir``; on a hang, cancel its jobs and fail."""
-    env = dict(os.environ, SBATCH_ACCOUNT=ACCOUNT, SBATCH_PARTITION=PARTITION)
-    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env['PATH']}"
-    if (workdir / "src").is_dir():
-        # The copy's own qspirl, not the editable install of the checkout it was copied from.
-        env["PYTHONPATH"] = str(workdir / "src")
-    command = [sys.executable, "-m", "snakemake", *args]
-    command += ["--slurm-init-seconds-before-status-checks", POLL_SECONDS]
-    try:
-        return subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired as hung:
-        output = as_text(hung.stdout) + as_text(hung.stderr)
-        run = re.search(r"SLURM run ID: (\S+)", output)
-        if run:
-            subprocess.run(["scancel", "--name", run.group(1)], check=False)
-        pytest.fail(f"snakemake still running after {timeout}s; output ended:\n{output[-4000:]}")
-
-
-def as_text(captured: bytes | str | None) -> str:
-    """What a timed-out subprocess had written (bytes despite text=True)."""
-    if isinstance(captured, bytes):
-        return captured.decode(errors="replace")
-    return captured or ""
 
 
 def slurm_jobs(output: str) -> dict[str, tuple[str, str, str]]:
@@ -162,7 +124,10 @@ def attempts_of(output: str, rule: str) -> list[str]:
 @pytest.mark.slurm
 def test_jobs_go_through_sbatch_fail_and_resume_after_the_time_limit(cluster, tmp_path):
     shutil.copy(HERE / "mechanics.smk", tmp_path / "Snakefile")
-    run = snakemake(tmp_path, "--profile", str(PROFILE), timeout=600)
+    try:
+        run = snakemake_on_slurm(tmp_path, "--profile", str(PROFILE), timeout=600)
+    except SlurmHang as hang:
+        pytest.fail(str(hang))
     output = run.stdout + run.stderr
     jobs = slurm_jobs(output)
     retries = int(read_profile()["retries"])
@@ -191,28 +156,12 @@ def test_jobs_go_through_sbatch_fail_and_resume_after_the_time_limit(cluster, tm
     assert progress[0] == 0 and progress == sorted(set(progress)), progress
 
 
-def repo_copy(target: Path) -> Path:
-    """Copy the checkout's tracked and untracked, not ignored files (no results, no venv)."""
-    listing = subprocess.run(
-        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        cwd=ROOT,
-        capture_output=True,
-        check=True,
-    ).stdout.decode()
-    for name in filter(None, listing.split("\0")):
-        source = ROOT / name
-        if source.is_file():
-            (target / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(source, target / name)
-    return target
-
-
 @pytest.mark.slurm
-def test_smoke_pipeline_through_slurm(cluster, tmp_path):
-    repo = repo_copy(tmp_path / "repo")
-    run = snakemake(repo, "--profile", "profiles/slurm", "--configfile", "config/smoke.yaml", timeout=1500)
-    output = run.stdout + run.stderr
-    assert run.returncode == 0, output[-6000:]
+def test_smoke_pipeline_through_slurm(cluster, smoke_run):
+    """The session's smoke run (tests/pipeline_runs.py) went through the profile on the test cluster;
+    tests/test_workflow.py checks what it wrote."""
+    assert smoke_run.slurm, "the test cluster is up but the session's smoke run did not go through it"
+    repo, output = smoke_run.root, smoke_run.output
 
     # Every job outside the login node went through sbatch once and Slurm saw it complete.
     submitted = SUBMITTED.findall(output)

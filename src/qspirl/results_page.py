@@ -1,0 +1,455 @@
+"""``docs/results.md``: a pipeline run's results as a Markdown page, written from its own artefacts.
+
+Every number on the page is read from the run's tables (``results/tables``), its hardware records
+(``results/hardware``) and the paper's reference data (:mod:`qspirl.paper`, shown beside ours and
+never mixed into them), so the page cannot drift from the artefacts it describes::
+
+    python -m qspirl.results_page results docs/results.md   # what `make results-page` runs
+
+The figures the page shows are copied next to it (``figures/``) from ``results/paper``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .artefacts import parquet_meta, read_json, read_parquet, write_atomic
+from .errors import ArtefactError
+from .names import AGENT_LABELS
+from .paper import PAPER_HARDWARE, load_paper_results
+
+#: Metric → (label, decimals of the mean, decimals of the SE).
+FORMATS: dict[str, tuple[str, int, int]] = {
+    "sr": ("SR", 2, 3),
+    "spl": ("SPL", 3, 3),
+    "pl": ("PL (m)", 2, 2),
+    "tr": ("TR", 3, 3),
+}
+#: Labels of the noisy evaluation's conditions.
+CONDITIONS: dict[str, str] = {"exact": "exact", "shot_noise": "shot noise", "device_noise": "device noise"}
+#: Figures of ``results/paper`` the page shows when the run drew them: file pattern → caption.
+FIGURES: dict[str, str] = {
+    "training_curves_{env}.png": "{env}×{env} training curves: rolling success rate with each agent's temperature "
+    "(dashed, right axis), and the return",
+    "trajectories.png": "Test trajectories of the trajectory agent",
+    "seed_study.png": "The seed study: each selected configuration's test SR and SPL over its training seeds",
+    "hardware_trajectory_{backend}.png": "The hardware episode on {backend}",
+    "noisy_eval_{backend}.png": "The {env0}×{env0} QSNN's Q-table on {backend}: exact, shot noise, device noise",
+    "circuit_{backend}.png": "The QSNN's variational circuit as Qiskit draws it",
+}
+
+
+@dataclass(frozen=True)
+class RunResults:
+    """What one pipeline run wrote that the page reports (the optional parts only when the run made them)."""
+
+    main: pd.DataFrame
+    versus: pd.DataFrame
+    claims: pd.DataFrame
+    comparison: pd.DataFrame
+    meta: Mapping[str, Any]
+    hardware: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    noisy: Mapping[str, pd.DataFrame] = field(default_factory=dict)
+    ledger: pd.DataFrame | None = None
+
+
+def load_run(results: Path) -> RunResults:
+    """Read a run's tables under ``results`` (``results/`` of a finished ``make paper``)."""
+    tables = results / "tables"
+    main_path = tables / "main_results.parquet"
+    if not main_path.exists():
+        raise ArtefactError(f"{main_path} is missing: run `make paper` first, then `make results-page`")
+    hardware = {path.parent.name: read_json(path) for path in sorted((results / "hardware").glob("*/metrics.json"))}
+    noisy = {
+        path.stem.removeprefix("noisy_eval_"): read_parquet(path)
+        for path in sorted(tables.glob("noisy_eval_*.parquet"))
+    }
+    ledger_path = tables / "ledger.parquet"
+    return RunResults(
+        main=read_parquet(main_path),
+        versus=read_parquet(tables / "vs_paper.parquet"),
+        claims=read_parquet(tables / "paper_claims.parquet"),
+        comparison=read_parquet(tables / "agent_comparison.parquet"),
+        meta=parquet_meta(main_path),
+        hardware={name: record for name, record in hardware.items() if not record.get("skipped")},
+        noisy=noisy,
+        ledger=read_parquet(ledger_path) if ledger_path.exists() else None,
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# Cells
+# ----------------------------------------------------------------------------------------------
+
+
+def number(value: Any, decimals: int) -> str:
+    """``value`` with ``decimals`` decimals; an en dash where it is missing."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{float(value):.{decimals}f}"
+
+
+def mean_se(row: Mapping[str, Any], metric: str, suffix: str = "") -> str:
+    """``mean ± SE`` of ``metric`` (columns ``{metric}{suffix}`` and ``{metric}{suffix}_se``)."""
+    _, decimals, se_decimals = FORMATS[metric]
+    mean, se = row[f"{metric}{suffix}"], row[f"{metric}{suffix}_se"]
+    if se is None or (isinstance(se, float) and math.isnan(se)):
+        return number(mean, decimals)
+    return f"{number(mean, decimals)} ± {number(se, se_decimals)}"
+
+
+def interval(low: Any, high: Any, decimals: int) -> str:
+    """``[low, high]``, or an en dash when the interval is undefined (one seed)."""
+    if any(value is None or (isinstance(value, float) and math.isnan(value)) for value in (low, high)):
+        return "–"
+    return f"[{number(low, decimals)}, {number(high, decimals)}]"
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """A Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+
+
+def agent_label(agent: str, below_threshold: bool = False) -> str:
+    """The paper's name of an agent, with † when no candidate reached the validation threshold."""
+    return AGENT_LABELS.get(agent, agent) + ("†" if below_threshold else "")
+
+
+# ----------------------------------------------------------------------------------------------
+# Sections
+# ----------------------------------------------------------------------------------------------
+
+
+def header(run: RunResults) -> list[str]:
+    """Title, what made the numbers, and how to regenerate the page."""
+    meta = run.meta
+    numerics = meta.get("numerics", {})
+    commit = str(meta.get("git_commit") or "unknown")[:7]
+    cpu = numerics.get("cpu_model") or meta.get("platform", "an unrecorded CPU")
+    pins = "pinned numerics" if numerics.get("pinned") else "native numerics"
+    torch = meta.get("torch", {}).get("build") or meta.get("versions", {}).get("torch", "?")
+    main_table = run.main
+    protocol = str(main_table["protocol"].iloc[0])
+    return [
+        "# Results",
+        "",
+        "<!-- Generated by `make results-page` (python -m qspirl.results_page) from the artefacts under "
+        "results/; do not edit by hand. -->",
+        "",
+        f"What the pipeline wrote at commit `{commit}`, on {cpu} with torch {torch} and {pins} "
+        f"([reproducibility](reproducibility.md)); its main table was written {meta.get('created', '?')}. "
+        f"Each selected model plays {int(main_table['n_episodes'].iloc[0])} test layouts; the headline is the "
+        f"{protocol} greedy policy ([metrics](metrics.md)); {int(main_table['n_seeds'].max())} training seed(s) per "
+        "selected configuration. The paper's numbers stand beside ours (reference data, never mixed into "
+        "our tables).",
+        "",
+    ]
+
+
+def main_section(run: RunResults) -> list[str]:
+    """The main table: ours under both protocols, the paper's beside."""
+    paper = load_paper_results().set_index(["env", "agent"])
+    protocol = str(run.main["protocol"].iloc[0])
+    other = "masked" if protocol == "unmasked" else "unmasked"
+    rows = []
+    for row in run.main.to_dict("records"):
+        ours = [mean_se(row, metric) for metric in FORMATS]
+        side = [mean_se(row, metric, f"_{other}") for metric in ("sr", "spl")]
+        key = (int(row["env"]), row["agent"])
+        theirs = [number(paper.at[key, m], FORMATS[m][1]) if key in paper.index else "–" for m in FORMATS]
+        rows.append(
+            [row["env"], agent_label(row["agent"], row["below_threshold"]), f"`{row['config']}`", *ours, *side, *theirs]
+        )
+    labels = [label for label, _, _ in FORMATS.values()]
+    head = ["env", "agent", "config", *labels, f"SR {other}", f"SPL {other}", *(f"paper {label}" for label in labels)]
+    return [
+        "## The main table",
+        "",
+        f"Test metrics, mean ± SE over the test layouts, {protocol} greedy policy; SR and SPL of the {other} "
+        "policy beside; † = no candidate reached the validation threshold, the best was taken "
+        "([selection](selection.md)). PL in metres. `results/tables/main_results.parquet`.",
+        "",
+        *table(head, rows),
+        "",
+    ]
+
+
+def versus_section(run: RunResults) -> list[str]:
+    """How many metric rows agree with the paper, and the ones that do not."""
+    versus = run.versus
+    verdicts = versus["verdict"].value_counts()
+    by_metric = ", ".join(
+        f"{FORMATS[metric][0]} {int((group['verdict'] == 'agrees').sum())} of {len(group)}"
+        for metric, group in versus.groupby("metric", sort=False)
+    )
+    differs = versus[versus["verdict"] == "differs"]
+    rows = [
+        [
+            row["env"],
+            agent_label(row["agent"]),
+            FORMATS[row["metric"]][0],
+            number(row["ours"], 3),
+            number(row["paper"], 3),
+            number(row["z"], 1),
+        ]
+        for row in differs.to_dict("records")
+    ]
+    return [
+        "## Against the paper",
+        "",
+        f"{int(verdicts.get('agrees', 0))} of {len(versus)} metric rows agree with the paper within two combined "
+        f"standard errors, {int(verdicts.get('differs', 0))} differ, {int(verdicts.get('undetermined', 0))} "
+        f"cannot be decided ({by_metric}). `results/tables/vs_paper.parquet`; the rows that differ:",
+        "",
+        *table(["env", "agent", "metric", "ours", "paper", "z"], rows),
+        "",
+    ]
+
+
+def claims_section(run: RunResults) -> list[str]:
+    """The paper's claims, as checked on our numbers."""
+    verdict = {True: "holds", False: "fails"}
+    rows = [
+        [
+            row["claim"],
+            row["statement"],
+            "all" if pd.isna(row["env"]) else row["env"],
+            verdict.get(None if pd.isna(row["holds"]) else bool(row["holds"]), "undecided"),
+            row["detail"],
+        ]
+        for row in run.claims.to_dict("records")
+    ]
+    return [
+        "## The paper's claims",
+        "",
+        "`results/tables/paper_claims.parquet`:",
+        "",
+        *table(["claim", "statement", "env", "verdict", "detail"], rows),
+        "",
+    ]
+
+
+def comparison_section(run: RunResults) -> list[str]:
+    """Paired differences in SR between agents over the same test layouts."""
+    sr = run.comparison[run.comparison["metric"] == "sr"]
+    rows = [
+        [
+            row["env"],
+            f"{agent_label(row['agent_a'])} − {agent_label(row['agent_b'])}",
+            number(row["delta"], 2),
+            interval(row["episode_low"], row["episode_high"], 2),
+            row["test"],
+            number(row["p"], 3),
+        ]
+        for row in sr.to_dict("records")
+    ]
+    return [
+        "## Paired comparisons",
+        "",
+        "Differences in test SR over the same layouts, with the episode-bootstrap 95% interval and the "
+        "paired test's p ([metrics](metrics.md)); `results/tables/agent_comparison.parquet`:",
+        "",
+        *table(["env", "pair", "ΔSR", "95% interval", "test", "p"], rows),
+        "",
+    ]
+
+
+def seed_section(run: RunResults) -> list[str]:
+    """Means over training seeds, where the run trained more than one."""
+    main_table = run.main
+    if int(main_table["n_seeds"].max()) < 2:
+        return [
+            "## Training seeds",
+            "",
+            "One training seed per selected configuration: each row above is one "
+            "draw of training noise. `seeds.train` sets more ([training](training.md)).",
+            "",
+        ]
+    rows = [
+        [
+            row["env"],
+            agent_label(row["agent"]),
+            row["n_seeds"],
+            *(
+                f"{number(row[f'{m}_seed_mean'], FORMATS[m][1])} "
+                f"{interval(row[f'{m}_seed_low'], row[f'{m}_seed_high'], FORMATS[m][1])}"
+                for m in ("sr", "spl")
+            ),
+        ]
+        for row in main_table.to_dict("records")
+    ]
+    return [
+        "## Training seeds",
+        "",
+        "Mean over the training seeds of each selected configuration, with its 95% t-interval across seeds:",
+        "",
+        *table(["env", "agent", "seeds", "SR", "SPL"], rows),
+        "",
+    ]
+
+
+def hardware_section(run: RunResults) -> list[str]:
+    """The hardware episode of each backend, the paper's beside, and each noisy evaluation."""
+    if not run.hardware and not run.noisy:
+        return []
+    lines = ["## The hardware run", ""]
+    rows = [
+        [
+            f"`{name}`",
+            record["shots"],
+            record["outcome"],
+            record["steps"],
+            number(record["spl"], 3),
+            number(record["pl"], 2),
+            number(record["tr"], 3),
+            number(record["action_agreement"], 2),
+            record["transpiled_depth"],
+            record["two_qubit_gates"],
+        ]
+        for name, record in run.hardware.items()
+    ]
+    paper = PAPER_HARDWARE
+    rows.append(
+        [
+            f"paper: `{paper['backend']}`",
+            paper["shots"],
+            "goal" if paper["success"] else "failure",
+            "–",
+            number(paper["spl"], 4),
+            number(paper["pl"], 2),
+            number(paper["tr"], 3),
+            "–",
+            "–",
+            "–",
+        ]
+    )
+    head = ["backend", "shots", "outcome", "steps", "SPL", "PL (m)", "TR", "agreement", "depth", "2-qubit gates"]
+    lines += [
+        "One greedy test episode of the selected QSNN with its circuit on the backend ([hardware](hardware.md)); "
+        "agreement: share of steps whose action equals the exact simulator's. "
+        "`results/hardware/<backend>/metrics.json`:",
+        "",
+        *table(head, rows),
+        "",
+    ]
+    for name, summary in run.noisy.items():
+        noisy_rows = [
+            [
+                CONDITIONS.get(row["condition"], row["condition"]),
+                row["shots"] or "–",
+                mean_se(row, "sr"),
+                mean_se(row, "spl"),
+                number(row["changed_actions"], 3),
+            ]
+            for row in summary.to_dict("records")
+        ]
+        lines += [
+            f"The noisy evaluation on `{name}` (every state's circuit once, frozen into a Q-table, played on "
+            f"the test layouts; `results/tables/noisy_eval_{name}.parquet`):",
+            "",
+            *table(["condition", "shots", "SR", "SPL", "actions changed"], noisy_rows),
+            "",
+        ]
+    return lines
+
+
+def ledger_section(run: RunResults) -> list[str]:
+    """Each switch's effect on test SR and SPL against the default, over seeds."""
+    if run.ledger is None:
+        return []
+    rows = [
+        [
+            f"`{row['switch']}`",
+            f"`{row['value']}`",
+            row["env"],
+            agent_label(row["agent"]),
+            row["n_seeds"],
+            f"{number(row['sr_mean'], 3)} {interval(row['sr_low'], row['sr_high'], 3)}",
+            f"{number(row['delta_sr_mean'], 3)} {interval(row['delta_sr_low'], row['delta_sr_high'], 3)}",
+            f"{number(row['delta_spl_mean'], 3)} {interval(row['delta_spl_low'], row['delta_spl_high'], 3)}",
+        ]
+        for row in run.ledger.to_dict("records")
+    ]
+    return [
+        "## The reproduction ledger",
+        "",
+        "Each switch against the default over the same training seeds, mean and "
+        "95% interval ([ledger](ledger.md)); `results/tables/ledger.parquet`:",
+        "",
+        *table(["switch", "value", "env", "agent", "seeds", "SR", "ΔSR", "ΔSPL"], rows),
+        "",
+    ]
+
+
+def figure_names(run: RunResults) -> dict[str, str]:
+    """File name → caption of every figure the run can have drawn."""
+    envs = sorted({int(env) for env in run.main["env"]})
+    backends = sorted({*run.hardware, *run.noisy})
+    names: dict[str, str] = {}
+    for pattern, caption in FIGURES.items():
+        for env in envs if "{env}" in pattern else [None]:
+            for backend in backends if "{backend}" in pattern else [None]:
+                values = {"env": env, "backend": backend, "env0": envs[0]}
+                names[pattern.format(**values)] = caption.format(**values)
+    return names
+
+
+def figures_section(figures: Mapping[str, str], directory: str) -> list[str]:
+    """The figures, as images under ``directory``."""
+    if not figures:
+        return []
+    lines = ["## Figures", ""]
+    for name, caption in figures.items():
+        lines += [f"![{caption}]({directory}/{name})", ""]
+    return lines
+
+
+def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = "figures") -> str:
+    """The page: header, main table, the paper's numbers and claims, comparisons, seeds, hardware, ledger."""
+    sections = [
+        header(run),
+        main_section(run),
+        versus_section(run),
+        claims_section(run),
+        comparison_section(run),
+        seed_section(run),
+        hardware_section(run),
+        ledger_section(run),
+        figures_section(figures, figure_dir),
+    ]
+    return "\n".join(line for section in sections for line in section).rstrip("\n") + "\n"
+
+
+def write_results_page(results: Path, out: Path) -> Path:
+    """Write ``out`` from the run under ``results`` and copy its figures to ``out``'s ``figures/``."""
+    run = load_run(results)
+    figures = {name: caption for name, caption in figure_names(run).items() if (results / "paper" / name).exists()}
+    (out.parent / "figures").mkdir(parents=True, exist_ok=True)
+    for name in figures:
+        shutil.copyfile(results / "paper" / name, out.parent / "figures" / name)
+    text = results_page(run, figures)
+    write_atomic(out, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m qspirl.results_page RESULTS OUT``."""
+    parser = argparse.ArgumentParser(prog="python -m qspirl.results_page", description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="a finished run's results/ directory")
+    parser.add_argument("out", type=Path, help="the page to write, e.g. docs/results.md")
+    args = parser.parse_args(argv)
+    write_results_page(args.results, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

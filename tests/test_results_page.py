@@ -1,0 +1,38 @@
+"""docs/results.md's cells and its refusal of a run that is not there (the page itself is checked on the
+smoke run's artefacts in test_workflow.py)."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from qspirl.errors import ArtefactError
+from qspirl.results_page import RunResults, figure_names, interval, load_run, mean_se, number, table
+
+
+def test_cells_are_rounded_and_missing_values_are_dashes():
+    assert number(0.9449, 2) == "0.94" and number(math.nan, 2) == "–" and number(None, 3) == "–"
+    assert mean_se({"sr": 0.92, "sr_se": 0.0271}, "sr") == "0.92 ± 0.027"
+    assert mean_se({"pl": 19.344, "pl_se": math.nan}, "pl") == "19.34"
+    assert mean_se({"spl_masked": 0.8, "spl_masked_se": 0.01}, "spl", "_masked") == "0.800 ± 0.010"
+    assert interval(0.7, 0.98, 2) == "[0.70, 0.98]" and interval(math.nan, 1.0, 2) == "–"
+
+
+def test_a_table_has_a_header_rule_and_one_line_per_row():
+    assert table(["a", "b"], [[1, "x"], [2, "y"]]) == ["| a | b |", "|---|---|", "| 1 | x |", "| 2 | y |"]
+
+
+def test_figures_are_named_per_env_and_backend():
+    main = pd.DataFrame({"env": [20, 30, 20]})
+    empty = pd.DataFrame()
+    run = RunResults(main=main, versus=empty, claims=empty, comparison=empty, meta={}, hardware={"fake_fez": {}})
+    names = figure_names(run)
+    assert {"training_curves_20.png", "training_curves_30.png", "noisy_eval_fake_fez.png"} <= set(names)
+    assert "20×20 QSNN" in names["noisy_eval_fake_fez.png"] and "{" not in "".join(names.values())
+
+
+def test_a_run_that_is_not_there_names_the_command_that_makes_it(tmp_path):
+    with pytest.raises(ArtefactError, match=r"main_results.parquet is missing: run `make paper` first"):
+        load_run(tmp_path / "results")
