@@ -1,8 +1,8 @@
 # Snakemake profile for running the pipeline on a Slurm cluster:
 #   snakemake --profile profiles/slurm --configfile config/search.yaml
 # Run it on the login node (inside `tmux` or `screen`: it must outlive your session); every rule
-# except the local ones becomes one `sbatch` job. What to set for your cluster is in the README's
-# "Running on a Slurm cluster" section; in short:
+# except the local ones becomes one `sbatch` job. What to set for your cluster is in
+# docs/slurm.md; in short:
 #   export SBATCH_ACCOUNT=<your account> SBATCH_PARTITION=<a partition>
 # (Slurm's own variables: sbatch honours them too). Unset, the partition is the cluster's default
 # and the account is guessed, which fails in plugin 2.8.0: set SBATCH_ACCOUNT if yours needs one.
