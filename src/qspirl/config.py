@@ -420,7 +420,7 @@ def ablation_variants(config: Mapping[str, Any]) -> list[Variant]:
 
 
 # ----------------------------------------------------------------------------------------------
-# Hardware backends, checked when the workflow is planned (README "Reliability")
+# Hardware backends, checked when the workflow is planned (docs/reliability.md)
 # ----------------------------------------------------------------------------------------------
 
 

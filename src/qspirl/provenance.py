@@ -1,7 +1,7 @@
 """Which library code a pipeline job executes, as one digest: the rerun trigger for library changes.
 
 Snakemake reruns a job when its params change, so every rule passes the digest of the ``qspirl``
-modules its script executes as a param (``workflow/rules/common.smk``, README "Reliability"). The
+modules its script executes as a param (``workflow/rules/common.smk``, docs/reliability.md). The
 modules are found from the script's imports and their imports in turn, read with :mod:`ast`
 from the files that the jobs will import, without executing them (planning stays light: no torch,
 no qiskit). The digest is of each module's syntax tree, so comments and layout count for nothing
