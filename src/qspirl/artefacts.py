@@ -104,7 +104,7 @@ def current_umask() -> int:
 
 
 #: What each kind of artefact is, and the command that takes it: a reader given a file of another
-#: kind names it rather than calling it corrupt (README, "One agent from the command line").
+#: kind names it rather than calling it corrupt (docs/cli.md).
 FILE_KINDS: dict[str, str] = {
     "model": "a trained model (model.pt); `qspirl qtable MODEL --out TABLE.npz` converts it",
     "qtable": "a Q-table (.npz); `qspirl evaluate TABLE` evaluates it",
