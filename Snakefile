@@ -1,4 +1,4 @@
-# Q-SpiRL: regenerate every result of the paper (the README's "The pipeline" shows the DAG).
+# Q-SpiRL: regenerate every result of the paper (docs/pipeline.md shows the DAG).
 #   snakemake --cores 2                                  the default config (paper's hyperparameters)
 #   snakemake --cores 2 --configfile config/smoke.yaml   every rule on tiny budgets
 #   snakemake --cores 2 --configfile config/seeds.yaml   the default on five training seeds

@@ -39,7 +39,7 @@ TRACKED_PACKAGES = (
     "pandas",
     "pyarrow",
 )
-#: The rule that writes each kind of pipeline artefact (README, "The pipeline"), matched on the
+#: The rule that writes each kind of pipeline artefact (docs/pipeline.md), matched on the
 #: path from its ``results/`` folder on; a reader's error names it, so the fix is one command.
 ARTEFACT_RULES: tuple[tuple[str, str], ...] = (
     (r"runs/[^/]+/[^/]+/[^/]+/seed\d+/(model\.pt|train_log\.parquet|meta\.json)", "train"),
