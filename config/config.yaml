@@ -16,7 +16,7 @@ env_by_size: {}
 
 # Training hyperparameters (qspirl.train.TrainConfig fields); unset ones keep the paper's values and,
 # where it is silent, the authors' code's: tau_schedule per_step, explore_valid_only true,
-# tabular_lr 0.005, episode_seeds shared, spike_replay stored (README: "Choices and switches").
+# tabular_lr 0.005, episode_seeds shared, spike_replay stored (docs/choices.md).
 train:
   episodes: 800
 

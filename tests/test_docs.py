@@ -15,7 +15,13 @@ from qspirl.paper import PAPER_SOURCE
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = sorted(DOCS.glob("*.md"))
-TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md", "adding-an-agent.md")]
+#: Pages that are not a topic of the paper: the index, the ledger, how-tos and the running of it.
+NOT_TOPICS = (
+    "README.md ledger.md adding-an-agent.md choices.md cli.md pipeline.md reliability.md setup.md slurm.md".split()
+)
+TOPICS = [page for page in PAGES if page.name not in NOT_TOPICS]
+#: Every Markdown page of the repository whose relative links must resolve.
+MARKDOWN = [ROOT / "README.md", *PAGES, *(ROOT / name / "README.md" for name in ("benchmarks", "config", "results"))]
 LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 #: A config key in backticks: a top-level section of the schema (or a ledger switch's hparams.) and a dotted path.
 SECTIONS = [*yaml.safe_load((ROOT / "config/schema/config.schema.yaml").read_text())["properties"], "hparams"]
@@ -45,6 +51,29 @@ def test_every_page_is_in_the_index_and_names_its_section():
     for page in TOPICS:
         assert re.search(r"^Paper: §I[IV]+-[A-F]", page.read_text(), flags=re.MULTILINE), page.name
         assert "## Where the paper is silent" in page.read_text(), page.name
+
+
+def anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def test_every_topic_page_points_to_its_section_of_the_choices():
+    """The deviations and choices live in docs/choices.md alone; each topic page links its section there."""
+    sections = {anchor(h) for h in re.findall(r"^## (.+)$", (DOCS / "choices.md").read_text(), flags=re.MULTILINE)}
+    for page in TOPICS:
+        silent = page.read_text().split("## Where the paper is silent", 1)[1]
+        targets = re.findall(r"\]\(choices\.md#([^)]+)\)", silent)
+        assert targets and all(t in sections for t in targets), f"{page.name} does not link its section of choices.md"
+        assert "\n|---|" not in silent, f"{page.name} repeats a table of choices that docs/choices.md holds"
+
+
+@pytest.mark.parametrize("page", MARKDOWN, ids=lambda page: str(page.relative_to(ROOT)))
+def test_every_relative_link_of_the_markdown_points_to_a_file(page):
+    name = page.relative_to(ROOT)
+    for target in LINK.findall(page.read_text()):
+        if not target.startswith(("http:", "https:", "mailto:")):
+            assert (page.parent / target).resolve().exists(), f"{name} links {target}, which does not exist"
 
 
 @pytest.mark.parametrize("page", [*PAGES, ROOT / "config" / "README.md"], ids=lambda page: page.name)

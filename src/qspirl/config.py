@@ -287,7 +287,7 @@ def _span(seeds: range) -> str:
 
 
 def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
-    """The environment of side ``size``: the defaults (README "Deviations and choices"), then ``env``, then
+    """The environment of side ``size``: the defaults (docs/choices.md), then ``env``, then
     ``env_by_size.<size>``."""
     by_size = {int(key): value for key, value in (config.get("env_by_size") or {}).items()}
     overrides = {**(config.get("env") or {}), **(by_size.get(int(size)) or {})}
@@ -301,7 +301,7 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
 
 
 def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
-    """The training hyperparameters: the defaults (README "Deviations and choices") overridden by ``train``."""
+    """The training hyperparameters: the defaults (docs/choices.md) overridden by ``train``."""
     return TrainConfig.from_dict(dict(config.get("train") or {}))
 
 

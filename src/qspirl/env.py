@@ -401,7 +401,7 @@ class GridNavEnv(gym.Env):
     def _move_dynamic_obstacles(self) -> bool:
         """Each dynamic obstacle moves one cell; if that cell is off-grid, static, another dynamic
         obstacle or the agent, it reverses direction and waits this tick (a choice where the paper is
-        silent; README "Deviations and choices").
+        silent; docs/choices.md).
 
         Returns whether any obstacle changed cell.
         """

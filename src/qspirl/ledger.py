@@ -26,7 +26,7 @@ from .select import select_candidate
 from .stats import seed_interval
 
 #: What the paper says and what the authors' public training code does, for each switch
-#: (README "The reproduction ledger").
+#: (docs/ledger.md; each switch's row in docs/choices.md).
 CHOICES: dict[str, tuple[str, str]] = {
     "env.layout": ("randomized obstacles; no sampling procedure (§III-A)",
                    "per-coordinate rejection sampling from default_rng(seed), "

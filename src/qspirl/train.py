@@ -12,8 +12,8 @@ The defaults follow the paper (§III-C) and, where it is silent, the authors' pu
 Boltzmann exploration over the valid actions with a temperature decayed per environment step
 (:mod:`qspirl.exploration`), episode k of every run on environment seed k, the tabular TD step size
 equal to the paper's learning rate, and spiking agents that encode each visited state once and
-replay that spike train (:mod:`qspirl.replay`). Each of these has a switch (the README's table of
-choices lists them).
+replay that spike train (:mod:`qspirl.replay`). Each of these has a switch (docs/choices.md lists
+them).
 """
 
 from __future__ import annotations
