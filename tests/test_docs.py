@@ -70,10 +70,15 @@ def test_every_topic_page_points_to_its_section_of_the_choices():
 
 @pytest.mark.parametrize("page", MARKDOWN, ids=lambda page: str(page.relative_to(ROOT)))
 def test_every_relative_link_of_the_markdown_points_to_a_file(page):
+    """A link to a file names one that exists, and a link to a section names a heading of that file."""
     name = page.relative_to(ROOT)
     for target in LINK.findall(page.read_text()):
         if not target.startswith(("http:", "https:", "mailto:")):
             assert (page.parent / target).resolve().exists(), f"{name} links {target}, which does not exist"
+    for target, fragment in re.findall(r"\]\(([^)#\s:]*)#([^)\s]+)\)", page.read_text()):
+        linked = (page.parent / target) if target else page
+        headings = {anchor(heading) for heading in re.findall(r"^#+ (.+)$", linked.read_text(), flags=re.MULTILINE)}
+        assert fragment in headings, f"{name} links {target}#{fragment}, a section that does not exist"
 
 
 @pytest.mark.parametrize("page", [*PAGES, ROOT / "config" / "README.md"], ids=lambda page: page.name)
