@@ -39,7 +39,7 @@ TRACKED_PACKAGES = (
     "pandas",
     "pyarrow",
 )
-#: The rule that writes each kind of pipeline artefact (README, "The pipeline"), matched on the
+#: The rule that writes each kind of pipeline artefact (docs/pipeline.md), matched on the
 #: path from its ``results/`` folder on; a reader's error names it, so the fix is one command.
 ARTEFACT_RULES: tuple[tuple[str, str], ...] = (
     (r"runs/[^/]+/[^/]+/[^/]+/seed\d+/(model\.pt|train_log\.parquet|meta\.json)", "train"),
@@ -104,7 +104,7 @@ def current_umask() -> int:
 
 
 #: What each kind of artefact is, and the command that takes it: a reader given a file of another
-#: kind names it rather than calling it corrupt (README, "One agent from the command line").
+#: kind names it rather than calling it corrupt (docs/cli.md).
 FILE_KINDS: dict[str, str] = {
     "model": "a trained model (model.pt); `qspirl qtable MODEL --out TABLE.npz` converts it",
     "qtable": "a Q-table (.npz); `qspirl evaluate TABLE` evaluates it",
