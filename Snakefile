@@ -8,7 +8,7 @@
 
 from snakemake.utils import min_version
 
-from qspirl.config import apply_schema, validate_config
+from qspirl.pipeline.validation import apply_schema, validate_config
 
 min_version("8.0")
 

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from qspirl.env import EnvConfig, GridNavEnv
+from qspirl.env.grid import EnvConfig, GridNavEnv
 
 
 def steps_per_second(env: GridNavEnv, actions: list[int], gym_api: bool) -> float:

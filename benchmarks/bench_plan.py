@@ -1,7 +1,7 @@
 """Planning the workflow: ``snakemake -n`` wall time and what importing the planner's modules costs.
 
 Run: python benchmarks/bench_plan.py [--repeats N] [--configfile YAML ...] [--baseline DIR]
-Each figure is the median of ``--repeats`` fresh processes. The import of ``qspirl.config`` (what
+Each figure is the median of ``--repeats`` fresh processes. The import of ``qspirl.pipeline.validation`` (what
 the Snakefile imports first) and each dry run are set against the import of ``torch`` measured in
 the same run, so the ratios hold on a slower or busier machine: planning should cost well under
 one torch import more than Snakemake's own start. ``snakemake -n --quiet`` runs on the default
@@ -38,7 +38,7 @@ def commands(overlays: list[str]) -> dict[str, list[str]]:
     found = {
         "python": [sys.executable, "-c", "pass"],
         "import torch": [sys.executable, "-c", "import torch"],
-        "import qspirl.config": [sys.executable, "-c", "import qspirl.config"],
+        "import qspirl.pipeline.validation": [sys.executable, "-c", "import qspirl.pipeline.validation"],
         "snakemake -n, default config": [SNAKEMAKE, "-n", "--quiet"],
     }
     for overlay in overlays:
@@ -47,9 +47,10 @@ def commands(overlays: list[str]) -> dict[str, list[str]]:
 
 
 def heavy_modules(root: Path) -> list[str]:
-    """The heavy packages that importing ``qspirl.config`` (and through it the planner's library) loads."""
+    """The heavy packages that importing ``qspirl.pipeline.validation`` (the planner's library) loads."""
     code = (
-        f"import sys, qspirl.config; print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
+        "import sys, qspirl.pipeline.validation; "
+        f"print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
     )
     env = {**os.environ, "PYTHONPATH": str(root / "src")}
     out = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, check=True, capture_output=True, text=True)
@@ -65,7 +66,7 @@ def figures(medians: dict[str, float]) -> dict[str, float]:
 
 def report(name: str, root: Path, found: dict[str, float]) -> None:
     """Print one checkout's figures and their ratios to ``import torch``."""
-    print(f"{name} ({root}): qspirl.config imports {', '.join(heavy_modules(root)) or 'no heavy package'}")
+    print(f"{name} ({root}): qspirl.pipeline.validation imports {', '.join(heavy_modules(root)) or 'no heavy package'}")
     for label, value in found.items():
         print(f"  {label + ':':38s}{value:7.2f} s  (ratio to import torch {value / found['import torch']:.2f})")
 

@@ -19,9 +19,10 @@ numerics.pin()
 import numpy as np  # noqa: E402  (after the pins)
 import pandas as pd  # noqa: E402
 
-from qspirl.dqn import DQNLearner  # noqa: E402
-from qspirl.env import EnvConfig  # noqa: E402
-from qspirl.train import TrainConfig, train  # noqa: E402
+from qspirl.env.grid import EnvConfig  # noqa: E402
+from qspirl.training.config import TrainConfig  # noqa: E402
+from qspirl.training.dqn import DQNLearner  # noqa: E402
+from qspirl.training.trainer import train  # noqa: E402
 
 SPIKING = {"f_max": 100, "num_steps": 20, "dt": 0.1, "tau_mem": 0.04, "tau_syn": 0.01}
 CASES = {

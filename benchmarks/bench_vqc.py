@@ -19,7 +19,8 @@ numerics.pin()
 
 import torch  # noqa: E402  (after the pins)
 
-from qspirl.vqc import N_LAYERS, N_QUBITS, expval_z, pennylane_expval_z  # noqa: E402
+from qspirl.agents.vqc import expval_z, pennylane_expval_z  # noqa: E402
+from qspirl.constants import N_LAYERS, N_QUBITS  # noqa: E402
 
 BATCH = 128
 REPEATS = {"torch": 30, "pennylane": 7}

@@ -6,7 +6,7 @@
 envs: [20, 30, 40]
 agents: [qtable, mlp, snn, qmlp, qsnn]
 
-# Environment constants for every size (qspirl.env.EnvConfig fields); empty: the paper's values and,
+# Environment constants for every size (qspirl.env.grid.EnvConfig fields); empty: the paper's values and,
 # where it is silent, the authors' code's: layout paper (seeds 2000-2099 are the paper's test layouts),
 # obstacle_distance after_move, goal_step_penalty false, cell_size_m 24.6/(28·√2) (PL in metres).
 env: {}
@@ -14,7 +14,7 @@ env: {}
 #   env_by_size: {25: {n_static: 8, n_dynamic: 2}}
 env_by_size: {}
 
-# Training hyperparameters (qspirl.train.TrainConfig fields); unset ones keep the paper's values and,
+# Training hyperparameters (qspirl.training.config.TrainConfig fields); unset ones keep the paper's values and,
 # where it is silent, the authors' code's: tau_schedule per_step, explore_valid_only true,
 # tabular_lr 0.005, episode_seeds shared, spike_replay stored (README: "Choices and switches").
 train:
@@ -80,7 +80,7 @@ resources:
     qmlp: {mem_mb: 3000, runtime: 240}
     qsnn: {mem_mb: 3000, runtime: 480}
 
-# Agent against agent (results/tables/agent_comparison.parquet, qspirl.stats.compare_agents):
+# Agent against agent (results/tables/agent_comparison.parquet, qspirl.evaluation.stats.compare_agents):
 # resamples of the paired bootstrap (SPL; the SR interval) and the seed they are drawn from.
 statistics:
   n_resamples: 10000
@@ -99,7 +99,7 @@ ablation:
 # backend: fake_fez is the local fake ibm_fez with its noise model (simulated by Aer, no account);
 # aer is noiseless (shot noise only); `none` skips the hardware rules; any other name is an IBM
 # Quantum backend (e.g. ibm_fez), which needs QISKIT_IBM_TOKEN and QISKIT_IBM_INSTANCE set.
-# Optional keys (defaults in qspirl.hardware.HardwareConfig): max_steps (cap on the episode),
+# Optional keys (defaults in qspirl.hardware.config.HardwareConfig): max_steps (cap on the episode),
 # optimization_level (1) and seed_transpiler (1), which put the 8 logical qubits on 8 physical
 # ones of ibm_fez, or initial_layout (a list of physical qubits); for IBM backends channel
 # (ibm_quantum_platform), session (true: the steps run in one Session) and resilience_level (0).

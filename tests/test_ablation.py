@@ -8,7 +8,11 @@ import pandas as pd
 import pytest
 from scipy import stats as scipy_stats
 
-from qspirl.ablation import (
+from qspirl.errors import ConfigError
+from qspirl.pipeline.config import merge_configs
+from qspirl.pipeline.ledger import ledger_latex, ledger_table
+from qspirl.pipeline.validation import load_config, validate_config
+from qspirl.pipeline.variants import (
     BASELINE,
     Variant,
     default_value,
@@ -17,9 +21,6 @@ from qspirl.ablation import (
     variant_hparams,
     variant_train,
 )
-from qspirl.config import load_config, merge_configs, validate_config
-from qspirl.errors import ConfigError
-from qspirl.ledger import ledger_latex, ledger_table
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 

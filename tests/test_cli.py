@@ -17,12 +17,14 @@ import torch
 import yaml
 
 import qspirl
-from qspirl import sizes
+from qspirl.agents import sizes
 from qspirl.artefacts import parquet_meta
-from qspirl.cli import main, table_size
-from qspirl.config import candidates, env_config_of, load_config, train_config_of
-from qspirl.env import EnvConfig
-from qspirl.train import TrainConfig, train
+from qspirl.env.grid import EnvConfig
+from qspirl.pipeline.cli import main, table_size
+from qspirl.pipeline.config import candidates, env_config_of, train_config_of
+from qspirl.pipeline.validation import load_config
+from qspirl.training.config import TrainConfig
+from qspirl.training.trainer import train
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "config" / "config.yaml"
@@ -238,7 +240,7 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path,
     def broken(_):
         raise RuntimeError("something\nbroke")
 
-    monkeypatch.setattr("qspirl.cli.cmd_params", broken)
+    monkeypatch.setattr("qspirl.pipeline.cli.cmd_params", broken)
     assert main(["params"]) == 1
     assert one_error_line(capsys) == "qspirl params: error: RuntimeError: something broke (--debug shows the traceback)"
     with pytest.raises(RuntimeError):
@@ -247,14 +249,14 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path,
     def interrupted(_):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("qspirl.cli.cmd_params", interrupted)
+    monkeypatch.setattr("qspirl.pipeline.cli.cmd_params", interrupted)
     assert main(["params"]) == 130
     assert "interrupted; the same command resumes training from its checkpoint" in one_error_line(capsys)
 
 
 @pytest.mark.parametrize("argv", [["--version"], ["--help"], ["params"], ["train", "--help"]])
 def test_the_quick_answers_import_no_torch(argv):
-    code = f"import sys; from qspirl.cli import main\ntry: main({argv!r})\nexcept SystemExit: pass\n"
+    code = f"import sys; from qspirl.pipeline.cli import main\ntry: main({argv!r})\nexcept SystemExit: pass\n"
     code += "print('torch' in sys.modules)"
     env = {**os.environ, "PYTHONPATH": str(Path(qspirl.__file__).parents[1])}
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
@@ -267,7 +269,7 @@ def test_the_quick_answers_import_no_torch(argv):
      ("snn", {"hidden": 12, "neuron": "exact"}), ("qmlp", {"n_qubits": 4, "n_layers": 2}), ("qsnn", {"hidden": 9})],
 )  # fmt: skip
 def test_params_counts_without_torch_are_the_built_networks(agent, hparams):
-    from qspirl import models
+    from qspirl.agents import networks as models
 
     built = 2560 * 5 if agent == "qtable" else models.count_parameters(models.build_network(agent, hparams))
     assert sizes.parameter_count(agent, hparams) == built

@@ -9,19 +9,19 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from qspirl.compare import (
+from qspirl.errors import ArtefactError
+from qspirl.evaluation.stats import compare_agents
+from qspirl.report.latex import latex_escape
+from qspirl.report.paper_comparison import (
     CLAIM_COLUMNS,
     VERSUS_COLUMNS,
     agent_comparison_latex,
     claims_latex,
-    latex_escape,
     paper_claims,
     versus_paper,
     versus_paper_latex,
 )
-from qspirl.errors import ArtefactError
-from qspirl.paper import PAPER_COLUMNS, PAPER_HARDWARE, is_reference, load_paper_results
-from qspirl.stats import compare_agents
+from qspirl.report.paper_results import PAPER_COLUMNS, PAPER_HARDWARE, is_reference, load_paper_results
 
 PAPER_TEX = [Path(__file__).resolve().parents[i] / "shared" / "paper" / "qspirl-paper.tex" for i in (1, 2)]
 PAPER_NAMES = {"Q-Table": "qtable", "MLP": "mlp", "SNN": "snn", "QMLP": "qmlp", "QSNN": "qsnn"}

@@ -12,23 +12,21 @@ from pathlib import Path
 import pytest
 import yaml
 
-from qspirl.config import (
-    apply_schema,
+from qspirl.env.grid import EnvConfig
+from qspirl.errors import ConfigError
+from qspirl.pipeline.config import (
     candidates,
     config_id,
     env_config_of,
     expand_entry,
-    load_config,
     merge_configs,
     runs,
     search_space,
     seed_list,
     train_config_of,
-    validate_config,
 )
-from qspirl.env import EnvConfig
-from qspirl.errors import ConfigError
-from qspirl.train import TrainConfig
+from qspirl.pipeline.validation import apply_schema, load_config, validate_config
+from qspirl.training.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
@@ -144,7 +142,7 @@ def test_schema_names_the_library_fields():
     env_keys = schema["$defs"]["env_overrides"]["propertyNames"]["enum"]
     assert sorted(train_keys) == sorted(f.name for f in fields(TrainConfig))
     assert sorted(env_keys) == sorted(f.name for f in fields(EnvConfig) if f.name != "size")
-    from qspirl.hardware import HardwareConfig
+    from qspirl.hardware.config import HardwareConfig
 
     hardware_keys = schema["properties"]["hardware"]["propertyNames"]["enum"]
     assert sorted(hardware_keys) == sorted(f.name for f in fields(HardwareConfig))
@@ -153,13 +151,19 @@ def test_schema_names_the_library_fields():
 def test_schema_enums_are_the_library_choices():
     """Each enum the schema checks is the tuple the library acts on, and every key has its own entry
     (so config/README.md describes it): the schema and the library cannot drift apart."""
-    from qspirl import ablation, document, env, models, select, train
-    from qspirl.hardware import CHANNELS
+    from qspirl.agents.hparams import PARAMS
+    from qspirl.constants import AGENTS
+    from qspirl.env import grid as env
+    from qspirl.evaluation import selection as select
+    from qspirl.hardware.config import CHANNELS
+    from qspirl.pipeline import variants as ablation
+    from qspirl.report import latex_document as document
+    from qspirl.training import trainer as train
 
     schema = yaml.safe_load(SCHEMA.read_text())
     defs, props = schema["$defs"], schema["properties"]
     env_props, train_props = defs["env_overrides"]["properties"], props["train"]["properties"]
-    assert tuple(defs["agent"]["enum"]) == models.AGENTS
+    assert tuple(defs["agent"]["enum"]) == AGENTS
     assert tuple(env_props["layout"]["enum"]) == env.LAYOUTS
     assert tuple(env_props["obstacle_distance"]["enum"]) == env.OBSTACLE_DISTANCES
     for key, choices in (("tau_schedule", train.TAU_SCHEDULES), ("episode_seeds", train.EPISODE_SEEDS),
@@ -174,7 +178,7 @@ def test_schema_enums_are_the_library_choices():
     assert switch == "^(" + "|".join(ablation.SECTIONS) + ")[.][a-z_]+$"
     assert set(train_props) == set(props["train"]["propertyNames"]["enum"])
     assert set(env_props) == set(defs["env_overrides"]["propertyNames"]["enum"])
-    hyperparameters = {field.name for params in models.PARAMS.values() for field in fields(params)}
+    hyperparameters = {field.name for params in PARAMS.values() for field in fields(params)}
     assert set(defs["candidate"]["properties"]) - {"envs"} == hyperparameters
 
 

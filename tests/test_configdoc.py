@@ -7,14 +7,16 @@ from pathlib import Path
 
 import yaml
 
-from qspirl.configdoc import CONFIG, OUT, SCHEMA, generate, main
+from qspirl.pipeline.configdoc import CONFIG, OUT, SCHEMA, generate, main
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_committed_page_is_the_generated_one():
     committed = (ROOT / OUT).read_text()
-    assert committed == generate(ROOT / SCHEMA, ROOT / CONFIG), "config/README.md is stale: python -m qspirl.configdoc"
+    assert committed == generate(ROOT / SCHEMA, ROOT / CONFIG), (
+        "config/README.md is stale: python -m qspirl.pipeline.configdoc"
+    )
 
 
 def test_every_key_has_a_row_with_its_meaning():
@@ -46,5 +48,8 @@ def test_the_defaults_are_the_library_ones():
 def test_check_says_whether_the_page_is_current(tmp_path, capsys):
     out = tmp_path / "README.md"
     paths = ["--schema", str(ROOT / SCHEMA), "--config", str(ROOT / CONFIG), "--out", str(out)]
-    assert main([*paths, "--check"]) == 1 and "regenerate it with python -m qspirl.configdoc" in capsys.readouterr().err
+    assert (
+        main([*paths, "--check"]) == 1
+        and "regenerate it with python -m qspirl.pipeline.configdoc" in capsys.readouterr().err
+    )
     assert main(paths) == 0 and main([*paths, "--check"]) == 0

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 import qspirl
-from qspirl.paper import PAPER_SOURCE
+from qspirl.report.paper_results import PAPER_SOURCE
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -76,12 +76,13 @@ def test_the_ledger_page_lists_every_shipped_switch():
 
 def test_the_adding_an_agent_page_names_every_file_that_spells_out_an_agent():
     page = (DOCS / "adding-an-agent.md").read_text()
-    spelled = [
-        path for path in sorted((ROOT / "src" / "qspirl").glob("*.py")) if re.search(r"\bqmlp\b", path.read_text())
-    ]
+    src = ROOT / "src"
+    spelled = [path for path in sorted((src / "qspirl").rglob("*.py")) if re.search(r"\bqmlp\b", path.read_text())]
     assert len(spelled) >= 5
     for path in spelled:
-        assert path.stem in page, f"docs/adding-an-agent.md does not name {path.name}, which spells out agents"
+        module = ".".join(path.relative_to(src).with_suffix("").parts)
+        named = path.relative_to(ROOT).as_posix() in page or f"`{module}." in page
+        assert named, f"docs/adding-an-agent.md does not name {path.relative_to(ROOT)}, which spells out agents"
     for path in [*(ROOT / "config").glob("*.yaml"), *(ROOT / "config" / "schema").glob("*.yaml")]:
         if re.search(r"\bqmlp\b", path.read_text()):
             assert path.name in page, f"docs/adding-an-agent.md does not name {path.name}"

@@ -8,14 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from qspirl.document import (
-    compile_command,
-    compile_report,
-    find_engine,
-    report_status,
-    sections_latex,
-)
 from qspirl.errors import ConfigError, QspirlError
+from qspirl.report.latex_document import compile_command, compile_report, find_engine, report_status, sections_latex
 
 # A stand-in for latexmk: writes <stem>.pdf and an aux file into -outdir=..., or fails on request.
 FAKE_LATEXMK = """#!/bin/sh

@@ -8,8 +8,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qspirl.encoding import poisson_encode, spike_probability
-from qspirl.state import one_hot_table
+from qspirl.agents.encoding import poisson_encode, spike_probability
+from qspirl.env.state import one_hot_table
 
 
 def generator(seed: int) -> torch.Generator:

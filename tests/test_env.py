@@ -12,14 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from qspirl import ENV_ID
-from qspirl.env import (
-    LAYOUTS,
-    EnvConfig,
-    GridNavEnv,
-    angle_bin,
-    paper_layout,
-    sector_code,
-)
+from qspirl.env.grid import EnvConfig, GridNavEnv, angle_bin, sector_code
+from qspirl.env.layout import LAYOUTS, paper_layout
 from qspirl.errors import ConfigError
 
 FORWARD = 2

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from qspirl.env import EnvConfig, GridNavEnv
+from qspirl.constants import protocol_of
+from qspirl.env.grid import EnvConfig, GridNavEnv
 from qspirl.errors import ArtefactError
-from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, masked_argmax, run_episode, table_policy
-from qspirl.metrics import of_protocol, summarize
-from qspirl.names import protocol_of
+from qspirl.evaluation.evaluate import EPISODE_COLUMNS, evaluate_policy, masked_argmax, run_episode, table_policy
+from qspirl.evaluation.metrics import of_protocol, summarize
 
 ENV20 = EnvConfig.for_size(20)
 

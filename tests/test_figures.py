@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from qspirl.artefacts import read_parquet, write_parquet
-from qspirl.env import EnvConfig
-from qspirl.figures import (
+from qspirl.env.grid import EnvConfig
+from qspirl.report.figures import (
     draw_trajectory,
     pick_episode,
     save_figure,
@@ -81,7 +81,7 @@ def test_training_curves_show_rolling_success_and_return_per_agent():
 
 
 def test_training_curves_carry_the_temperature_on_a_second_axis():
-    from qspirl.training_figure import TEMPERATURE_LABEL, training_figure
+    from qspirl.report.training_figure import TEMPERATURE_LABEL, training_figure
 
     log = pd.DataFrame({"episode": range(4), "success": [False, True, True, True], "return": [-100.0, 80, 90, 95],
                         "temperature": [1.0, 0.6, 0.3, 0.05]})  # fmt: skip
@@ -99,7 +99,7 @@ def test_training_curves_carry_the_temperature_on_a_second_axis():
 
 
 def test_training_curves_without_temperatures_draw_none():
-    from qspirl.training_figure import training_figure
+    from qspirl.report.training_figure import training_figure
 
     log = pd.DataFrame({"episode": range(3), "success": [False, True, True], "return": [-100.0, 80, 90]})
     figure = training_figure({"snn": log}, 2, 20)
@@ -140,8 +140,8 @@ def pixels_vary(path) -> bool:
 
 
 def seed_frames(seeds=(1, 2, 3)) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per-seed metrics of two agents at two sizes, and their seed summary (qspirl.stats)."""
-    from qspirl.stats import seed_summary
+    """Per-seed metrics of two agents at two sizes, and their seed summary (qspirl.evaluation.stats)."""
+    from qspirl.evaluation.stats import seed_summary
 
     rows = [{"env": env, "agent": agent, "train_seed": seed, "sr": 0.5 + 0.1 * k + 0.01 * seed, "spl": 0.4 + 0.05 * k,
              "pl": 10.0, "tr": 0.3}
@@ -151,7 +151,7 @@ def seed_frames(seeds=(1, 2, 3)) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def test_the_seed_study_draws_every_seed_its_mean_and_interval():
-    from qspirl.seed_figure import seed_study_figure, slots
+    from qspirl.report.seed_figure import seed_study_figure, slots
 
     per_seed, summary = seed_frames()
     assert [(env, agent) for env, agent, _ in slots(summary)] == [(20, "mlp"), (20, "qsnn"), (30, "mlp"), (30, "qsnn")]
@@ -172,7 +172,7 @@ def test_the_seed_study_draws_every_seed_its_mean_and_interval():
 
 
 def test_one_seed_has_a_dot_and_a_mean_but_no_interval():
-    from qspirl.seed_figure import seed_study_figure
+    from qspirl.report.seed_figure import seed_study_figure
 
     per_seed, summary = seed_frames(seeds=(1,))
     sr_ax, _ = seed_study_figure(per_seed, summary).axes
@@ -181,7 +181,7 @@ def test_one_seed_has_a_dot_and_a_mean_but_no_interval():
 
 def test_the_seed_study_names_a_missing_column():
     from qspirl.errors import ArtefactError
-    from qspirl.seed_figure import seed_study_figure
+    from qspirl.report.seed_figure import seed_study_figure
 
     per_seed, summary = seed_frames()
     with pytest.raises(ArtefactError, match=r"lacks column\(s\) \['spl_low'\]"):
@@ -198,7 +198,7 @@ def noisy_summary() -> pd.DataFrame:
 
 
 def test_the_noisy_evaluation_draws_sr_spl_with_errors_and_the_changed_actions():
-    from qspirl.noisy_figure import noisy_eval_figure
+    from qspirl.hardware.noisy_figure import noisy_eval_figure
 
     figure = noisy_eval_figure({"qsnn": noisy_summary()}, "fake_fez")
     sr_ax, spl_ax, changed_ax = figure.axes
@@ -217,7 +217,7 @@ def test_the_noisy_evaluation_draws_sr_spl_with_errors_and_the_changed_actions()
 
 def test_the_noisy_evaluation_groups_several_agents_and_refuses_an_unknown_condition():
     from qspirl.errors import ArtefactError
-    from qspirl.noisy_figure import noisy_eval_figure
+    from qspirl.hardware.noisy_figure import noisy_eval_figure
 
     figure = noisy_eval_figure({"qsnn": noisy_summary(), "qmlp": noisy_summary()}, "aer")
     assert [tick.get_text() for tick in figure.axes[0].get_xticklabels()] == ["QSNN", "QMLP"]
@@ -227,8 +227,8 @@ def test_the_noisy_evaluation_groups_several_agents_and_refuses_an_unknown_condi
 
 
 def test_the_circuit_is_drawn_by_qiskit_on_a_figure_of_its_size():
-    from qspirl.circuit_figure import circuit_figure
-    from qspirl.vqc import qiskit_circuit
+    from qspirl.agents.vqc import qiskit_circuit
+    from qspirl.hardware.circuit_figure import circuit_figure
 
     figure = circuit_figure(qiskit_circuit(3, 2).circuit)
     ax = figure.axes[0]
@@ -239,8 +239,8 @@ def test_the_circuit_is_drawn_by_qiskit_on_a_figure_of_its_size():
 
 def test_the_transpiled_circuit_numbers_reach_the_caption_and_the_files(tmp_path):
     from qspirl.artefacts import read_json
-    from qspirl.circuit_figure import transpiled_circuit, write_circuit_outputs
-    from qspirl.hardware import HardwareConfig
+    from qspirl.hardware.circuit_figure import transpiled_circuit, write_circuit_outputs
+    from qspirl.hardware.config import HardwareConfig
 
     summary = transpiled_circuit(3, 2, HardwareConfig(backend="fake_fez", shots=16))
     metrics = summary.metrics
@@ -257,8 +257,8 @@ def test_the_transpiled_circuit_numbers_reach_the_caption_and_the_files(tmp_path
 
 
 def test_each_new_figure_saves_a_png_whose_pixels_vary(tmp_path):
-    from qspirl.noisy_figure import noisy_eval_figure
-    from qspirl.seed_figure import seed_study_figure
+    from qspirl.hardware.noisy_figure import noisy_eval_figure
+    from qspirl.report.seed_figure import seed_study_figure
 
     per_seed, summary = seed_frames()
     figures = {"seed": seed_study_figure(per_seed, summary),
@@ -270,13 +270,19 @@ def test_each_new_figure_saves_a_png_whose_pixels_vary(tmp_path):
 
 def test_the_figure_modules_are_no_code_of_the_jobs_before_them():
     """Training, evaluation, the hardware rules import none of the figure modules: a change to those
-    reruns only the rules that draw (qspirl.provenance)."""
-    from qspirl.provenance import module_closure, package_dir
+    reruns only the rules that draw (qspirl.pipeline.provenance)."""
+    from qspirl.pipeline.provenance import module_closure, package_dir
 
-    closure = set(module_closure(["qspirl.train", "qspirl.evaluate", "qspirl.hardware"], package_dir()))
-    drawing = {"qspirl.training_figure", "qspirl.seed_figure", "qspirl.noisy_figure", "qspirl.circuit_figure",
-               "qspirl.fixed_hparams"}  # fmt: skip
-    assert "qspirl.figures" in closure and not drawing & closure
+    jobs = ["qspirl.training.trainer", "qspirl.evaluation.evaluate", "qspirl.hardware.outputs"]
+    closure = set(module_closure(jobs, package_dir()))
+    drawing = {
+        "qspirl.report.training_figure",
+        "qspirl.report.seed_figure",
+        "qspirl.hardware.noisy_figure",
+        "qspirl.hardware.circuit_figure",
+        "qspirl.report.hparams_table",
+    }
+    assert "qspirl.report.figures" in closure and not drawing & closure
 
 
 # ----------------------------------------------------------------------------------------------
@@ -295,8 +301,8 @@ def latex_balanced(tex: str) -> bool:
 
 
 def test_the_defaults_give_the_papers_fixed_hyperparameters():
-    from qspirl.fixed_hparams import fixed_hyperparams_latex, fixed_rows
-    from qspirl.train import TrainConfig
+    from qspirl.report.hparams_table import fixed_hyperparams_latex, fixed_rows
+    from qspirl.training.config import TrainConfig
 
     candidates = {"qtable": [{}], "mlp": [{"activation": "relu"}], "snn": [{}], "qmlp": [{}], "qsnn": [{}]}
     rows = fixed_rows(TrainConfig(), [EnvConfig.for_size(size) for size in (20, 30, 40)], candidates)
@@ -317,8 +323,8 @@ def test_the_defaults_give_the_papers_fixed_hyperparameters():
 
 
 def test_a_changed_config_is_starred_and_listed_where_it_holds():
-    from qspirl.fixed_hparams import STAR, fixed_hyperparams_latex, fixed_rows
-    from qspirl.train import TrainConfig
+    from qspirl.report.hparams_table import STAR, fixed_hyperparams_latex, fixed_rows
+    from qspirl.training.config import TrainConfig
 
     train = TrainConfig(episodes=6, batch_size=16, tau_schedule="per_episode")
     envs = [EnvConfig.for_size(20), EnvConfig.for_size(30, max_steps=400)]
@@ -334,8 +340,8 @@ def test_a_changed_config_is_starred_and_listed_where_it_holds():
 
 
 def test_rows_no_configured_agent_fills_are_dashes():
-    from qspirl.fixed_hparams import fixed_hyperparams_latex, fixed_rows
-    from qspirl.train import TrainConfig
+    from qspirl.report.hparams_table import fixed_hyperparams_latex, fixed_rows
+    from qspirl.training.config import TrainConfig
 
     rows = {row.label: row for row in fixed_rows(TrainConfig(), [EnvConfig.for_size(20)], {"qtable": [{}]})}
     assert rows["Qubits $q$"].values == {} and not rows["Qubits $q$"].differs

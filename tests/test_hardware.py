@@ -20,46 +20,38 @@ from qiskit_aer import AerSimulator
 from qiskit_ibm_runtime.fake_provider import FakeManilaV2
 
 from qspirl import hardware
+from qspirl.agents.networks import build_network
+from qspirl.agents.vqc import pennylane_qnode, qiskit_circuit
 from qspirl.artefacts import parquet_meta, read_parquet
-from qspirl.env import EnvConfig
+from qspirl.env.grid import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError, CredentialsError, MissingExtraError
-from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy
-from qspirl.hardware import (
+from qspirl.evaluation.evaluate import EPISODE_COLUMNS, evaluate_policy
+from qspirl.evaluation.metrics import of_protocol, summarize
+from qspirl.hardware.backends import (
+    active_qubits,
+    device_noise_model,
+    fake_backend,
+    layout_of,
+    local_simulator,
+    open_backend,
+    transpile_vqc,
+)
+from qspirl.hardware.config import HardwareConfig
+from qspirl.hardware.episode import STEP_COLUMNS, run_hardware_episode, skipped_run
+from qspirl.hardware.exact import check_matches_table, check_qsnn, circuit_inputs, exact_outputs, network_angles
+from qspirl.hardware.noisy import (
     LOCAL_JOB_STATES,
     NOISY_COLUMNS,
     NOISY_CONDITIONS,
-    STEP_COLUMNS,
-    CircuitRunner,
-    HardwareConfig,
-    active_qubits,
     batch_seed,
-    check_matches_table,
-    check_qsnn,
-    circuit_inputs,
-    device_noise_model,
-    exact_outputs,
-    fake_backend,
-    hardware_latex,
     job_chunks,
-    layout_of,
-    local_simulator,
-    network_angles,
-    noisy_latex,
-    open_backend,
-    precision_for,
-    run_hardware_episode,
     run_noisy_eval,
-    shot_seed,
-    skipped_run,
-    transpile_vqc,
-    write_noisy_outputs,
-    write_outputs,
 )
-from qspirl.metrics import of_protocol, summarize
-from qspirl.models import build_network
-from qspirl.qtable import build_qtable, greedy_policy, load_model, network_from_payload
-from qspirl.train import TrainConfig, train
-from qspirl.vqc import pennylane_qnode, qiskit_circuit
+from qspirl.hardware.outputs import hardware_latex, noisy_latex, write_noisy_outputs, write_outputs
+from qspirl.hardware.runner import CircuitRunner, precision_for, shot_seed
+from qspirl.training.config import TrainConfig
+from qspirl.training.qtable import build_qtable, greedy_policy, load_model, network_from_payload
+from qspirl.training.trainer import train
 
 ENV20 = EnvConfig.for_size(20)
 # init: firing, so that the barely trained network's circuit inputs depend on the state and the spike draw
@@ -111,13 +103,15 @@ def test_config_defaults_and_errors():
 
 
 @pytest.mark.parametrize("module", ["qiskit", "qiskit_aer", "qiskit_ibm_runtime"])
-def test_without_qiskit_the_package_names_the_extra_to_install(monkeypatch, module):
+def test_without_qiskit_the_circuit_modules_name_the_extra_to_install(monkeypatch, module):
+    """The modules that run circuits name ``qspirl[hardware]``; the config and backend names load (planning)."""
     for name in [name for name in sys.modules if name.startswith("qspirl.hardware")]:
         monkeypatch.delitem(sys.modules, name)  # restored afterwards, as the other tests use them
     monkeypatch.setitem(sys.modules, module, None)  # as if it were not installed
     with pytest.raises(MissingExtraError, match=re.escape(f"needs {module}: pip install 'qspirl[hardware]'")):
-        importlib.import_module("qspirl.hardware")
-    assert not [name for name in sys.modules if name.startswith("qspirl.hardware")]  # nothing half-imported
+        importlib.import_module("qspirl.hardware.backends")
+    assert not [name for name in sys.modules if name.startswith("qspirl.hardware.")]  # nothing half-imported
+    assert importlib.import_module("qspirl.hardware.config").HardwareConfig(backend="aer").backend == "aer"
 
 
 def test_precision_gives_exactly_the_shots_and_seeds_are_never_zero():

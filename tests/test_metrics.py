@@ -13,7 +13,7 @@ from scipy.sparse import lil_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from qspirl.errors import ConfigError, UnreachableGoalError
-from qspirl.metrics import (
+from qspirl.evaluation.metrics import (
     SQRT2,
     episode_spl,
     mean_se,

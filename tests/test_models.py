@@ -26,9 +26,11 @@ import snntorch as snn
 import torch
 from snntorch import surrogate
 
-from qspirl import models, spiking
+from qspirl.agents import encoding, hparams, spiking
+from qspirl.agents import networks as models
+from qspirl.constants import AGENTS
+from qspirl.env.state import one_hot_table
 from qspirl.errors import ConfigError
-from qspirl.state import one_hot_table
 
 #: The paper's grid for the spiking agents (paper §III-C): 3 · 5 · 4 · 3 · 3 = 540 configs.
 GRID = list(
@@ -116,22 +118,22 @@ def test_count_parameters_skips_frozen():
 
 
 def test_defaults():
-    assert models.build_params("mlp") == models.DenseParams(activation="relu", hidden=30)
-    snn_params = models.build_params("snn", {})
+    assert hparams.build_params("mlp") == hparams.DenseParams(activation="relu", hidden=30)
+    snn_params = hparams.build_params("snn", {})
     assert (snn_params.f_max, snn_params.num_steps, snn_params.dt) == (100.0, 10, 0.2)
     assert (snn_params.tau_mem, snn_params.tau_syn, snn_params.hidden) == (0.02, 0.01, 30)
-    qsnn = models.build_params("qsnn")
+    qsnn = hparams.build_params("qsnn")
     assert (qsnn.hidden, qsnn.quantum_backend, qsnn.n_qubits, qsnn.n_layers) == (35, "torch", 8, 3)
-    assert models.build_params("qmlp").hidden == 35
-    assert models.build_params("qtable") == models.TableParams()
-    assert models.AGENTS == ("qtable", "mlp", "snn", "qmlp", "qsnn")
-    assert models.NETWORK_AGENTS == ("mlp", "snn", "qmlp", "qsnn")
+    assert hparams.build_params("qmlp").hidden == 35
+    assert hparams.build_params("qtable") == hparams.TableParams()
+    assert AGENTS == ("qtable", "mlp", "snn", "qmlp", "qsnn")
+    assert hparams.NETWORK_AGENTS == ("mlp", "snn", "qmlp", "qsnn")
 
 
 def test_params_round_trip_and_coercion():
-    params = models.build_params("qsnn", {"f_max": 20, "dt": 0.05, "num_steps": 5, "hidden": 12})
+    params = hparams.build_params("qsnn", {"f_max": 20, "dt": 0.05, "num_steps": 5, "hidden": 12})
     assert params.f_max == 20.0 and isinstance(params.f_max, float)
-    assert models.build_params("qsnn", params.to_dict()) == params
+    assert hparams.build_params("qsnn", params.to_dict()) == params
     keys = {"f_max", "num_steps", "dt", "tau_mem", "tau_syn", "hidden", "neuron", "norse_reset", "init", "readout"}
     keys |= {"quantum_backend", "n_qubits", "n_layers", "scaling_init"}
     assert set(params.to_dict()) == keys
@@ -140,12 +142,12 @@ def test_params_round_trip_and_coercion():
 
 
 def test_decay_factors_by_hand():
-    params = models.build_params("snn", {"dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01})
+    params = hparams.build_params("snn", {"dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01})
     assert params.beta == pytest.approx(math.exp(-10.0))
     assert params.alpha == pytest.approx(math.exp(-20.0))
-    params = models.build_params("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02})
+    params = hparams.build_params("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02})
     assert (params.alpha, params.beta) == pytest.approx((math.exp(-0.5), math.exp(-0.25)))
-    assert models.build_params("snn", {"f_max": 20.0, "dt": 0.05}).spike_probability == pytest.approx(
+    assert hparams.build_params("snn", {"f_max": 20.0, "dt": 0.05}).spike_probability == pytest.approx(
         1 - math.exp(-1.0)
     )
     net = models.build_network("snn", {"dt": 0.01, "tau_mem": 0.04, "tau_syn": 0.02, "neuron": "exact"})
@@ -176,14 +178,14 @@ def test_unknown_agent():
     with pytest.raises(ConfigError, match="agent 'qsnm' is unknown; choose one of qtable, mlp, snn, qmlp, qsnn"):
         models.build_network("qsnm", {})
     with pytest.raises(ConfigError, match="is unknown"):
-        models.build_params("SNN", {})
+        hparams.build_params("SNN", {})
 
 
 def test_qtable_has_no_network():
     with pytest.raises(ConfigError, match="not a network; build_network takes one of mlp, snn, qmlp, qsnn"):
         models.build_network("qtable", {})
     with pytest.raises(ConfigError, match=r"hparams of qtable: keys \['lr'\] are unknown; allowed: \[\]"):
-        models.build_params("qtable", {"lr": 0.1})
+        hparams.build_params("qtable", {"lr": 0.1})
 
 
 @pytest.mark.parametrize(
@@ -197,7 +199,7 @@ def test_unknown_hyperparameter(agent, key):
 
 def test_unknown_hyperparameter_lists_the_allowed_keys():
     with pytest.raises(ConfigError) as info:
-        models.build_params("snn", {"fmax": 100})
+        hparams.build_params("snn", {"fmax": 100})
     assert str(info.value).endswith(
         "allowed: ['dt', 'f_max', 'hidden', 'init', 'neuron', 'norse_reset', 'num_steps', 'readout', "
         "'tau_mem', 'tau_syn']"
@@ -207,22 +209,22 @@ def test_unknown_hyperparameter_lists_the_allowed_keys():
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
 def test_neuron_and_init_choices(agent):
     with pytest.raises(ConfigError, match=f"neuron='bogus' is invalid for {agent}: choose one of norse, exact$"):
-        models.build_params(agent, {"neuron": "bogus"})
+        hparams.build_params(agent, {"neuron": "bogus"})
     with pytest.raises(ConfigError, match=f"init='xavier' is invalid for {agent}: choose one of firing, torch$"):
-        models.build_params(agent, {"init": "xavier"})
-    for neuron, init, readout in itertools.product(models.NEURONS, models.INITS, models.READOUTS):
+        hparams.build_params(agent, {"init": "xavier"})
+    for neuron, init, readout in itertools.product(hparams.NEURONS, hparams.INITS, hparams.READOUTS):
         net = models.build_network(agent, {"neuron": neuron, "init": init, "readout": readout})
         assert models.count_parameters(net) == {"snn": 1985, "qsnn": 1977}[agent]
     net = models.build_network(agent, {"norse_reset": "detached"})
     assert models.count_parameters(net) == {"snn": 1985, "qsnn": 1977}[agent]
     assert all(neuron.reset == "detached" for neuron in net.stack.neurons)
     with pytest.raises(ConfigError, match="norse_reset='detached' is invalid .*: it applies to neuron norse only"):
-        models.build_params(agent, {"neuron": "exact", "norse_reset": "detached"})
+        hparams.build_params(agent, {"neuron": "exact", "norse_reset": "detached"})
 
 
 @pytest.mark.parametrize("agent", ["qmlp", "qsnn"])
 def test_scaling_init_choices_keep_the_parameter_count(agent):
-    for scaling_init in models.SCALING_INITS:
+    for scaling_init in hparams.SCALING_INITS:
         net = models.build_network(agent, {"scaling_init": scaling_init})
         assert models.count_parameters(net) == 1977
         assert torch.all(net.vqc.scaling == 1) == (scaling_init == "ones")
@@ -262,12 +264,12 @@ def test_invalid_values(agent, key, value, message):
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+@pytest.mark.parametrize("agent", hparams.NETWORK_AGENTS)
 def test_interface(agent):
     net = models.build_network(agent, {})
     assert isinstance(net, models.QNetwork)
     assert net.agent == agent
-    assert isinstance(net.hparams, models.PARAMS[agent])
+    assert isinstance(net.hparams, hparams.PARAMS[agent])
     assert net.is_spiking == (agent in ("snn", "qsnn"))
     q = net(states(9), gen(0))
     assert q.shape == (9, 5) and q.dtype == torch.float32 and torch.isfinite(q).all()
@@ -289,7 +291,7 @@ def test_dense_ignore_the_generator(agent):
     assert torch.equal(net(x), net(x, gen(3)))
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+@pytest.mark.parametrize("agent", hparams.NETWORK_AGENTS)
 def test_bad_states_are_refused(agent):
     net = models.build_network(agent, {})
     for bad in (torch.ones(3, 28), torch.ones(29), torch.ones(3, 29, dtype=torch.int64)):
@@ -309,7 +311,7 @@ def test_spike_rates(agent, widths):
     assert torch.equal(net(x, gen(4)), net.readout(rates[-1]))
 
 
-@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("neuron", hparams.NEURONS)
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
 def test_forward_is_forward_spikes_of_encode(agent, neuron):
     """forward(x, g) = forward_spikes(encode(x, g)), bit for bit, and both equal the stack run by hand
@@ -318,11 +320,11 @@ def test_forward_is_forward_spikes_of_encode(agent, neuron):
     net = models.build_network(agent, {"f_max": 20.0, "dt": 0.05, "neuron": neuron})
     hp, x = net.hparams, states(16)
     spikes = net.encode(x, gen(7))
-    assert torch.equal(spikes, models.poisson_encode(x, hp.f_max, hp.dt, hp.num_steps, gen(7)))
+    assert torch.equal(spikes, encoding.poisson_encode(x, hp.f_max, hp.dt, hp.num_steps, gen(7)))
     assert spikes.shape == (10, 16, 29) and spikes.dtype == torch.float32
     by_hand = spikes
     for linear, layer in zip(net.stack.linears, net.stack.neurons, strict=True):
-        by_hand = models.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
+        by_hand = spiking.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
     expected = net.readout(by_hand.mean(dim=0))
     q = net.forward_spikes(spikes)
     assert torch.equal(net(x, gen(7)), q) and torch.equal(q, expected)
@@ -334,7 +336,7 @@ def test_forward_is_forward_spikes_of_encode(agent, neuron):
         assert torch.equal(net.circuit_inputs(x, gen(7)), rates[-1])
 
 
-@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("neuron", hparams.NEURONS)
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
 def test_max_readout_is_the_maximum_over_steps_of_the_last_layer(agent, neuron):
     """``readout: max``: the last spiking layer's spikes reach the readout as their maximum over T
@@ -348,7 +350,7 @@ def test_max_readout_is_the_maximum_over_steps_of_the_last_layer(agent, neuron):
     spikes = net.encode(x, gen(3))
     by_hand = spikes
     for linear, layer in zip(net.stack.linears, net.stack.neurons, strict=True):
-        by_hand = models.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
+        by_hand = spiking.run_synaptic(layer, linear(by_hand)) if neuron == "exact" else layer(linear(by_hand))
     rates = net.spike_rates(x, gen(3))
     assert torch.equal(rates[-1], by_hand.amax(dim=0))
     assert set(rates[-1].unique().tolist()) == {0.0, 1.0}
@@ -385,7 +387,7 @@ def test_run_synaptic_equals_snntorch_synaptic_forward():
     to float32 rounding, which the surrogate's slope amplifies near the threshold."""
     torch.manual_seed(0)
     for alpha, beta, steps in CASES_SYNAPTIC:
-        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
+        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=spiking.fast_sigmoid_spike)
         current = (torch.randn(steps, 7, 5) * 0.8 + 0.6).requires_grad_()
         weights = torch.randn(steps, 7, 5)
         syn, mem, reference = torch.zeros(7, 5), torch.zeros(7, 5), []
@@ -394,7 +396,7 @@ def test_run_synaptic_equals_snntorch_synaptic_forward():
             reference.append(spike)
         reference = torch.stack(reference)
         (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
-        ours = models.run_synaptic(neuron, current)
+        ours = spiking.run_synaptic(neuron, current)
         (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
         assert torch.equal(ours, reference)
         assert 0 < ours.mean() < 1
@@ -408,7 +410,7 @@ def test_run_synaptic_gradient_equals_autograd_through_the_recursion_in_float64(
     torch.manual_seed(1)
     k = spiking.SURROGATE_SLOPE
     for alpha, beta, steps in CASES_SYNAPTIC:
-        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=models.fast_sigmoid_spike)
+        neuron = snn.Synaptic(alpha=alpha, beta=beta, threshold=1.0, spike_grad=spiking.fast_sigmoid_spike)
         current = (torch.randn(steps, 7, 5, dtype=torch.float64) * 0.8 + 0.6).requires_grad_()
         weights = torch.randn(steps, 7, 5, dtype=torch.float64)
         a, b = float(neuron.alpha), float(neuron.beta)
@@ -422,7 +424,7 @@ def test_run_synaptic_gradient_equals_autograd_through_the_recursion_in_float64(
             reference.append(spike)
         reference = torch.stack(reference)
         (grad_reference,) = torch.autograd.grad((reference * weights).sum(), current)
-        ours = models.run_synaptic(neuron, current)
+        ours = spiking.run_synaptic(neuron, current)
         (grad_ours,) = torch.autograd.grad((ours * weights).sum(), current)
         assert ours.dtype == torch.float64 and torch.equal(ours, reference.detach())
         torch.testing.assert_close(grad_ours, grad_reference, rtol=0, atol=1e-12)
@@ -613,19 +615,19 @@ def test_decay_matrix_by_hand():
 
 
 def test_synaptic_gain_by_hand():
-    assert models.synaptic_gain(0.0, 0.0, 5) == 1.0
-    assert models.synaptic_gain(0.5, 0.0, 2) == pytest.approx((1 + 1.5) / 2)  # syn 1, 1.5; mem = syn
-    assert models.synaptic_gain(0.0, 0.5, 3) == pytest.approx((1 + 1.5 + 1.75) / 3)  # mem 1, 1.5, 1.75
-    assert models.synaptic_gain(0.5, 0.5, 2000) == pytest.approx(1 / (0.5 * 0.5), rel=1e-2)  # steady state
+    assert spiking.synaptic_gain(0.0, 0.0, 5) == 1.0
+    assert spiking.synaptic_gain(0.5, 0.0, 2) == pytest.approx((1 + 1.5) / 2)  # syn 1, 1.5; mem = syn
+    assert spiking.synaptic_gain(0.0, 0.5, 3) == pytest.approx((1 + 1.5 + 1.75) / 3)  # mem 1, 1.5, 1.75
+    assert spiking.synaptic_gain(0.5, 0.5, 2000) == pytest.approx(1 / (0.5 * 0.5), rel=1e-2)  # steady state
 
 
 def test_norse_gain_by_hand():
     # a = 1 ms / 10 ms = 0.1, b = 1 ms / 5 ms = 0.2. Step 1: i = 1, v = 0.1, i = 0.8.
     # Step 2: i = 1.8, v = 0.1 + 0.1·(1.8 − 0.1) = 0.27, i = 1.44. Step 3: i = 2.44, v = 0.27 + 0.1·2.17 = 0.487.
-    assert models.norse_gain(0.01, 0.005, 1) == pytest.approx(0.1)
-    assert models.norse_gain(0.01, 0.005, 2) == pytest.approx((0.1 + 0.27) / 2)
-    assert models.norse_gain(0.01, 0.005, 3) == pytest.approx((0.1 + 0.27 + 0.487) / 3)
-    assert models.norse_gain(0.01, 0.005, 50000) == pytest.approx(5.0, rel=1e-3)  # steady state v = j = 1/b
+    assert spiking.norse_gain(0.01, 0.005, 1) == pytest.approx(0.1)
+    assert spiking.norse_gain(0.01, 0.005, 2) == pytest.approx((0.1 + 0.27) / 2)
+    assert spiking.norse_gain(0.01, 0.005, 3) == pytest.approx((0.1 + 0.27 + 0.487) / 3)
+    assert spiking.norse_gain(0.01, 0.005, 50000) == pytest.approx(5.0, rel=1e-3)  # steady state v = j = 1/b
 
 
 def test_init_centres_every_neuron_at_the_threshold():
@@ -685,7 +687,7 @@ def test_torch_init_under_norse_is_mostly_silent(one_thread):
     assert 420 < sum(silent.values()) < 500
 
 
-@pytest.mark.parametrize("neuron", models.NEURONS)
+@pytest.mark.parametrize("neuron", hparams.NEURONS)
 @pytest.mark.parametrize("agent", ["snn", "qsnn"])
 def test_every_spiking_layer_fires_for_every_grid_config(agent, neuron, one_thread):
     """All 540 configs: every layer and neuron fires at a moderate, state-dependent rate at init."""
@@ -713,7 +715,7 @@ def test_every_spiking_layer_fires_for_every_grid_config(agent, neuron, one_thre
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+@pytest.mark.parametrize("agent", hparams.NETWORK_AGENTS)
 def test_same_seed_same_init(agent):
     torch.manual_seed(42)
     a = models.build_network(agent, {})
@@ -744,8 +746,8 @@ def test_same_generator_seed_same_output(agent):
         *(
             (a, {"num_steps": 5, "neuron": n, "init": "firing", "readout": r})
             for a in ("snn", "qsnn")
-            for n in models.NEURONS
-            for r in models.READOUTS
+            for n in hparams.NEURONS
+            for r in hparams.READOUTS
         ),
     ],
 )
@@ -770,7 +772,7 @@ def test_a_silent_start_still_trains_the_first_layer(agent):
     assert net.stack.linears[0].weight.grad.abs().sum() > 0 and net.stack.linears[0].bias.grad.abs().sum() > 0
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+@pytest.mark.parametrize("agent", hparams.NETWORK_AGENTS)
 def test_copy_pickle_and_state_dict(agent):
     torch.manual_seed(1)
     net = models.build_network(agent, {})

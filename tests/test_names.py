@@ -1,4 +1,4 @@
-"""The shared constants of qspirl.names: one definition each, used by every module that needs them."""
+"""The shared constants of qspirl.constants: one definition each, used by every module that needs them."""
 
 from pathlib import Path
 
@@ -6,9 +6,14 @@ import pytest
 import torch
 import yaml
 
-from qspirl import env, models, names, qtable, state, train
+from qspirl import constants as names
+from qspirl.agents import networks as models
+from qspirl.env import grid as env
+from qspirl.env import state
 from qspirl.errors import ConfigError
-from qspirl.train_config import TrainConfig
+from qspirl.training import qtable
+from qspirl.training import trainer as train
+from qspirl.training.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 

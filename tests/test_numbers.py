@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from qspirl.numbers import (
+from qspirl.evaluation.stats import COMPARISON_COLUMNS
+from qspirl.report.macros import (
     circuit_macros,
     comparison_macros,
     hardware_macros,
@@ -23,8 +24,7 @@ from qspirl.numbers import (
     run_macros,
     spelled,
 )
-from qspirl.report import MAIN_COLUMNS
-from qspirl.stats import COMPARISON_COLUMNS
+from qspirl.report.tables import MAIN_COLUMNS
 
 RUN = {"envs": [20, 30, 40], "agents": ["qtable", "qsnn"], "train_episodes": 800, "train_seeds": [1, 2, 3],
        "validation_seeds": list(range(1000, 1100)), "test_seeds": list(range(2000, 2100)), "threshold": 0.95,

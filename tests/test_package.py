@@ -13,17 +13,19 @@ from pathlib import Path
 import pytest
 
 import qspirl
+from qspirl.agents.vqc import pennylane_qnode, qiskit_circuit, z_observables
 from qspirl.errors import MissingExtraError, import_extra
-from qspirl.vqc import pennylane_qnode, qiskit_circuit, z_observables
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 #: The modules of the extras; the core library must import without any of them.
 EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane", "norse")
 CORE_MODULES = (
-    "env", "state", "models", "vqc", "train", "evaluate", "qtable", "metrics", "select", "stats", "report",
-    "figures", "config", "artefacts", "cli", "names", "layout", "hparams", "train_config", "exploration",
-    "replay", "tabular", "dqn",
+    "env.grid", "env.state", "env.layout", "agents.networks", "agents.vqc", "agents.hparams",
+    "agents.exploration", "agents.replay", "training.trainer", "training.config", "training.qtable",
+    "training.tabular", "training.dqn", "evaluation.evaluate", "evaluation.metrics", "evaluation.selection",
+    "evaluation.stats", "report.tables", "report.figures", "pipeline.config", "pipeline.cli", "artefacts",
+    "constants",
 )  # fmt: skip
 #: What planning the workflow must not import: the networks' and the circuits' packages.
 HEAVY_MODULES = ("torch", "snntorch", "pennylane", "qiskit", "qiskit_aer", "qiskit_ibm_runtime")
@@ -60,7 +62,7 @@ def planner_modules() -> list[str]:
 
 def test_planning_the_workflow_imports_neither_torch_nor_the_quantum_packages():
     modules = planner_modules()
-    assert {"qspirl.config", "qspirl.names"} <= set(modules)
+    assert {"qspirl.pipeline.config", "qspirl.constants"} <= set(modules)
     result = run_python(
         f"import sys\nimport {', '.join(modules)}\n"
         f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY_MODULES!r})))\n"
@@ -73,9 +75,10 @@ def test_the_core_library_imports_and_runs_without_the_extras():
     imports = "".join(f"import qspirl.{module}\n" for module in CORE_MODULES)
     result = run_python(
         f"import sys\n{blocked}{imports}"
-        "from qspirl.cli import main\n"
+        "from qspirl.pipeline.cli import main\n"
         "main(['params'])\n"
-        "try:\n    qspirl.vqc.pennylane_qnode()\nexcept qspirl.errors.MissingExtraError as exc:\n    print(exc)\n"
+        "try:\n    qspirl.agents.vqc.pennylane_qnode()\n"
+        "except qspirl.errors.MissingExtraError as exc:\n    print(exc)\n"
     )
     lines = result.stdout.splitlines()
     assert lines[0].split() == ["qtable", "12800"]

@@ -18,12 +18,19 @@ import torch
 
 from qspirl import artefacts
 from qspirl.artefacts import atomic_path, read_json, read_parquet, rebuild_hint, write_parquet
-from qspirl.config import check_backend, check_credentials, fake_backend_names, hardware_for, is_local_backend
-from qspirl.env import EnvConfig
+from qspirl.env.grid import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError, CredentialsError
-from qspirl.provenance import code_digest, imported_modules, module_closure, package_dir, script_digest
-from qspirl.qtable import TABLE_SHAPE, build_qtable, load_model, load_qtable
-from qspirl.train import TrainConfig, train
+from qspirl.hardware.backend_names import (
+    check_backend,
+    check_credentials,
+    fake_backend_names,
+    hardware_for,
+    is_local_backend,
+)
+from qspirl.pipeline.provenance import code_digest, imported_modules, module_closure, package_dir, script_digest
+from qspirl.training.config import TrainConfig
+from qspirl.training.qtable import TABLE_SHAPE, build_qtable, load_model, load_qtable
+from qspirl.training.trainer import train
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN = "results/runs/20/qsnn/fmax100-T5-dt0.1-tm0.04-ts0.01/seed1"
@@ -75,12 +82,10 @@ def test_an_ibm_backend_needs_its_token_when_planned():
 def scratch_package(tmp_path: Path) -> Path:
     """A copy of the installed qspirl package's sources."""
     copy = tmp_path / "qspirl"
-    copy.mkdir()
-    for path in package_dir().glob("*.py"):
-        (copy / path.name).write_text(path.read_text())
-    (copy / "data").mkdir()
-    for path in (package_dir() / "data").iterdir():
-        (copy / "data" / path.name).write_bytes(path.read_bytes())
+    for path in [*package_dir().rglob("*.py"), *(package_dir() / "data").iterdir()]:
+        target = copy / path.relative_to(package_dir())
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(path.read_bytes())
     return copy
 
 
@@ -88,25 +93,32 @@ def test_imports_are_read_from_the_syntax_tree():
     source = textwrap.dedent("""
         import os
         import qspirl.env
-        from qspirl.metrics import summarize
-        from . import state as codec
-        from .models import QSNN
+        from qspirl.evaluation.metrics import summarize
+        from .env import state as codec
+        from .agents.networks import QSNN
         def later():
             from qspirl import hardware
     """)
     assert imported_modules(source, "qspirl") == {
-        "qspirl.env", "qspirl.metrics", "qspirl.metrics.summarize", "qspirl", "qspirl.state",
-        "qspirl.models", "qspirl.models.QSNN", "qspirl.hardware",
+        "qspirl.env", "qspirl.evaluation.metrics", "qspirl.evaluation.metrics.summarize", "qspirl.env.state",
+        "qspirl.agents.networks", "qspirl.agents.networks.QSNN", "qspirl", "qspirl.hardware",
     }  # fmt: skip
     assert imported_modules("from . import x\nimport numpy", None) == set()
 
 
 def test_the_closure_follows_the_real_import_graph():
-    closure = set(module_closure(["qspirl.train"], package_dir()))
-    assert {"qspirl", "qspirl.train", "qspirl.models", "qspirl.env", "qspirl.vqc", "qspirl.encoding"} <= closure
-    assert not {"qspirl.metrics", "qspirl.evaluate", "qspirl.hardware"} & closure
-    evaluation = set(module_closure(["qspirl.evaluate"], package_dir()))
-    assert "qspirl.metrics" in evaluation and "qspirl.train" not in evaluation
+    closure = set(module_closure(["qspirl.training.trainer"], package_dir()))
+    assert {
+        "qspirl",
+        "qspirl.training.trainer",
+        "qspirl.agents.networks",
+        "qspirl.env",
+        "qspirl.agents.vqc",
+        "qspirl.agents.encoding",
+    } <= closure
+    assert not {"qspirl.evaluation.metrics", "qspirl.evaluation.evaluate", "qspirl.hardware"} & closure
+    evaluation = set(module_closure(["qspirl.evaluation.evaluate"], package_dir()))
+    assert "qspirl.evaluation.metrics" in evaluation and "qspirl.training.trainer" not in evaluation
 
 
 def test_a_function_body_changes_the_digest_of_its_importers_only(tmp_path):
@@ -114,7 +126,7 @@ def test_a_function_body_changes_the_digest_of_its_importers_only(tmp_path):
     scripts = ROOT / "workflow" / "scripts"
     before = {name: script_digest(scripts / name, package) for name in ("train.py", "play.py", "aggregate.py")}
     assert before == {name: script_digest(scripts / name) for name in before}  # the copy is the installed code
-    metrics = package / "metrics.py"
+    metrics = package / "evaluation" / "metrics.py"
     source = metrics.read_text()
     metrics.write_text(source + "\n# a comment and a blank line change nothing\n\n")
     assert {name: script_digest(scripts / name, package) for name in before} == before
@@ -126,10 +138,13 @@ def test_a_function_body_changes_the_digest_of_its_importers_only(tmp_path):
 
 def test_package_data_counts_for_the_module_that_reads_it(tmp_path):
     package = scratch_package(tmp_path)
-    before = code_digest(["qspirl.paper"], package), code_digest(["qspirl.train"], package)
+    before = code_digest(["qspirl.report.paper_results"], package), code_digest(["qspirl.training.trainer"], package)
     csv = package / "data" / "paper_results.csv"
     csv.write_text(csv.read_text() + "\n")
-    assert code_digest(["qspirl.paper"], package) != before[0] and code_digest(["qspirl.train"], package) == before[1]
+    assert (
+        code_digest(["qspirl.report.paper_results"], package) != before[0]
+        and code_digest(["qspirl.training.trainer"], package) == before[1]
+    )
 
 
 # ----------------------------------------------------------------------------------------------

@@ -9,11 +9,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from qspirl.constants import PROTOCOLS
 from qspirl.errors import ArtefactError
-from qspirl.metrics import mean_se, summarize
-from qspirl.names import PROTOCOLS
-from qspirl.paper import load_paper_results
-from qspirl.report import (
+from qspirl.evaluation.metrics import mean_se, summarize
+from qspirl.evaluation.stats import seed_summary
+from qspirl.report.paper_results import load_paper_results
+from qspirl.report.tables import (
     MAIN_COLUMNS,
     SEED_COLUMNS,
     format_hparam,
@@ -24,13 +25,12 @@ from qspirl.report import (
     results_table,
     seed_summary_latex,
 )
-from qspirl.stats import seed_summary
 
 AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
 
 
 def paper_table(below: tuple[tuple[int, str], ...] = ()) -> pd.DataFrame:
-    """The paper's main table for 20×20 and 40×40 (qspirl.paper's data) in the main-results schema."""
+    """The paper's main table for 20×20 and 40×40 (qspirl.report.paper_results's data) in the main-results schema."""
     paper = load_paper_results()
     rows = []
     for _, row in paper[paper["env"].isin([20, 40])].iterrows():

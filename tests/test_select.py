@@ -10,7 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from qspirl.errors import ArtefactError
-from qspirl.select import pooled_by_config, run_id, select_candidate, select_from_episodes, select_run, winner_file
+from qspirl.evaluation.selection import (
+    pooled_by_config,
+    run_id,
+    select_candidate,
+    select_from_episodes,
+    select_run,
+    winner_file,
+)
 
 
 def summary(sr: float, pl: float = math.nan, spl: float = 0.5) -> dict:

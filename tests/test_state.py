@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from qspirl import state
+from qspirl.env import state
 
 states = st.tuples(st.integers(1, 8), st.integers(0, 4), st.integers(1, 8), st.integers(1, 8))
 

@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from scipy import stats as scipy_stats
 
 from qspirl.errors import ArtefactError, ConfigError
-from qspirl.metrics import summarize
-from qspirl.stats import (
+from qspirl.evaluation.metrics import summarize
+from qspirl.evaluation.stats import (
     COMPARISON_COLUMNS,
     SEED_METRICS_COLUMNS,
     compare_agents,

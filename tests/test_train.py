@@ -8,16 +8,19 @@ import pandas as pd
 import pytest
 import torch
 
-from qspirl import state as state_codec
-from qspirl import train as train_module
+from qspirl.agents.exploration import boltzmann_action
+from qspirl.agents.networks import build_network
+from qspirl.agents.replay import Observation, ReplayBuffer
 from qspirl.artefacts import parquet_meta
-from qspirl.env import EnvConfig
+from qspirl.env import state as state_codec
+from qspirl.env.grid import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError
-from qspirl.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluate_with
-from qspirl.metrics import summarize
-from qspirl.models import build_network
-from qspirl.qtable import build_qtable, greedy_policy, load_qtable, save_qtable, table_from_network
-from qspirl.train import Observation, ReplayBuffer, TrainConfig, boltzmann_action, run_streams, train
+from qspirl.evaluation.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluate_with
+from qspirl.evaluation.metrics import summarize
+from qspirl.training import trainer as train_module
+from qspirl.training.config import TrainConfig, run_streams
+from qspirl.training.qtable import build_qtable, greedy_policy, load_qtable, save_qtable, table_from_network
+from qspirl.training.trainer import train
 
 ENV20 = EnvConfig.for_size(20)
 SHORT = TrainConfig(episodes=6, learning_starts=20, batch_size=16, target_sync=25, checkpoint_every=2)

@@ -13,9 +13,8 @@ from hypothesis import strategies as st
 from qiskit import QuantumCircuit
 from qiskit.quantum_info import Operator, SparsePauliOp, Statevector
 
-from qspirl import vqc
-from qspirl.errors import ConfigError
-from qspirl.vqc import (
+from qspirl.agents import vqc
+from qspirl.agents.vqc import (
     BACKENDS,
     VQC,
     append_crot,
@@ -26,6 +25,7 @@ from qspirl.vqc import (
     rot_matrices,
     z_observables,
 )
+from qspirl.errors import ConfigError
 
 SHAPE = (3, 8, 3)
 

@@ -32,15 +32,15 @@ import torch
 import yaml
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet
-from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
-from qspirl.evaluate import EPISODE_COLUMNS
-from qspirl.ledger import LEDGER_COLUMNS
-from qspirl.metrics import of_protocol, summarize
-from qspirl.paper import load_paper_results
-from qspirl.qtable import load_qtable
-from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
-from qspirl.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
-from qspirl.train import LOG_COLUMNS
+from qspirl.evaluation.evaluate import EPISODE_COLUMNS
+from qspirl.evaluation.metrics import of_protocol, summarize
+from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
+from qspirl.pipeline.ledger import LEDGER_COLUMNS
+from qspirl.report.paper_comparison import CLAIM_COLUMNS, VERSUS_COLUMNS
+from qspirl.report.paper_results import load_paper_results
+from qspirl.report.tables import MAIN_COLUMNS, format_hparam, format_mean_se
+from qspirl.training.qtable import load_qtable
+from qspirl.training.trainer import LOG_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKFLOW_FILES = ("Snakefile", "workflow", "config", "profiles")

@@ -2,10 +2,10 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: qspirl pipeline configuration
 description: >
   Validated by the Snakefile at start-up (snakemake.utils.validate) and by
-  qspirl.config.load_config outside Snakemake. This schema holds every type, range, enum and known
+  qspirl.pipeline.validation.load_config outside Snakemake. This schema holds every type, range, enum and known
   key; cross-field rules (seed sets disjoint, every size buildable, hyperparameters known to the
-  library) live in qspirl.config.validate_config. config/README.md lists every key, generated from
-  this file by python -m qspirl.configdoc.
+  library) live in qspirl.pipeline.validation.validate_config. config/README.md lists every key, generated from
+  this file by python -m qspirl.pipeline.configdoc.
 type: object
 propertyNames:
   enum: [envs, agents, env, env_by_size, train, seeds, selection, evaluate, qtable, candidates, figures, resources,
@@ -36,7 +36,7 @@ $defs:
         description: how many consecutive seeds the set has (one episode each)
         $ref: "#/$defs/count"
   env_overrides:
-    description: constants of qspirl.env.EnvConfig (the size comes from envs; docs/environment.md, docs/reward.md)
+    description: constants of qspirl.env.grid.EnvConfig (the size comes from envs; docs/environment.md, docs/reward.md)
     type: object
     propertyNames:
       enum:
@@ -142,7 +142,7 @@ $defs:
           type: [number, string, boolean]
   candidate:
     description: >
-      hyperparameters of qspirl.models (the fields of its dataclass for the agent; the library checks
+      hyperparameters of qspirl.agents.networks (the fields of its dataclass for the agent; the library checks
       them); a list value searches every value; 'envs' restricts the entry to some sizes
     type: object
     properties:
@@ -247,7 +247,7 @@ properties:
     items:
       $ref: "#/$defs/agent"
   env:
-    description: environment constants for every size (fields of qspirl.env.EnvConfig; docs/environment.md, docs/reward.md)
+    description: environment constants for every size (fields of qspirl.env.grid.EnvConfig; docs/environment.md, docs/reward.md)
     $ref: "#/$defs/env_overrides"
     default: {}
   env_by_size:
@@ -259,7 +259,7 @@ properties:
       $ref: "#/$defs/env_overrides"
     default: {}
   train:
-    description: "fields of qspirl.train.TrainConfig: the paper's values and, where it is silent, the authors' code's (docs/training.md)"
+    description: "fields of qspirl.training.config.TrainConfig: the paper's values and, where it is silent, the authors' code's (docs/training.md)"
     type: object
     propertyNames:
       enum:
@@ -473,7 +473,7 @@ properties:
         additionalProperties:
           $ref: "#/$defs/budget"
   statistics:
-    description: the agent comparison (qspirl.stats.compare_agents)
+    description: the agent comparison (qspirl.evaluation.stats.compare_agents)
     type: object
     propertyNames:
       enum: [n_resamples, seed]
@@ -489,7 +489,7 @@ properties:
         default: 0
     default: {}
   report:
-    description: the reproduction report results/paper/report.pdf (qspirl.document)
+    description: the reproduction report results/paper/report.pdf (qspirl.report.latex_document)
     type: object
     propertyNames:
       enum: [engine]
@@ -535,7 +535,7 @@ properties:
     default: {}
   hardware:
     description: >
-      the hardware episode (workflow/rules/hardware.smk; fields of qspirl.hardware.HardwareConfig,
+      the hardware episode (workflow/rules/hardware.smk; fields of qspirl.hardware.config.HardwareConfig,
       which checks them further); backend none skips it
     type: object
     propertyNames:

@@ -13,5 +13,5 @@ show-failed-logs: true
 # changing one agent's candidates reruns only that agent's runs, its selection, table and
 # evaluation, and the tables and figures that show it. Library code counts through params too:
 # every rule's `code` param is the digest of the src/qspirl modules its script executes
-# (qspirl.provenance), so changing one reruns exactly the jobs that run it.
+# (qspirl.pipeline.provenance), so changing one reruns exactly the jobs that run it.
 rerun-triggers: [mtime, params, input, software-env, code]

@@ -18,7 +18,7 @@ import gymnasium  # noqa: E402  (after the pins: numpy reads them when it is fir
 
 __version__ = "0.1.0"
 
-#: Gymnasium id of :class:`qspirl.env.GridNavEnv`; the constants of ``EnvConfig`` are ``make`` kwargs.
+#: Gymnasium id of :class:`qspirl.env.grid.GridNavEnv`; the constants of ``EnvConfig`` are ``make`` kwargs.
 ENV_ID = "qspirl/GridNav-v0"
 
-gymnasium.register(id=ENV_ID, entry_point="qspirl.env:GridNavEnv")
+gymnasium.register(id=ENV_ID, entry_point="qspirl.env.grid:GridNavEnv")

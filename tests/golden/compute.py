@@ -21,11 +21,13 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from qspirl.config import candidates, load_config, train_config_of  # noqa: E402
-from qspirl.env import EnvConfig  # noqa: E402
-from qspirl.names import AGENTS  # noqa: E402
-from qspirl.qtable import build_qtable, load_model  # noqa: E402
-from qspirl.train import TrainConfig, train  # noqa: E402
+from qspirl.constants import AGENTS  # noqa: E402
+from qspirl.env.grid import EnvConfig  # noqa: E402
+from qspirl.pipeline.config import candidates, train_config_of  # noqa: E402
+from qspirl.pipeline.validation import load_config  # noqa: E402
+from qspirl.training.config import TrainConfig  # noqa: E402
+from qspirl.training.qtable import build_qtable, load_model  # noqa: E402
+from qspirl.training.trainer import train  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DIGESTS = Path(__file__).with_name("digests.json")

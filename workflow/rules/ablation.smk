@@ -1,4 +1,4 @@
-# The reproduction ledger (qspirl.ablation, config/ablation.yaml): each variant flips one switch
+# The reproduction ledger (qspirl.pipeline.variants, config/ablation.yaml): each variant flips one switch
 # from the default; those of the environment, training or network retrain the first candidate of
 # every agent it names on every training seed, the conversion's one converts the default runs'
 # models again; those variants are played on the test seeds, and the ledger rule compares each with

@@ -7,26 +7,26 @@ import re
 from dataclasses import asdict
 from pathlib import Path
 
-from qspirl.ablation import (
+from qspirl.constants import AGENTS, protocol_of
+from qspirl.hardware.backend_names import hardware_for
+from qspirl.pipeline.config import (
+    candidates,
+    env_config_of,
+    search_space,
+    seed_list,
+    train_config_of,
+)
+from qspirl.pipeline.provenance import script_digest
+from qspirl.pipeline.validation import ablation_variants
+from qspirl.pipeline.variants import (
     BASELINE,
     subject,
     variant_env,
     variant_hparams,
     variant_train,
 )
-from qspirl.config import (
-    ablation_variants,
-    candidates,
-    env_config_of,
-    hardware_for,
-    search_space,
-    seed_list,
-    train_config_of,
-)
-from qspirl.document import find_engine
-from qspirl.names import AGENTS, protocol_of
-from qspirl.provenance import script_digest
-from qspirl.report import FAMILIES
+from qspirl.report.latex_document import find_engine
+from qspirl.report.tables import FAMILIES
 
 ENVS = [int(size) for size in config["envs"]]
 AGENT_NAMES = list(config["agents"])
@@ -137,7 +137,7 @@ def selected(pattern, key, env=None, agent=None, suffix=""):
     has run, so the job gets, as named inputs, ``selection<suffix>`` (the select rule's record)
     and ``<key><suffix>`` (``pattern`` of every candidate run, aligned with ``candidate_runs``; of
     the job's training seed when it has one), and its script picks the winner's file by the
-    record with ``qspirl.select.winner_file``. ``env`` and ``agent`` default to the job's; qtable,
+    record with ``qspirl.evaluation.selection.winner_file``. ``env`` and ``agent`` default to the job's; qtable,
     seed_qtable, render_training_curves and hardware use it.
     """
 
@@ -392,7 +392,7 @@ def report_optional():
 
 
 def report_sections(wildcards):
-    """Params: the optional report sections (qspirl.document) whose files ``all`` builds."""
+    """Params: the optional report sections (qspirl.report.latex_document) whose files ``all`` builds."""
     built = set(final_outputs(wildcards)) | set(hardware_outputs(wildcards))
     return [name for name, files in report_optional().items() if set(files) <= built]
 

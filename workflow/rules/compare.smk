@@ -1,6 +1,6 @@
 # Comparisons, each one table written as Parquet and as LaTeX by one rule: agent against agent on
-# the shared test seeds and training seeds (qspirl.stats.compare_agents), and our main table against
-# the paper's, number by number and claim by claim (qspirl.compare).
+# the shared test seeds and training seeds (qspirl.evaluation.stats.compare_agents), and our main table against
+# the paper's, number by number and claim by claim (qspirl.report.paper_comparison).
 
 
 rule compare_agents:

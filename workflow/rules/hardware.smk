@@ -14,7 +14,7 @@
 
 from snakemake.logging import logger
 
-from qspirl.config import noisy_eval_enabled
+from qspirl.hardware.backend_names import noisy_eval_enabled
 
 HARDWARE_ENV = 20
 HARDWARE_AGENT = "qsnn"

@@ -1,4 +1,4 @@
-# The reproduction report (qspirl.document): workflow/report/reproduction.tex copied beside the
+# The reproduction report (qspirl.report.latex_document): workflow/report/reproduction.tex copied beside the
 # tables and figures it reads, with its macros (numbers.tex: every number its text quotes) and its
 # section switches and training-curve figures (report_sections.tex: hyperparameters, seed study, hardware,
 # circuit, noisy evaluation, ledger when built).

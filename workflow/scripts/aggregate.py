@@ -3,7 +3,7 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_json, read_parquet, write_parquet
-from qspirl.report import results_table
+from qspirl.report.tables import results_table
 
 log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]

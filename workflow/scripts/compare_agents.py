@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.compare import agent_comparison_latex
-from qspirl.metrics import of_protocol
-from qspirl.stats import compare_agents
+from qspirl.evaluation.metrics import of_protocol
+from qspirl.evaluation.stats import compare_agents
+from qspirl.report.paper_comparison import agent_comparison_latex
 
 log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]

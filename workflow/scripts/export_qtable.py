@@ -7,8 +7,8 @@ with the job's training seed.
 from rule_setup import start
 
 from qspirl.artefacts import read_json
-from qspirl.qtable import load_qtable, save_qtable
-from qspirl.select import winner_file
+from qspirl.evaluation.selection import winner_file
+from qspirl.training.qtable import load_qtable, save_qtable
 
 log = start(snakemake)
 selection = read_json(snakemake.input.selection)

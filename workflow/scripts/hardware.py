@@ -6,8 +6,11 @@ import sys
 from rule_setup import start
 
 from qspirl.artefacts import provenance
-from qspirl.env import EnvConfig
-from qspirl.hardware import HardwareConfig, load_selected, run_hardware_episode, skipped_run, write_outputs
+from qspirl.env.grid import EnvConfig
+from qspirl.hardware.config import HardwareConfig
+from qspirl.hardware.episode import run_hardware_episode, skipped_run
+from qspirl.hardware.exact import load_selected
+from qspirl.hardware.outputs import write_outputs
 
 log = start(snakemake, torch_threads=True)
 for chatty in ("qiskit", "qiskit_ibm_runtime"):  # not every transpiler pass, nor a second line per job, in the log

@@ -1,10 +1,10 @@
-"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.ledger)."""
+"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.pipeline.ledger)."""
 
 from rule_setup import start
 
-from qspirl.ablation import parse_variants
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.ledger import ledger_latex, ledger_table
+from qspirl.pipeline.ledger import ledger_latex, ledger_table
+from qspirl.pipeline.variants import parse_variants
 
 log = start(snakemake)
 config = snakemake.config

@@ -6,8 +6,11 @@ import sys
 from rule_setup import start
 
 from qspirl.artefacts import provenance
-from qspirl.env import EnvConfig
-from qspirl.hardware import NOISY_CONDITIONS, HardwareConfig, load_selected, run_noisy_eval, write_noisy_outputs
+from qspirl.env.grid import EnvConfig
+from qspirl.hardware.config import HardwareConfig
+from qspirl.hardware.exact import load_selected
+from qspirl.hardware.noisy import NOISY_CONDITIONS, run_noisy_eval
+from qspirl.hardware.outputs import write_noisy_outputs
 
 log = start(snakemake, torch_threads=True)
 for chatty in ("qiskit", "qiskit_ibm_runtime"):  # not every transpiler pass, nor a second line per job, in the log

@@ -3,7 +3,7 @@
 from rule_setup import start
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet, write_atomic
-from qspirl.numbers import report_numbers
+from qspirl.report.macros import report_numbers
 
 log = start(snakemake)
 inputs = snakemake.input

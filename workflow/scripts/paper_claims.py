@@ -3,7 +3,7 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.compare import claims_latex, paper_claims
+from qspirl.report.paper_comparison import claims_latex, paper_claims
 
 log = start(snakemake)
 table = paper_claims(read_parquet(snakemake.input.table))

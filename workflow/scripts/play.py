@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, write_parquet
-from qspirl.env import EnvConfig
-from qspirl.evaluate import evaluate_policy
-from qspirl.qtable import load_qtable
+from qspirl.env.grid import EnvConfig
+from qspirl.evaluation.evaluate import evaluate_policy
+from qspirl.training.qtable import load_qtable
 
 log = start(snakemake)
 table, table_meta = load_qtable(snakemake.input.table)

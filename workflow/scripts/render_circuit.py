@@ -4,10 +4,10 @@ import logging
 
 from rule_setup import start
 
+from qspirl.agents.hparams import build_params
 from qspirl.artefacts import provenance, read_json
-from qspirl.circuit_figure import transpiled_circuit, write_circuit_outputs
-from qspirl.hardware import HardwareConfig
-from qspirl.models import build_params
+from qspirl.hardware.circuit_figure import transpiled_circuit, write_circuit_outputs
+from qspirl.hardware.config import HardwareConfig
 
 log = start(snakemake)
 logging.getLogger("qiskit").setLevel(logging.WARNING)  # not every transpiler pass in the log

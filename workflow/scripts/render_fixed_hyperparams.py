@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import write_atomic
-from qspirl.env import EnvConfig
-from qspirl.fixed_hparams import fixed_hyperparams_latex, fixed_rows
-from qspirl.train import TrainConfig
+from qspirl.env.grid import EnvConfig
+from qspirl.report.hparams_table import fixed_hyperparams_latex, fixed_rows
+from qspirl.training.config import TrainConfig
 
 log = start(snakemake)
 params = snakemake.params

@@ -3,7 +3,7 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_json, write_atomic
-from qspirl.report import hyperparams_latex
+from qspirl.report.tables import hyperparams_latex
 
 log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]

@@ -3,7 +3,7 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_parquet, write_atomic
-from qspirl.report import main_results_latex
+from qspirl.report.tables import main_results_latex
 
 log = start(snakemake)
 text = main_results_latex(read_parquet(snakemake.input.table), snakemake.params.threshold)

@@ -3,8 +3,8 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_parquet
-from qspirl.figures import save_figure
-from qspirl.noisy_figure import noisy_eval_figure
+from qspirl.hardware.noisy_figure import noisy_eval_figure
+from qspirl.report.figures import save_figure
 
 log = start(snakemake)
 summaries = {

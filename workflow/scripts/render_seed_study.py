@@ -3,8 +3,8 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_parquet
-from qspirl.figures import save_figure
-from qspirl.seed_figure import seed_study_figure
+from qspirl.report.figures import save_figure
+from qspirl.report.seed_figure import seed_study_figure
 
 log = start(snakemake)
 per_seed = read_parquet(snakemake.input.metrics)

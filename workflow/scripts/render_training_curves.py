@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_json, read_parquet
-from qspirl.figures import save_figure
-from qspirl.select import winner_file
-from qspirl.training_figure import training_figure
+from qspirl.evaluation.selection import winner_file
+from qspirl.report.figures import save_figure
+from qspirl.report.training_figure import training_figure
 
 log = start(snakemake)
 logs = {}

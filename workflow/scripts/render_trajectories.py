@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_parquet
-from qspirl.env import EnvConfig
-from qspirl.figures import pick_episode, save_figure, trajectories_figure
-from qspirl.metrics import of_protocol
+from qspirl.env.grid import EnvConfig
+from qspirl.evaluation.metrics import of_protocol
+from qspirl.report.figures import pick_episode, save_figure, trajectories_figure
 
 log = start(snakemake)
 panels = [

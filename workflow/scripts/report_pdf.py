@@ -2,7 +2,7 @@
 
 from rule_setup import start
 
-from qspirl.document import compile_report
+from qspirl.report.latex_document import compile_report
 
 log = start(snakemake)
 output = compile_report(snakemake.input.tex, snakemake.output.pdf, snakemake.params.engine)

@@ -5,7 +5,7 @@ import shutil
 from rule_setup import start
 
 from qspirl.artefacts import write_atomic, write_json
-from qspirl.document import report_status, sections_latex
+from qspirl.report.latex_document import report_status, sections_latex
 
 log = start(snakemake)
 out, sections = snakemake.output, list(snakemake.params.sections)

@@ -3,9 +3,9 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.metrics import of_protocol
-from qspirl.report import seed_summary_latex
-from qspirl.stats import seed_metrics, seed_summary
+from qspirl.evaluation.metrics import of_protocol
+from qspirl.evaluation.stats import seed_metrics, seed_summary
+from qspirl.report.tables import seed_summary_latex
 
 log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]

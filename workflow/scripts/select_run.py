@@ -4,8 +4,8 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_json
-from qspirl.metrics import of_protocol
-from qspirl.select import select_run
+from qspirl.evaluation.metrics import of_protocol
+from qspirl.evaluation.selection import select_run
 
 log = start(snakemake)
 runs = [(config, int(seed)) for config, seed in snakemake.params.runs]

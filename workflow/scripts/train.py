@@ -4,8 +4,9 @@ from pathlib import Path
 
 from rule_setup import start
 
-from qspirl.env import EnvConfig
-from qspirl.train import TrainConfig, train
+from qspirl.env.grid import EnvConfig
+from qspirl.training.config import TrainConfig
+from qspirl.training.trainer import train
 
 log = start(snakemake, torch_threads=True)
 model = train(

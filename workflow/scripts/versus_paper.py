@@ -3,8 +3,8 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.compare import versus_paper, versus_paper_latex
-from qspirl.paper import PAPER_SOURCE
+from qspirl.report.paper_comparison import versus_paper, versus_paper_latex
+from qspirl.report.paper_results import PAPER_SOURCE
 
 log = start(snakemake)
 table = versus_paper(read_parquet(snakemake.input.table))

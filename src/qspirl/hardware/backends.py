@@ -1,7 +1,7 @@
 """The backends (``hardware.backend``): opening one, transpiling the VQC for it, and its local noise.
 
 - ``fake_fez`` (or any other fake device of qiskit-ibm-runtime's fake provider, e.g. ``fake_torino``,
-  checked by :func:`qspirl.config.check_backend`): qiskit-ibm-runtime's ``FakeFez``, simulated
+  checked by :func:`qspirl.hardware.backend_names.check_backend`): qiskit-ibm-runtime's ``FakeFez``, simulated
   locally by Aer with its noise model restricted to the physical qubits the transpiled circuit
   uses. Why: with the full 156-qubit model every job spent 30-40 s passing the model to Aer, and
   building it takes ~20 s; the restricted one is built in under a second and equals the full one
@@ -17,6 +17,10 @@
 """
 
 from __future__ import annotations
+
+from . import qiskit_extra  # noqa: F401  (first: names the extra to install when Qiskit is missing)
+
+# isort: split
 
 import contextlib
 import importlib
@@ -36,9 +40,9 @@ from qiskit_ibm_runtime import QiskitRuntimeService, Session
 from qiskit_ibm_runtime.fake_provider.fake_backend import FakeBackendV2
 from qiskit_ibm_runtime.models import BackendProperties
 
-from ..config import INSTANCE_VAR, TOKEN_VAR, check_credentials
+from ..constants import NOISELESS_BACKEND
 from ..errors import ConfigError
-from ..names import NOISELESS_BACKEND
+from .backend_names import INSTANCE_VAR, TOKEN_VAR, check_credentials
 from .config import HardwareConfig
 
 #: Most active qubits for which a fake device is simulated as a density matrix (see local_simulator).

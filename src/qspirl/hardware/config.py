@@ -6,9 +6,9 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from ..config import check_backend, is_local_backend, noisy_eval_enabled
+from ..constants import DEFAULT_BACKEND, SKIP_BACKEND
 from ..errors import ConfigError, reject_unknown_keys
-from ..names import DEFAULT_BACKEND, SKIP_BACKEND
+from .backend_names import check_backend, is_local_backend, noisy_eval_enabled
 
 #: The IBM Quantum channels ``QiskitRuntimeService`` accepts.
 CHANNELS: tuple[str, ...] = ("ibm_quantum_platform", "ibm_cloud")

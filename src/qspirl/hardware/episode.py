@@ -18,10 +18,10 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from ..env import EnvConfig, GridNavEnv
-from ..evaluate import masked_argmax, run_episode
-from ..models import QSNN, QNetwork
-from ..names import protocol_of
+from ..agents.networks import QSNN, QNetwork
+from ..constants import protocol_of
+from ..env.grid import EnvConfig, GridNavEnv
+from ..evaluation.evaluate import masked_argmax, run_episode
 from .config import HardwareConfig
 from .exact import head_q
 from .runner import CircuitRunner, circuit_runner, set_up

@@ -13,6 +13,10 @@ submitted), with an optional progress bar per condition.
 
 from __future__ import annotations
 
+from . import qiskit_extra  # noqa: F401  (first: names the extra to install when Qiskit is missing)
+
+# isort: split
+
 import logging
 import time
 from collections.abc import Iterable
@@ -24,13 +28,13 @@ import pandas as pd
 from qiskit.providers import BackendV2
 from tqdm.auto import tqdm
 
-from .. import state as state_codec
-from ..env import EnvConfig
-from ..evaluate import evaluate_policy
-from ..metrics import of_protocol, summarize
-from ..models import QSNN, QNetwork
-from ..names import NOISELESS_BACKEND, PROTOCOLS
-from ..qtable import greedy_policy
+from ..agents.networks import QSNN, QNetwork
+from ..constants import NOISELESS_BACKEND, PROTOCOLS
+from ..env import state as state_codec
+from ..env.grid import EnvConfig
+from ..evaluation.evaluate import evaluate_policy
+from ..evaluation.metrics import of_protocol, summarize
+from ..training.qtable import greedy_policy
 from .backends import open_backend
 from .config import HardwareConfig
 from .exact import head_qs

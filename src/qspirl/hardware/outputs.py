@@ -12,16 +12,17 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ..artefacts import atomic_path, write_atomic, write_json, write_parquet
-from ..env import EnvConfig
-from ..figures import draw_trajectory, save_figure
-from ..report import METRICS, MISSING, format_mean_se, format_number
+from ..env.grid import EnvConfig
+from ..report.figures import draw_trajectory, save_figure
+from ..report.latex import latex_escape
+from ..report.tables import METRICS, MISSING, format_mean_se, format_number
 from .episode import HardwareRun
 from .noisy import NOISY_LABELS, NOISY_METHOD, NoisyEval
 
 
 def _tt(text: str) -> str:
     """``text`` in typewriter type, LaTeX-escaped."""
-    return r"\texttt{" + text.replace("_", r"\_") + "}"
+    return r"\texttt{" + latex_escape(text) + "}"
 
 
 def hardware_latex(metrics: Mapping[str, Any]) -> str:

@@ -11,6 +11,10 @@ the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on
 
 from __future__ import annotations
 
+from . import qiskit_extra  # noqa: F401  (first: names the extra to install when Qiskit is missing)
+
+# isort: split
+
 import contextlib
 import logging
 import math
@@ -24,8 +28,8 @@ from qiskit import QuantumCircuit
 from qiskit.providers import BackendV2
 from qiskit_ibm_runtime import EstimatorV2
 
-from ..models import QSNN, QNetwork
-from ..vqc import QiskitVQC, qiskit_circuit, z_observables
+from ..agents.networks import QSNN, QNetwork
+from ..agents.vqc import QiskitVQC, qiskit_circuit, z_observables
 from .backends import execution_mode, layout_of, open_backend, transpile_vqc, two_qubit_gate_count
 from .config import HardwareConfig
 from .exact import check_matches_table, check_qsnn, circuit_inputs, exact_outputs, network_angles

@@ -1,0 +1,43 @@
+"""Boltzmann exploration (paper §III-C), the same for every agent: the temperature schedule and the
+draw of one action.
+
+With probability ε a uniformly random valid action, else a draw from softmax(Q/τ) with
+τ = max(τ_min, τ0·λ^t), over the valid actions (the authors' code) or over all five. Light (numpy
+only): the training configuration takes its schedule's choices from here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..constants import NUM_ACTIONS
+
+#: What t counts in τ0·λ^t (``train.tau_schedule``; the first is the default): the run's environment
+#: steps (the authors' code) or its episodes.
+TAU_SCHEDULES: tuple[str, ...] = ("per_step", "per_episode")
+
+
+def decayed_temperature(tau0: float, tau_decay: float, tau_min: float, t: int) -> float:
+    """The Boltzmann temperature max(τ_min, τ0·λ^t)."""
+    return max(tau_min, tau0 * tau_decay**t)
+
+
+def boltzmann_action(
+    q_values: np.ndarray,
+    temperature: float,
+    epsilon: float,
+    valid: list[bool],
+    rng: np.random.Generator,
+    valid_only: bool = True,
+) -> int:
+    """With probability ε a uniformly random valid action, else a draw from softmax(Q/τ) over the valid
+    actions (``valid_only``, the authors' code) or over all five (paper §III-C)."""
+    choices = [a for a, ok in enumerate(valid) if ok] or list(range(NUM_ACTIONS))
+    if rng.random() < epsilon:
+        return int(choices[int(rng.integers(len(choices)))])
+    if not valid_only:
+        choices = list(range(NUM_ACTIONS))
+    logits = np.asarray(q_values, dtype=np.float64)[choices] / temperature
+    probs = np.exp(logits - logits.max())
+    probs /= probs.sum()
+    return int(choices[int(rng.choice(len(choices), p=probs))])

@@ -1,0 +1,7 @@
+"""The grid world of the paper (§III-A), the lowest layer above the constants: it imports nothing else of qspirl.
+
+- :mod:`.grid`: :class:`~.grid.GridNavEnv` (Gymnasium) and its config :class:`~.grid.EnvConfig`, the reward;
+- :mod:`.layout`: the obstacle layouts an episode's seed draws;
+- :mod:`.state`: the 29-dimensional one-hot state and its codec;
+- :mod:`.frames`: the numpy rasteriser of a frame (``render()``).
+"""
