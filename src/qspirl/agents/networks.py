@@ -66,7 +66,7 @@ ACTIVATIONS: dict[str, type[nn.Module]] = dict(zip(ACTIVATION_NAMES, (nn.ReLU, n
 # measured with PyTorch's default init, the QSNN's second spiking layer is silent in 501 of the
 # 540 grid configs. With the ``norse`` neuron (1 ms steps, so T ≤ 30 steps span at most 30 ms)
 # the membrane has too little time to charge: the QSNN's second layer is silent for every config
-# with T ≤ 10 (the paper's selected ones included) and in 457 of the 540 (tests/test_models.py
+# with T ≤ 10 (the paper's selected ones included) and in 457 of the 540 (tests/unit/agents/test_networks.py
 # checks both).
 #
 # What (``init: firing``): keep PyTorch's default draw (so a torch seed fixes the init as usual),
@@ -85,7 +85,7 @@ ACTIVATIONS: dict[str, type[nn.Module]] = dict(zip(ACTIVATION_NAMES, (nn.ReLU, n
 # at HIDDEN_RATES[neuron], about the median rate of a first spiking layer over the grid (measured
 # 0.34 for ``exact``, 0.14 for ``norse``; with 0.3 the ``norse`` QSNN's Q-values barely depend
 # on the state for some T = 30 configs); step 1 makes the bias insensitive to that guess.
-# Measured over all 540 configs for the SNN and the QSNN (tests/test_models.py checks it): the
+# Measured over all 540 configs for the SNN and the QSNN (tests/unit/agents/test_networks.py checks it): the
 # mean rate of each spiking layer lies in 0.09–0.41 for ``exact`` (every neuron's in 0.07–0.55),
 # in 0.06–0.32 for ``norse`` (every neuron's in 0.05–0.41).
 

@@ -1,7 +1,7 @@
 """Each agent's number of trainable parameters from its hyperparameters' widths, without torch.
 
 So that ``qspirl params`` answers at once: the networks' layer widths (docs/agents.md, "The
-networks") give the count; tests/test_cli.py checks it against the built networks
+networks") give the count; tests/unit/pipeline/test_cli.py checks it against the built networks
 (:func:`qspirl.agents.networks.parameter_counts`).
 """
 

@@ -14,7 +14,7 @@ steps at once):
 
 Between resets both recursions are linear, so each is computed as one (T, T) decay-matrix matmul
 for all steps, then a loop over T that carries only what the resets change, with a hand-written
-backpropagation through time (:class:`_NorseBPTT`, :class:`_SynapticBPTT`). tests/test_models.py
+backpropagation through time (:class:`_NorseBPTT`, :class:`_SynapticBPTT`). tests/unit/agents/test_networks.py
 checks the first against Norse's own ``LIFCell`` and a float64 step-by-step implementation of its
 equations with autograd, the second against snnTorch's ``Synaptic``. :func:`norse_gain` and
 :func:`synaptic_gain` give each neuron's mean membrane under a constant unit current, which the
@@ -203,7 +203,7 @@ def run_synaptic(neuron: snn.Synaptic, current: torch.Tensor) -> torch.Tensor:
     spike, detached; the fast-sigmoid surrogate gradient), run over T on whole-batch tensors by
     :class:`_SynapticBPTT`. Calling the module once per step gives the same numbers but costs
     several times more per training step, and it keeps the last state (with its autograd graph)
-    in module buffers, which breaks ``copy.deepcopy`` after a forward. tests/test_models.py
+    in module buffers, which breaks ``copy.deepcopy`` after a forward. tests/unit/agents/test_networks.py
     checks spikes and gradients against the module.
     """
     alpha, beta = neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1)

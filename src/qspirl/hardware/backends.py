@@ -5,7 +5,7 @@
   locally by Aer with its noise model restricted to the physical qubits the transpiled circuit
   uses. Why: with the full 156-qubit model every job spent 30-40 s passing the model to Aer, and
   building it takes ~20 s; the restricted one is built in under a second and equals the full one
-  on the kept qubits (tests/test_hardware.py checks that on a small fake device). The default
+  on the kept qubits (tests/unit/hardware/test_hardware.py checks that on a small fake device). The default
   transpiler settings put the 8 logical qubits on 8 physical ones (no routing ancillas), so Aer
   evolves an 8-qubit density matrix, at any shot count (see :func:`local_simulator`); with routing
   ancillas (e.g. optimization level 2 or 3, which route through 12 qubits) a step takes ~20 s

@@ -4,7 +4,7 @@ Generated from the JSON schema (``config/schema/config.schema.yaml``: structure,
 descriptions, defaults), the library dataclasses (the defaults of the keys the schema leaves to
 them: :class:`~qspirl.training.config.TrainConfig`, :class:`~qspirl.env.grid.EnvConfig`, ``HardwareConfig`` and
 each agent's hyperparameters) and ``config/config.yaml`` (the values the default config sets), so
-the page cannot drift from what the pipeline accepts (``tests/test_configdoc.py`` compares it).
+the page cannot drift from what the pipeline accepts (``tests/unit/pipeline/test_configdoc.py`` compares it).
 Regenerate it after changing any of them::
 
     python -m qspirl.pipeline.configdoc            # writes config/README.md

@@ -7,6 +7,7 @@ import torch
 import yaml
 
 from qspirl import constants as names
+from qspirl.agents import hparams
 from qspirl.agents import networks as models
 from qspirl.env import grid as env
 from qspirl.env import state
@@ -15,7 +16,7 @@ from qspirl.training import qtable
 from qspirl.training import trainer as train
 from qspirl.training.config import TrainConfig
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_actions_are_the_papers_five():
@@ -24,7 +25,7 @@ def test_the_actions_are_the_papers_five():
     assert qtable.TABLE_SHAPE == (2560, names.NUM_ACTIONS)
 
 
-@pytest.mark.parametrize("agent", models.NETWORK_AGENTS)
+@pytest.mark.parametrize("agent", hparams.NETWORK_AGENTS)
 def test_every_network_outputs_one_q_value_per_action(agent):
     x = torch.from_numpy(state.one_hot_table()[:3].copy())
     q = models.build_network(agent, {})(x, generator=torch.Generator().manual_seed(0))

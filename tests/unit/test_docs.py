@@ -12,7 +12,7 @@ import yaml
 import qspirl
 from qspirl.report.paper_results import PAPER_SOURCE
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 PAGES = sorted(DOCS.glob("*.md"))
 TOPICS = [page for page in PAGES if page.name not in ("README.md", "ledger.md", "adding-an-agent.md")]

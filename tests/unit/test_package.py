@@ -16,7 +16,7 @@ import qspirl
 from qspirl.agents.vqc import pennylane_qnode, qiskit_circuit, z_observables
 from qspirl.errors import MissingExtraError, import_extra
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 #: The modules of the extras; the core library must import without any of them.
 EXTRA_MODULES = ("snakemake", "qiskit", "qiskit_aer", "qiskit_ibm_runtime", "pennylane", "norse")

@@ -60,9 +60,7 @@ QSNN_HPARAMS = {"f_max": 100, "num_steps": 5, "dt": 0.1, "tau_mem": 0.04, "tau_s
 ENCODING_SEED = 0
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    torch.set_num_threads(1)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")

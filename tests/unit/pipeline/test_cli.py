@@ -26,7 +26,7 @@ from qspirl.pipeline.validation import load_config
 from qspirl.training.config import TrainConfig
 from qspirl.training.trainer import train
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 DEFAULT = ROOT / "config" / "config.yaml"
 #: train_log.parquet columns that measure time, not learning.
 TIMING = ["wall_time"]

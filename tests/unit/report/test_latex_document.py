@@ -46,7 +46,7 @@ def test_sections_switch_on_what_the_run_has_in_a_fixed_order():
 def test_training_curves_one_figure_per_environment():
     curves = sections_latex([], envs=[20, 40]).splitlines()[-1]
     assert curves == r"\newcommand{\trainingCurves}{\curveFigure{20}\curveFigure{40}}"
-    source = (Path(__file__).parents[1] / "workflow/report/reproduction.tex").read_text()
+    source = (Path(__file__).parents[3] / "workflow/report/reproduction.tex").read_text()
     assert r"\newcommand{\curveFigure}[1]" in source and "{training_curves_#1.pdf}" in source
 
 

@@ -9,7 +9,7 @@ import yaml
 
 from qspirl.pipeline.configdoc import CONFIG, OUT, SCHEMA, generate, main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_the_committed_page_is_the_generated_one():

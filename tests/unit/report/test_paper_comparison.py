@@ -23,7 +23,7 @@ from qspirl.report.paper_comparison import (
 )
 from qspirl.report.paper_results import PAPER_COLUMNS, PAPER_HARDWARE, is_reference, load_paper_results
 
-PAPER_TEX = [Path(__file__).resolve().parents[i] / "shared" / "paper" / "qspirl-paper.tex" for i in (1, 2)]
+PAPER_TEX = [Path(__file__).resolve().parents[i] / "shared" / "paper" / "qspirl-paper.tex" for i in (3, 4)]
 PAPER_NAMES = {"Q-Table": "qtable", "MLP": "mlp", "SNN": "snn", "QMLP": "qmlp", "QSNN": "qsnn"}
 
 

@@ -22,7 +22,7 @@ from qspirl.pipeline.variants import (
     variant_train,
 )
 
-CONFIG = Path(__file__).resolve().parents[1] / "config"
+CONFIG = Path(__file__).resolve().parents[3] / "config"
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import pytest
 
 from qspirl.pipeline.provenance import imported_modules, module_closure, package_dir
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "workflow" / "scripts"
 #: Top-level module or subpackage → its layer; a module may import only its own layer and those below.
 LAYERS: dict[str, int] = {

@@ -32,7 +32,7 @@ from qspirl.training.config import TrainConfig
 from qspirl.training.qtable import TABLE_SHAPE, build_qtable, load_model, load_qtable
 from qspirl.training.trainer import train
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 RUN = "results/runs/20/qsnn/fmax100-T5-dt0.1-tm0.04-ts0.01/seed1"
 
 

@@ -28,7 +28,7 @@ from qspirl.pipeline.config import (
 from qspirl.pipeline.validation import apply_schema, load_config, validate_config
 from qspirl.training.config import TrainConfig
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 CONFIG = ROOT / "config"
 SCHEMA = CONFIG / "schema" / "config.schema.yaml"
 PAPER_SPIKING = {  # paper Table hyperparams: (env, agent) -> f_max, T, dt, tau_mem, tau_syn
@@ -151,23 +151,25 @@ def test_schema_names_the_library_fields():
 def test_schema_enums_are_the_library_choices():
     """Each enum the schema checks is the tuple the library acts on, and every key has its own entry
     (so config/README.md describes it): the schema and the library cannot drift apart."""
+    from qspirl.agents.exploration import TAU_SCHEDULES
     from qspirl.agents.hparams import PARAMS
     from qspirl.constants import AGENTS
     from qspirl.env import grid as env
+    from qspirl.env.layout import LAYOUTS
     from qspirl.evaluation import selection as select
     from qspirl.hardware.config import CHANNELS
     from qspirl.pipeline import variants as ablation
     from qspirl.report import latex_document as document
-    from qspirl.training import trainer as train
+    from qspirl.training.config import EPISODE_SEEDS, SPIKE_REPLAYS
 
     schema = yaml.safe_load(SCHEMA.read_text())
     defs, props = schema["$defs"], schema["properties"]
     env_props, train_props = defs["env_overrides"]["properties"], props["train"]["properties"]
     assert tuple(defs["agent"]["enum"]) == AGENTS
-    assert tuple(env_props["layout"]["enum"]) == env.LAYOUTS
+    assert tuple(env_props["layout"]["enum"]) == LAYOUTS
     assert tuple(env_props["obstacle_distance"]["enum"]) == env.OBSTACLE_DISTANCES
-    for key, choices in (("tau_schedule", train.TAU_SCHEDULES), ("episode_seeds", train.EPISODE_SEEDS),
-                         ("spike_replay", train.SPIKE_REPLAYS)):  # fmt: skip
+    for key, choices in (("tau_schedule", TAU_SCHEDULES), ("episode_seeds", EPISODE_SEEDS),
+                         ("spike_replay", SPIKE_REPLAYS)):  # fmt: skip
         assert tuple(train_props[key]["enum"]) == choices
     assert tuple(props["selection"]["properties"]["unit"]["enum"]) == select.UNITS
     assert tuple(props["selection"]["properties"]["split"]["enum"]) == select.SPLITS

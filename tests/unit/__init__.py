@@ -1,0 +1,1 @@
+"""Unit tests of qspirl, one file per module."""

@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.agents, one file per module."""

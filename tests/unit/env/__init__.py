@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.env, one file per module."""

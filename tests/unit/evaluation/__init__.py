@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.evaluation, one file per module."""

@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.hardware, one file per module."""

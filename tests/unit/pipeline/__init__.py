@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.pipeline, one file per module."""

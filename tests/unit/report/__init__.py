@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.report, one file per module."""

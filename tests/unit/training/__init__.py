@@ -1,0 +1,1 @@
+"""Unit tests of qspirl.training, one file per module."""
