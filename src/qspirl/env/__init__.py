@@ -1,4 +1,4 @@
-"""The grid world of the paper (§III-A), the lowest layer above the constants: it imports nothing else of qspirl.
+"""The grid world of the paper (§III-A), the lowest layer: it imports only the base modules (constants, errors).
 
 - :mod:`.grid`: :class:`~.grid.GridNavEnv` (Gymnasium) and its config :class:`~.grid.EnvConfig`, the reward;
 - :mod:`.layout`: the obstacle layouts an episode's seed draws;

@@ -33,22 +33,15 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
-from ..agents.exploration import TAU_SCHEDULES, boltzmann_action
-from ..agents.replay import Observation, ReplayBuffer
+from ..agents.exploration import boltzmann_action
+from ..agents.replay import Observation
 from ..artefacts import atomic_path, provenance, write_json, write_parquet
 from ..constants import AGENTS
 from ..env.grid import EnvConfig, GridNavEnv
 from ..errors import ArtefactError, ConfigError
-from .config import EPISODE_SEEDS, SPIKE_REPLAYS, TrainConfig, run_streams
+from .config import TrainConfig, run_streams
 from .dqn import DQNLearner
 from .tabular import TabularLearner
-
-#: What ``from qspirl.training.trainer import ...`` has always given, wherever it now lives.
-__all__ = [
-    "CHECKPOINT_NAME", "EPISODE_SEEDS", "LOG_COLUMNS", "SPIKE_REPLAYS", "TAU_SCHEDULES", "DQNLearner",
-    "Learner", "Observation", "ReplayBuffer", "TabularLearner", "TrainConfig", "boltzmann_action",
-    "make_learner", "run_streams", "train",
-]  # fmt: skip
 
 log = logging.getLogger(__name__)
 
