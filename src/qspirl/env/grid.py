@@ -30,10 +30,12 @@ from .layout import LAYOUT_SAMPLERS, LAYOUTS
 OBSTACLE_COUNTS: dict[int, tuple[int, int]] = {20: (6, 1), 30: (9, 1), 40: (12, 3)}
 #: How an episode can end.
 OUTCOMES: tuple[str, ...] = ("goal", "static", "dynamic", "out_of_bounds", "timeout")
+# fmt: off
 #: Heading index h (angle h·45°, counter-clockwise from +x) → cell offset (dx, dy).
 MOVE_OFFSETS: tuple[tuple[int, int], ...] = (
     (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
-)  # fmt: skip
+)
+# fmt: on
 #: Dynamic-obstacle directions, indexed by D_o − 1: +y, +x, −y, −x.
 DYNAMIC_DIRECTIONS: tuple[tuple[int, int], ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))
 #: Which obstacle positions d°_{t−1} is measured against (``EnvConfig.obstacle_distance``).

@@ -27,9 +27,20 @@ from .metrics import check_protocol
 
 #: Columns of a per-episode evaluation frame, in order.
 EPISODE_COLUMNS = (
-    "protocol", "seed", "outcome", "success", "steps", "path_length", "shortest_path_length", "spl", "turn_rate",
-    "actions", "agent_path", "dynamic_paths", "static_obstacles",
-)  # fmt: skip
+    "protocol",
+    "seed",
+    "outcome",
+    "success",
+    "steps",
+    "path_length",
+    "shortest_path_length",
+    "spl",
+    "turn_rate",
+    "actions",
+    "agent_path",
+    "dynamic_paths",
+    "static_obstacles",
+)
 
 #: A policy: (state index, valid-action mask) → action.
 Policy = Callable[[int, list[bool]], int]

@@ -161,6 +161,16 @@ def select_run(
         record = {**select_candidate(runs, threshold), "rule": RUN_RULE}
         config, seed = next((c, int(s)) for c, s in episodes if run_id(c, s) == record["winner"])
     seeds = [int(s) for c, s in episodes if c == config]
-    return {"env": int(env), "agent": agent, "config": config, "seed": seed, "seeds": seeds, "unit": unit,
-            "hparams": dict(hparams[config]), **record, "winner": run_id(config, seed),
-            "configs": pooled["candidates"], "candidates": _recorded(runs)}  # fmt: skip
+    return {
+        "env": int(env),
+        "agent": agent,
+        "config": config,
+        "seed": seed,
+        "seeds": seeds,
+        "unit": unit,
+        "hparams": dict(hparams[config]),
+        **record,
+        "winner": run_id(config, seed),
+        "configs": pooled["candidates"],
+        "candidates": _recorded(runs),
+    }

@@ -28,19 +28,49 @@ CONFIDENCE: float = 0.95
 SEED_METRICS: tuple[str, ...] = ("sr", "spl", "pl", "tr")
 #: Columns of :func:`seed_metrics`: a model's test summary (as ``metrics.summarize``) per training seed.
 SEED_METRICS_COLUMNS: tuple[str, ...] = (
-    "env", "agent", "train_seed", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
-    "n_episodes", "n_success",
-)  # fmt: skip
+    "env",
+    "agent",
+    "train_seed",
+    "sr",
+    "sr_se",
+    "spl",
+    "spl_se",
+    "pl",
+    "pl_se",
+    "tr",
+    "tr_se",
+    "n_episodes",
+    "n_success",
+)
 #: Agent pairs (a, b) compared by default, each as a - b: the QSNN against every other agent, then
 #: the QMLP against the MLP (the QSNN against the SNN is among the first).
 DEFAULT_PAIRS: tuple[tuple[str, str], ...] = (
-    ("qsnn", "qtable"), ("qsnn", "mlp"), ("qsnn", "snn"), ("qsnn", "qmlp"), ("qmlp", "mlp"),
-)  # fmt: skip
+    ("qsnn", "qtable"),
+    ("qsnn", "mlp"),
+    ("qsnn", "snn"),
+    ("qsnn", "qmlp"),
+    ("qmlp", "mlp"),
+)
 #: Columns of an agent-comparison table, in order.
 COMPARISON_COLUMNS: tuple[str, ...] = (
-    "env", "agent_a", "agent_b", "metric", "n_seeds", "n_pairs", "a", "b", "delta",
-    "seed_low", "seed_high", "episode_low", "episode_high", "test", "p", "discordant_a", "discordant_b",
-)  # fmt: skip
+    "env",
+    "agent_a",
+    "agent_b",
+    "metric",
+    "n_seeds",
+    "n_pairs",
+    "a",
+    "b",
+    "delta",
+    "seed_low",
+    "seed_high",
+    "episode_low",
+    "episode_high",
+    "test",
+    "p",
+    "discordant_a",
+    "discordant_b",
+)
 #: Per-episode columns :func:`compare_agents` needs (as qspirl.evaluation.evaluate writes them).
 PAIRED_COLUMNS: tuple[str, ...] = ("seed", "success", "spl")
 #: Resamples drawn per batch, to bound memory (a batch is _CHUNK x n indices).
@@ -221,14 +251,27 @@ def _comparison_rows(
             p, discordant = test.p, (test.b, test.c)
         else:
             p, discordant = boot.p, (pd.NA, pd.NA)
-        rows.append({
-            "env": int(env), "agent_a": agent_a, "agent_b": agent_b, "metric": metric,
-            "n_seeds": len(merged), "n_pairs": len(pooled),
-            "a": float(np.mean(per_seed_a)), "b": float(np.mean(per_seed_b)), "delta": float(deltas.mean()),
-            "seed_low": seed_low, "seed_high": seed_high, "episode_low": boot.low, "episode_high": boot.high,
-            "test": "mcnemar" if metric == "sr" else "paired bootstrap", "p": p,
-            "discordant_a": discordant[0], "discordant_b": discordant[1],
-        })  # fmt: skip
+        rows.append(
+            {
+                "env": int(env),
+                "agent_a": agent_a,
+                "agent_b": agent_b,
+                "metric": metric,
+                "n_seeds": len(merged),
+                "n_pairs": len(pooled),
+                "a": float(np.mean(per_seed_a)),
+                "b": float(np.mean(per_seed_b)),
+                "delta": float(deltas.mean()),
+                "seed_low": seed_low,
+                "seed_high": seed_high,
+                "episode_low": boot.low,
+                "episode_high": boot.high,
+                "test": "mcnemar" if metric == "sr" else "paired bootstrap",
+                "p": p,
+                "discordant_a": discordant[0],
+                "discordant_b": discordant[1],
+            }
+        )
     return rows
 
 
@@ -272,11 +315,12 @@ def compare_agents(
                 )
             merged = {
                 s: _merged_episodes(
-                    frames[(env, agent_a, s)], frames[(env, agent_b, s)],
+                    frames[(env, agent_a, s)],
+                    frames[(env, agent_b, s)],
                     f"env {env}, training seed {s}: {agent_a} and {agent_b}",
                 )
                 for s in shared
-            }  # fmt: skip
+            }
             rows.extend(_comparison_rows(env, agent_a, agent_b, merged, n_resamples, seed))
     table = pd.DataFrame(rows, columns=list(COMPARISON_COLUMNS))
     return table.astype({"discordant_a": "Int64", "discordant_b": "Int64"})

@@ -30,9 +30,20 @@ log = logging.getLogger(__name__)
 
 #: Columns of ``results/hardware/episode.parquet``, one row per step.
 STEP_COLUMNS: tuple[str, ...] = (
-    "step", "state_index", "rates", "z_backend", "z_exact", "q_backend", "q_exact",
-    "action_backend", "action_exact", "agree", "job_id", "shots", "seconds",
-)  # fmt: skip
+    "step",
+    "state_index",
+    "rates",
+    "z_backend",
+    "z_exact",
+    "q_backend",
+    "q_exact",
+    "action_backend",
+    "action_exact",
+    "agree",
+    "job_id",
+    "shots",
+    "seconds",
+)
 
 
 @dataclass
@@ -57,13 +68,23 @@ class HardwarePolicy:
         q_backend = head_q(self.network, z_backend)
         mask = valid if self.mask_invalid else [True] * len(valid)
         action, exact = masked_argmax(q_backend.tolist(), mask), masked_argmax(self.q_exact[state_index].tolist(), mask)
-        self.rows.append({
-            "step": step, "state_index": int(state_index), "rates": self.rates[state_index].tolist(),
-            "z_backend": z_backend.tolist(), "z_exact": self.z_exact[state_index].tolist(),
-            "q_backend": q_backend.tolist(), "q_exact": self.q_exact[state_index].tolist(),
-            "action_backend": action, "action_exact": exact, "agree": action == exact,
-            "job_id": job_id, "shots": shots, "seconds": time.perf_counter() - start,
-        })  # fmt: skip
+        self.rows.append(
+            {
+                "step": step,
+                "state_index": int(state_index),
+                "rates": self.rates[state_index].tolist(),
+                "z_backend": z_backend.tolist(),
+                "z_exact": self.z_exact[state_index].tolist(),
+                "q_backend": q_backend.tolist(),
+                "q_exact": self.q_exact[state_index].tolist(),
+                "action_backend": action,
+                "action_exact": exact,
+                "agree": action == exact,
+                "job_id": job_id,
+                "shots": shots,
+                "seconds": time.perf_counter() - start,
+            }
+        )
         self._report(self.rows[-1])
         return action
 
@@ -71,9 +92,16 @@ class HardwarePolicy:
         """Log one recorded step, and advance the progress bar."""
         z_error = float(np.abs(np.subtract(row["z_backend"], row["z_exact"])).mean())
         agree = "agree" if row["agree"] else "differ"
-        log.info("step %d: state %d, action %d on the backend, %d on the exact branch (%s), mean |Δ⟨Z⟩| %.4f, "
-                 "%.2f s", row["step"], row["state_index"], row["action_backend"], row["action_exact"], agree,
-                 z_error, row["seconds"])  # fmt: skip
+        log.info(
+            "step %d: state %d, action %d on the backend, %d on the exact branch (%s), mean |Δ⟨Z⟩| %.4f, %.2f s",
+            row["step"],
+            row["state_index"],
+            row["action_backend"],
+            row["action_exact"],
+            agree,
+            z_error,
+            row["seconds"],
+        )
         if self.bar is not None:
             agreed = sum(step["agree"] for step in self.rows)
             self.bar.update(1)
@@ -121,16 +149,25 @@ def run_hardware_episode(
     setup = set_up(network, table, config, encoding_seed)
     test_env = episode_env(env_config, config)
     env, limit = GridNavEnv(test_env, training=False), test_env.max_steps
-    log.info("hardware episode: test seed %d on %s, %d shots per circuit, at most %d steps", config.seed,
-             config.backend, config.shots, limit)  # fmt: skip
+    log.info(
+        "hardware episode: test seed %d on %s, %d shots per circuit, at most %d steps",
+        config.seed,
+        config.backend,
+        config.shots,
+        limit,
+    )
     bar = tqdm(total=limit, disable=not progress, desc=f"hardware {config.backend}", unit="step")
     with circuit_runner(setup.network, setup.backend, config, threads) as (runner, circuit), bar:
         policy = HardwarePolicy(setup.network, setup.rates, setup.z_exact, setup.q_exact, runner, mask_invalid, bar=bar)
         setup_seconds = time.perf_counter() - started
         episode = run_episode(policy, env, config.seed)
     steps = policy.frame()
-    log.info("episode over: %s after %d steps, %d of them with the exact branch's action", episode["outcome"],
-             len(steps), int(steps["agree"].sum()))  # fmt: skip
+    log.info(
+        "episode over: %s after %d steps, %d of them with the exact branch's action",
+        episode["outcome"],
+        len(steps),
+        int(steps["agree"].sum()),
+    )
     metrics = episode_metrics(episode, steps, config, setup.backend.name) | circuit
     seconds = steps["seconds"]
     metrics["encoding_seed"] = encoding_seed

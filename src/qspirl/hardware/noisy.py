@@ -54,10 +54,31 @@ NOISY_LABELS: dict[str, str] = {"exact": "Exact (Q-table)", "shot_noise": "Shot 
 #: exact ⟨Z⟩; ``n_states`` counts the states whose circuit ran (2560 in the pipeline) and
 #: ``changed_actions`` is the share of them whose greedy action differs from the exact table's.
 NOISY_COLUMNS: tuple[str, ...] = (
-    "condition", "backend", "backend_name", "shots", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se",
-    "tr", "tr_se", "n_episodes", "n_success", "n_states", "changed_actions", "mean_abs_z_error",
-    "job_ids", "seconds", "protocol", "sr_unmasked", "spl_unmasked", "sr_masked", "spl_masked",
-)  # fmt: skip
+    "condition",
+    "backend",
+    "backend_name",
+    "shots",
+    "sr",
+    "sr_se",
+    "spl",
+    "spl_se",
+    "pl",
+    "pl_se",
+    "tr",
+    "tr_se",
+    "n_episodes",
+    "n_success",
+    "n_states",
+    "changed_actions",
+    "mean_abs_z_error",
+    "job_ids",
+    "seconds",
+    "protocol",
+    "sr_unmasked",
+    "spl_unmasked",
+    "sr_masked",
+    "spl_masked",
+)
 #: What the noisy evaluation did, in words, for its outputs' metadata.
 NOISY_METHOD: str = (
     "per condition, the circuit of every state (its fixed spike rates from the encoding seed as inputs) ran "
@@ -149,13 +170,19 @@ def noisy_summary_row(
     changed = greedy_policy(noisy.q[states]) != greedy_policy(exact.q[states])
     both = {name: summarize(of_protocol(episodes, name)) for name in PROTOCOLS}
     return {
-        "condition": noisy.condition, "backend": noisy.backend, "backend_name": noisy.backend_name,
-        "shots": noisy.shots, **both[protocol], "n_states": int(states.size),
+        "condition": noisy.condition,
+        "backend": noisy.backend,
+        "backend_name": noisy.backend_name,
+        "shots": noisy.shots,
+        **both[protocol],
+        "n_states": int(states.size),
         "changed_actions": float(changed.mean()),
         "mean_abs_z_error": float(np.abs(noisy.z[states] - exact.z[states]).mean()),
-        "job_ids": list(noisy.job_ids), "seconds": noisy.seconds, "protocol": protocol,
+        "job_ids": list(noisy.job_ids),
+        "seconds": noisy.seconds,
+        "protocol": protocol,
         **{f"{metric}_{name}": both[name][metric] for name in PROTOCOLS for metric in ("sr", "spl")},
-    }  # fmt: skip
+    }
 
 
 def run_noisy_eval(
@@ -186,16 +213,23 @@ def run_noisy_eval(
     noiseless = replace(config, backend=NOISELESS_BACKEND)
     tables = {
         "exact": exact,
-        "shot_noise": backend_table(network, rates, exact, chosen, open_backend(noiseless), noiseless,
-                                    "shot_noise", threads, progress),
-        "device_noise": backend_table(network, rates, exact, chosen, setup.backend, config, "device_noise", threads,
-                                      progress),
-    }  # fmt: skip
+        "shot_noise": backend_table(
+            network, rates, exact, chosen, open_backend(noiseless), noiseless, "shot_noise", threads, progress
+        ),
+        "device_noise": backend_table(
+            network, rates, exact, chosen, setup.backend, config, "device_noise", threads, progress
+        ),
+    }
     seeds = [int(seed) for seed in seeds]
     log.info("playing the %d tables greedily on %d test seeds", len(tables), len(seeds))
     episodes = {name: evaluate_policy(noisy.q, env_config, seeds) for name, noisy in tables.items()}
     rows = [noisy_summary_row(tables[name], exact, episodes[name], protocol) for name in NOISY_CONDITIONS]
     for row in rows:
-        log.info("%s: SR %.3f, changed actions %.3f, mean |Δ⟨Z⟩| %.4f", row["condition"], row["sr"],
-                 row["changed_actions"], row["mean_abs_z_error"])  # fmt: skip
+        log.info(
+            "%s: SR %.3f, changed actions %.3f, mean |Δ⟨Z⟩| %.4f",
+            row["condition"],
+            row["sr"],
+            row["changed_actions"],
+            row["mean_abs_z_error"],
+        )
     return NoisyEval(tables, episodes, pd.DataFrame(rows, columns=list(NOISY_COLUMNS)), rates)

@@ -78,8 +78,16 @@ def noisy_eval_figure(summaries: Mapping[str, pd.DataFrame], backend: str) -> Fi
                         ax.bar(x, value, width=WIDTH * 0.9, color=colour)
                     continue
                 error = float(row[f"{column}_se"])
-                ax.errorbar(x, value, yerr=error if np.isfinite(error) else None, fmt="o", color=colour,
-                            capsize=3, markersize=5, label=label if column == "sr" else None)  # fmt: skip
+                ax.errorbar(
+                    x,
+                    value,
+                    yerr=error if np.isfinite(error) else None,
+                    fmt="o",
+                    color=colour,
+                    capsize=3,
+                    markersize=5,
+                    label=label if column == "sr" else None,
+                )
     ticks = list(range(len(agents)))
     names = [AGENT_LABELS.get(agent, agent) for agent in agents]
     for ax, (column, ylabel) in zip(axes, PANELS.items(), strict=True):
@@ -92,6 +100,7 @@ def noisy_eval_figure(summaries: Mapping[str, pd.DataFrame], backend: str) -> Fi
             ax.set(ylabel=ylabel, ylim=(-0.03, 1.03))
         ax.grid(axis="y", alpha=0.3)
     figure.legend(loc="outside lower center", ncols=len(NOISY_CONDITIONS), fontsize=8, frameon=False)
-    figure.suptitle(f"Noisy evaluation on {backend}: the Q-table exact, with shot noise and with device noise",
-                    fontsize=10)  # fmt: skip
+    figure.suptitle(
+        f"Noisy evaluation on {backend}: the Q-table exact, with shot noise and with device noise", fontsize=10
+    )
     return figure

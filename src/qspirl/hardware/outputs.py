@@ -27,15 +27,25 @@ def _tt(text: str) -> str:
 
 def hardware_latex(metrics: Mapping[str, Any]) -> str:
     """The hardware episode's metrics as a booktabs ``tabular`` (a fragment for a ``table`` float)."""
-    lines = [r"\begin{tabular}{lrrrrrr}", r"\toprule",
-             r"\textbf{Backend} & \textbf{Shots} & \textbf{SR} & \textbf{SPL} & \textbf{PL (m)} & "
-             r"\textbf{TR} & \textbf{Agreement} \\", r"\midrule"]  # fmt: skip
+    lines = [
+        r"\begin{tabular}{lrrrrrr}",
+        r"\toprule",
+        r"\textbf{Backend} & \textbf{Shots} & \textbf{SR} & \textbf{SPL} & \textbf{PL (m)} & "
+        r"\textbf{TR} & \textbf{Agreement} \\",
+        r"\midrule",
+    ]
     if metrics["skipped"]:
         lines.append(r"\multicolumn{7}{c}{hardware run skipped (" + _tt("hardware.backend: none") + r")} \\")
     else:
-        cells = [_tt(metrics["backend"]), str(metrics["shots"]), format_number(metrics["sr"], 0),
-                 format_number(metrics["spl"], 4), format_number(metrics["pl"], 2),
-                 format_number(metrics["tr"], 3), format_number(metrics["action_agreement"], 3)]  # fmt: skip
+        cells = [
+            _tt(metrics["backend"]),
+            str(metrics["shots"]),
+            format_number(metrics["sr"], 0),
+            format_number(metrics["spl"], 4),
+            format_number(metrics["pl"], 2),
+            format_number(metrics["tr"], 3),
+            format_number(metrics["action_agreement"], 3),
+        ]
         lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}"]
     if not metrics["skipped"]:
@@ -85,13 +95,22 @@ def write_outputs(
 def noisy_latex(summary: pd.DataFrame) -> str:
     """The noisy evaluation, one row per condition, as a booktabs ``tabular`` (a fragment for a ``table``)."""
     keys = ("sr", "spl", "pl", "tr")
-    header = [r"\textbf{Condition}", r"\textbf{Backend}", r"\textbf{Shots}", *(METRICS[key][0] for key in keys),
-              r"\textbf{Changed}"]  # fmt: skip
+    header = [
+        r"\textbf{Condition}",
+        r"\textbf{Backend}",
+        r"\textbf{Shots}",
+        *(METRICS[key][0] for key in keys),
+        r"\textbf{Changed}",
+    ]
     lines = [r"\begin{tabular}{llrccccr}", r"\toprule", " & ".join(header) + r" \\", r"\midrule"]
     for row in summary.to_dict("records"):
-        cells = [NOISY_LABELS[row["condition"]], _tt(row["backend"]), str(row["shots"]) if row["shots"] else MISSING,
-                 *(format_mean_se(row[key], row[f"{key}_se"], METRICS[key][1], METRICS[key][2]) for key in keys),
-                 format_number(row["changed_actions"], 3)]  # fmt: skip
+        cells = [
+            NOISY_LABELS[row["condition"]],
+            _tt(row["backend"]),
+            str(row["shots"]) if row["shots"] else MISSING,
+            *(format_mean_se(row[key], row[f"{key}_se"], METRICS[key][1], METRICS[key][2]) for key in keys),
+            format_number(row["changed_actions"], 3),
+        ]
         lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}"]
     episodes, circuits = int(summary["n_episodes"].max()), int(summary["n_states"].min())

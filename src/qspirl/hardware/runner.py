@@ -128,8 +128,12 @@ def set_up(network: QNetwork, table: np.ndarray, config: HardwareConfig, encodin
     rates = circuit_inputs(network, encoding_seed)
     z_exact, q_exact = exact_outputs(network, rates)
     check_matches_table(q_exact, table)
-    log.info("%s opened as %s; the exact branch (encoding seed %d) is the Q-table", config.backend, backend.name,
-             encoding_seed)  # fmt: skip
+    log.info(
+        "%s opened as %s; the exact branch (encoding seed %d) is the Q-table",
+        config.backend,
+        backend.name,
+        encoding_seed,
+    )
     return Setup(backend, network, rates.double().numpy(), z_exact, q_exact)
 
 
@@ -152,7 +156,12 @@ def circuit_runner(
     """
     vqc, isa, metrics = transpiled_vqc(network.hparams.n_qubits, network.hparams.n_layers, backend, config)
     layout = metrics["layout"]
-    log.info("VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s", backend.name,
-             metrics["transpiled_depth"], metrics["two_qubit_gates"], layout["physical_qubits"])  # fmt: skip
+    log.info(
+        "VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s",
+        backend.name,
+        metrics["transpiled_depth"],
+        metrics["two_qubit_gates"],
+        layout["physical_qubits"],
+    )
     with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
         yield CircuitRunner(vqc, isa, network_angles(network), mode, config), metrics

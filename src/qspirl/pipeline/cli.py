@@ -296,21 +296,31 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("agent", nargs="?", choices=AGENTS, help="the agent (or --agent)")
     p.add_argument("--agent", dest="agent_option", choices=AGENTS, help="the agent (or the first argument)")
-    p.add_argument("--config", type=Path, action="append", metavar="YAML",
-                   help="a pipeline config; repeat for overlays, merged in order as Snakemake's --configfile "
-                   "(the Snakefile reads config/config.yaml first, so list it first)")  # fmt: skip
+    p.add_argument(
+        "--config",
+        type=Path,
+        action="append",
+        metavar="YAML",
+        help="a pipeline config; repeat for overlays, merged in order as Snakemake's --configfile "
+        "(the Snakefile reads config/config.yaml first, so list it first)",
+    )
     p.add_argument("--env", type=count, help="with --config: the grid size, one of the config's envs")
     p.add_argument("--candidate", metavar="ID", help="with --config: the config id, when the agent has several")
     p.add_argument("--size", type=count, help="without --config: grid size (20, 30, 40; default 20)")
     p.add_argument("--hparams", type=parse_hparams, help='without --config: JSON, e.g. \'{"activation": "relu"}\'')
-    p.add_argument("--seed", type=non_negative,
-                   help="training seed r (default: the config's first seeds.train, else 1)")  # fmt: skip
+    p.add_argument(
+        "--seed", type=non_negative, help="training seed r (default: the config's first seeds.train, else 1)"
+    )
     p.add_argument("--episodes", type=count, help="without --config: number of training episodes (default 800)")
-    p.add_argument("--learning-starts", type=non_negative,
-                   help="without --config: environment steps before the first update")  # fmt: skip
-    p.add_argument("--out", type=Path,
-                   help="with --config: the results directory (default results), the run goes to "
-                   f"OUT/{RUN_DIR}; without: the run directory")  # fmt: skip
+    p.add_argument(
+        "--learning-starts", type=non_negative, help="without --config: environment steps before the first update"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="with --config: the results directory (default results), the run goes to "
+        f"OUT/{RUN_DIR}; without: the run directory",
+    )
     p.add_argument("--force", action="store_true", help="train again even if the run directory holds a finished model")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
@@ -318,16 +328,24 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("qtable", help="convert a trained model into its 2560×5 Q-table (.npz)")
     p.add_argument("model", type=Path, help="model.pt of a run")
     p.add_argument("--encoding-seed", type=non_negative, default=0, help="seed of the Poisson realisation (spiking)")
-    p.add_argument("--encoding-draws", type=count, default=1,
-                   help="realisations averaged per state (spiking agents; the authors' 10)")  # fmt: skip
+    p.add_argument(
+        "--encoding-draws",
+        type=count,
+        default=1,
+        help="realisations averaged per state (spiking agents; the authors' 10)",
+    )
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=cmd_qtable)
 
     p = sub.add_parser("evaluate", help="greedy episodes from a Q-table, both protocols; prints SR, SPL, PL, TR ± SE")
     p.add_argument("qtable", type=Path, help="a Q-table .npz (qspirl qtable writes one)")
     p.add_argument("--size", type=count, help="the grid size; default: the one the table records (must match)")
-    p.add_argument("--seeds", action=_SeedsAction, default=list(TEST_SEEDS),
-                   help="'validation', 'test', 'A-B' or 'a,b,c' (default test)")  # fmt: skip
+    p.add_argument(
+        "--seeds",
+        action=_SeedsAction,
+        default=list(TEST_SEEDS),
+        help="'validation', 'test', 'A-B' or 'a,b,c' (default test)",
+    )
     p.add_argument("--out", type=Path, help="write the per-episode Parquet here")
     p.set_defaults(func=cmd_evaluate, seeds_text="test")
 

@@ -26,11 +26,13 @@ from ..env.grid import EnvConfig
 from ..errors import ConfigError
 from ..training.config import TrainConfig
 
+# fmt: off
 #: Short names of hyperparameters in config ids, in the order they appear there.
 ID_NAMES: dict[str, str] = {
     "f_max": "fmax", "num_steps": "T", "dt": "dt", "tau_mem": "tm", "tau_syn": "ts",
     "activation": "act", "hidden": "h", "quantum_backend": "qb", "n_qubits": "q", "n_layers": "L",
-}  # fmt: skip
+}
+# fmt: on
 #: The JSON schema of every config, relative to the repository root.
 SCHEMA_PATH: Path = Path("config/schema/config.schema.yaml")
 #: Config id of a candidate without hyperparameters (the tabular agent).

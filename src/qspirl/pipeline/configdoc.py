@@ -154,9 +154,14 @@ class Schema:
         if kinds == "string":
             return f"string matching `{node['pattern']}`" if "pattern" in node else "string"
         if kinds == "array":
-            extra = [f"exactly {node['maxItems']}" if node.get("maxItems", -1) == node.get("minItems") else
-                     f"at least {node['minItems']}" if "minItems" in node else "",
-                     "each once" if node.get("uniqueItems") else ""]  # fmt: skip
+            extra = [
+                f"exactly {node['maxItems']}"
+                if node.get("maxItems", -1) == node.get("minItems")
+                else f"at least {node['minItems']}"
+                if "minItems" in node
+                else "",
+                "each once" if node.get("uniqueItems") else "",
+            ]
             items = self.values(node.get("items", {})) or "values"
             return f"list of {items}" + "".join(f"; {text}" for text in extra if text)
         if kinds == "object" or "properties" in node:
@@ -236,9 +241,14 @@ def library_defaults() -> dict[tuple[str, ...], str]:
 
 
 def section_rows(
-    schema: Schema, node: Mapping[str, Any], path: tuple[str, ...], shipped: Any,
-    defaults: Mapping[tuple[str, ...], str], expanded: dict[str, str], required: bool = False,
-) -> list[Row]:  # fmt: skip
+    schema: Schema,
+    node: Mapping[str, Any],
+    path: tuple[str, ...],
+    shipped: Any,
+    defaults: Mapping[tuple[str, ...], str],
+    expanded: dict[str, str],
+    required: bool = False,
+) -> list[Row]:
     """The rows of ``node`` at ``path`` and of every key below it (``required``: its parent requires it)."""
     ref = node.get("$ref")
     node = schema.resolve(node)
@@ -279,9 +289,10 @@ def _shipped(value: Any) -> str:
 
 
 def reference_markdown(
-    schema_document: Mapping[str, Any], config: Mapping[str, Any],
+    schema_document: Mapping[str, Any],
+    config: Mapping[str, Any],
     defaults: Callable[[], Mapping[tuple[str, ...], str]] = library_defaults,
-) -> str:  # fmt: skip
+) -> str:
     """The whole page: one table per top-level section, in the schema's order."""
     schema = Schema(schema_document)
     known, expanded = defaults(), {}
@@ -294,8 +305,11 @@ def reference_markdown(
         if intro and rows[0].key != name:  # a section of several keys: what it is about
             lines += [_cell(intro[0].upper() + intro[1:]).rstrip(".") + ".", ""]
         lines += ["| key | values | default | config.yaml | meaning |", "|---|---|---|---|---|"]
-        lines += [f"| `{row.key}` | {_cell(row.values)} | {_cell(row.default)} | {_cell(row.shipped)} | "
-                  f"{_cell(row.meaning)} |" for row in rows]  # fmt: skip
+        lines += [
+            f"| `{row.key}` | {_cell(row.values)} | {_cell(row.default)} | {_cell(row.shipped)} | "
+            f"{_cell(row.meaning)} |"
+            for row in rows
+        ]
         lines.append("")
     return "\n".join(lines)
 

@@ -26,6 +26,7 @@ from ..report.latex import latex_escape
 from ..report.tables import format_interval
 from .variants import BASELINE, Variant, default_value, value_text
 
+# fmt: off
 #: What the paper says and what the authors' public training code does, for each switch
 #: (docs/ledger.md).
 CHOICES: dict[str, tuple[str, str]] = {
@@ -54,13 +55,31 @@ CHOICES: dict[str, tuple[str, str]] = {
                               "argmax over all five (run_episode_qtable)"),
     "selection.unit": ("one run per configuration (§III-C)", "one run per configuration"),
     "selection.split": ("no validation set named (§III-C)", "no selection code published"),
-}  # fmt: skip
+}
+# fmt: on
 #: Columns of the ledger table, in order.
 LEDGER_COLUMNS: tuple[str, ...] = (
-    "switch", "value", "default", "paper", "authors", "env", "agent", "n_seeds",
-    "sr_mean", "sr_low", "sr_high", "spl_mean", "spl_low", "spl_high",
-    "delta_sr_mean", "delta_sr_low", "delta_sr_high", "delta_spl_mean", "delta_spl_low", "delta_spl_high",
-)  # fmt: skip
+    "switch",
+    "value",
+    "default",
+    "paper",
+    "authors",
+    "env",
+    "agent",
+    "n_seeds",
+    "sr_mean",
+    "sr_low",
+    "sr_high",
+    "spl_mean",
+    "spl_low",
+    "spl_high",
+    "delta_sr_mean",
+    "delta_sr_low",
+    "delta_sr_high",
+    "delta_spl_mean",
+    "delta_spl_low",
+    "delta_spl_high",
+)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -70,8 +89,10 @@ Episodes = Mapping[tuple[str, int, str, int], pd.DataFrame]
 
 def _per_seed(frames: Mapping[int, pd.DataFrame], protocol: str) -> dict[int, dict[str, float]]:
     """Training seed → SR and SPL of its test episodes under ``protocol``."""
-    return {seed: {key: metrics.summarize(of_protocol(frame, protocol))[key] for key in ("sr", "spl")}
-            for seed, frame in frames.items()}  # fmt: skip
+    return {
+        seed: {key: metrics.summarize(of_protocol(frame, protocol))[key] for key in ("sr", "spl")}
+        for seed, frame in frames.items()
+    }
 
 
 def _interval_columns(prefix: str, values: Sequence[float]) -> dict[str, float]:
@@ -95,9 +116,15 @@ def _row(
     """
     paper, authors = CHOICES.get(switch, ("", ""))
     row: dict[str, Any] = {
-        "switch": switch, "value": value_text(value), "default": value_text(default), "paper": paper,
-        "authors": authors, "env": int(env), "agent": agent, "n_seeds": len(variant),
-    }  # fmt: skip
+        "switch": switch,
+        "value": value_text(value),
+        "default": value_text(default),
+        "paper": paper,
+        "authors": authors,
+        "env": int(env),
+        "agent": agent,
+        "n_seeds": len(variant),
+    }
     for metric in ("sr", "spl"):
         values = [variant[seed][metric] for seed in variant]
         row |= _interval_columns(metric, values)
@@ -129,8 +156,11 @@ def ledger_table(
     rows = []
     for env in (int(e) for e in config["envs"]):
         for agent in config["agents"]:
-            base_frames = {seed: test[(BASELINE, env, agent, seed)] for (name, e, a, seed) in test
-                           if (name, e, a) == (BASELINE, env, agent)}  # fmt: skip
+            base_frames = {
+                seed: test[(BASELINE, env, agent, seed)]
+                for (name, e, a, seed) in test
+                if (name, e, a) == (BASELINE, env, agent)
+            }
             if not base_frames:
                 continue
             baseline = _per_seed(base_frames, protocol)
@@ -140,8 +170,11 @@ def ledger_table(
                     continue
                 default = default_value(config, variant)
                 if variant.section == "selection":
-                    pool = base_frames if variant.switch == "selection.split" else {
-                        seed: validation[(env, agent, seed)] for seed in base_frames}  # fmt: skip
+                    pool = (
+                        base_frames
+                        if variant.switch == "selection.split"
+                        else {seed: validation[(env, agent, seed)] for seed in base_frames}
+                    )
                     seed = best_seed(pool, threshold, protocol)
                     chosen = {seed: baseline[seed]}
                     rows.append(_row(variant.switch, variant.value, default, env, agent, chosen, {}))
@@ -149,12 +182,16 @@ def ledger_table(
                     continue
                 if variant.section == "evaluate":
                     other = protocol_of(bool(variant.value))
-                    rows.append(_row(variant.switch, variant.value, default, env, agent,
-                                     _per_seed(base_frames, other), baseline))  # fmt: skip
+                    rows.append(
+                        _row(
+                            variant.switch, variant.value, default, env, agent, _per_seed(base_frames, other), baseline
+                        )
+                    )
                     continue
                 frames = {seed: test[(variant.name, env, agent, seed)] for seed in base_frames}
-                rows.append(_row(variant.switch, variant.value, default, env, agent, _per_seed(frames, protocol),
-                                 baseline))  # fmt: skip
+                rows.append(
+                    _row(variant.switch, variant.value, default, env, agent, _per_seed(frames, protocol), baseline)
+                )
     order = {switch: index for index, switch in enumerate(["(default)", *(v.switch for v in variants)])}
     agents = list(config["agents"])
     rows.sort(key=lambda row: (order[row["switch"]], row["env"], agents.index(row["agent"])))

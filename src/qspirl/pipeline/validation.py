@@ -163,8 +163,10 @@ def _check_seed_sets(config: Mapping[str, Any], train_config: TrainConfig) -> No
     default) form one set; with ``per_run`` every run has its own, which must not overlap either.
     """
     seeds = config["seeds"]
-    named: list[tuple[str, range]] = [("seeds.validation", seed_range(seeds, "validation")),
-                                      ("seeds.test", seed_range(seeds, "test"))]  # fmt: skip
+    named: list[tuple[str, range]] = [
+        ("seeds.validation", seed_range(seeds, "validation")),
+        ("seeds.test", seed_range(seeds, "test")),
+    ]
     training: dict[range, list[int]] = {}
     for seed in seeds["train"]:
         first = train_config.env_seed(seed, 0)

@@ -28,8 +28,12 @@ from ..env.grid import EnvConfig
 
 #: One colour per agent, the same in every figure.
 AGENT_COLOURS: dict[str, str] = {
-    "qtable": "#7f7f7f", "mlp": "#1f77b4", "snn": "#2ca02c", "qmlp": "#ff7f0e", "qsnn": "#d62728",
-}  # fmt: skip
+    "qtable": "#7f7f7f",
+    "mlp": "#1f77b4",
+    "snn": "#2ca02c",
+    "qmlp": "#ff7f0e",
+    "qsnn": "#d62728",
+}
 OBSTACLE_COLOURS = ListedColormap(["#ffffff", "#303030"])
 PATH_COLOUR = "#1f5fbf"
 DYNAMIC_COLOUR = "#d62728"

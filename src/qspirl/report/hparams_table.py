@@ -89,10 +89,14 @@ def _per_agent(
     agent_hparams: Mapping[str, Sequence[Mapping[str, Any]]], agents: Sequence[str], name: str
 ) -> dict[str, tuple[Any, ...]]:
     """A model setting of every candidate of ``agents``, their defaults filled in."""
-    return _collapsed({
-        AGENT_LABELS[agent]: [getattr(build_params(agent, hparams), name) for hparams in agent_hparams.get(agent, ())]
-        for agent in agents
-    })  # fmt: skip
+    return _collapsed(
+        {
+            AGENT_LABELS[agent]: [
+                getattr(build_params(agent, hparams), name) for hparams in agent_hparams.get(agent, ())
+            ]
+            for agent in agents
+        }
+    )
 
 
 def fixed_rows(
@@ -110,6 +114,7 @@ def fixed_rows(
     def model(agents: Sequence[str], name: str) -> dict[str, tuple[Any, ...]]:
         return _per_agent(agent_hparams, agents, name)
 
+    # fmt: off
     # Group, label, the values that ran, the paper's value (its Table III, as printed there), unit.
     rows = [
         FixedRow("Architecture", "Hidden neurons (Classical)", model(CLASSICAL_AGENTS, "hidden"), 30),
@@ -134,7 +139,8 @@ def fixed_rows(
                  _per_env(env_configs, lambda e: e.max_steps), 300),
         FixedRow("Environment", "Dynamic obstacle update freq.",
                  _per_env(env_configs, lambda e: e.dynamic_period), 2, "agent steps"),
-    ]  # fmt: skip
+    ]
+    # fmt: on
     return rows
 
 
@@ -173,8 +179,7 @@ def _cell(row: FixedRow) -> str:
 
 def fixed_hyperparams_latex(rows: Sequence[FixedRow]) -> str:
     """The rows in the paper's layout: Group, Hyperparameter, Value; the note gives the paper's values that differ."""
-    lines = [r"\begin{tabular}{lll}", r"\toprule",
-             r"\textbf{Group} & \textbf{Hyperparameter} & \textbf{Value} \\"]  # fmt: skip
+    lines = [r"\begin{tabular}{lll}", r"\toprule", r"\textbf{Group} & \textbf{Hyperparameter} & \textbf{Value} \\"]
     groups = list(dict.fromkeys(row.group for row in rows))
     for group in groups:
         block = [row for row in rows if row.group == group]

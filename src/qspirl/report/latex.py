@@ -6,12 +6,14 @@ printed as it reads, whatever it contains.
 
 from __future__ import annotations
 
+# fmt: off
 #: Character → its LaTeX text-mode spelling.
 _LATEX_SPECIALS: dict[str, str] = {
     "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
     "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}", "<": r"\textless{}",
     ">": r"\textgreater{}", "|": r"\textbar{}",
-}  # fmt: skip
+}
+# fmt: on
 
 
 def latex_escape(text: str) -> str:

@@ -78,11 +78,18 @@ def hand_command(source: str | Path) -> str:
 
 def report_status(engine: str | None, source: str | Path, pdf: str | Path, sections: Iterable[str]) -> dict[str, Any]:
     """What the report rule did: the source, its sections, and whether (and with what) a rule makes the PDF."""
-    status: dict[str, Any] = {"source": str(source), "sections": list(sections), "engine": engine,
-                              "compile": hand_command(source)}  # fmt: skip
+    status: dict[str, Any] = {
+        "source": str(source),
+        "sections": list(sections),
+        "engine": engine,
+        "compile": hand_command(source),
+    }
     if engine is None:
-        status |= {"pdf": None, "note": "no TeX engine (latexmk, tectonic) was found when the workflow was "
-                   "planned, or report.engine is none; compile the source by hand with the command above"}  # fmt: skip
+        status |= {
+            "pdf": None,
+            "note": "no TeX engine (latexmk, tectonic) was found when the workflow was "
+            "planned, or report.engine is none; compile the source by hand with the command above",
+        }
     else:
         status |= {"pdf": str(pdf), "note": f"rule report_pdf compiles the source with {engine}"}
     return status

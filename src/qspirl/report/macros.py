@@ -28,9 +28,27 @@ from .tables import METRICS, MISSING, env_label, format_interval, format_number
 #: Significance level the report's counts of significant paired tests use.
 ALPHA: float = 0.05
 _ONES: tuple[str, ...] = (
-    "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve",
-    "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen",
-)  # fmt: skip
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+)
 _TENS: tuple[str, ...] = ("", "", "twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety")
 _NAME = re.compile(r"^[A-Za-z]+$")
 
@@ -144,8 +162,10 @@ def main_macros(main: pd.DataFrame) -> dict[str, str]:
 
 def comparison_macros(comparison: pd.DataFrame) -> dict[str, str]:
     """Agent against agent: each difference and its p-value, and how many tests are significant."""
-    macros = {"nPairedTests": str(len(comparison)),
-              "nSignificant": str(int((comparison["p"].astype(float) < ALPHA).sum()))}  # fmt: skip
+    macros = {
+        "nPairedTests": str(len(comparison)),
+        "nSignificant": str(int((comparison["p"].astype(float) < ALPHA).sum())),
+    }
     for _, row in comparison.iterrows():
         stem = f"{row['agent_a']}vs{row['agent_b']}{str(row['metric']).upper()}"
         size = spelled(row["env"])
@@ -245,8 +265,14 @@ def report_numbers(
 ) -> str:
     """``numbers.tex`` of the report: run, method, tables, and the hardware, noisy and circuit macros when given."""
     commit_macro = {"gitCommit": f"\\texttt{{{latex_escape(commit or 'unknown')}}}"}
-    groups = [run_macros(run), method_macros(), main_macros(main), comparison_macros(comparison),
-              paper_macros(versus, claims), commit_macro]  # fmt: skip
+    groups = [
+        run_macros(run),
+        method_macros(),
+        main_macros(main),
+        comparison_macros(comparison),
+        paper_macros(versus, claims),
+        commit_macro,
+    ]
     if hardware is not None:
         groups.append(hardware_macros(hardware))
     if noisy is not None:

@@ -45,8 +45,18 @@ Z_AGREES: float = 2.0
 SR_TOLERANCE: float = 0.05
 #: Columns of :func:`versus_paper`, in order.
 VERSUS_COLUMNS: tuple[str, ...] = (
-    "env", "agent", "metric", "ours", "ours_se", "paper", "paper_se", "difference", "combined_se", "z", "verdict",
-)  # fmt: skip
+    "env",
+    "agent",
+    "metric",
+    "ours",
+    "ours_se",
+    "paper",
+    "paper_se",
+    "difference",
+    "combined_se",
+    "z",
+    "verdict",
+)
 #: Columns of :func:`paper_claims`, in order.
 CLAIM_COLUMNS: tuple[str, ...] = ("claim", "statement", "env", "holds", "detail")
 #: The claims, as checked.
@@ -121,11 +131,21 @@ def versus_paper(ours: pd.DataFrame, paper: pd.DataFrame | None = None) -> pd.Da
             se_mine, se_theirs = float(row[f"{metric}_se_ours"]), float(row[f"{metric}_se_paper"])
             combined = math.sqrt(se_mine**2 + se_theirs**2)
             z = _z(mine - theirs, combined)
-            rows.append({
-                "env": int(row["env"]), "agent": row["agent"], "metric": metric, "ours": mine, "ours_se": se_mine,
-                "paper": theirs, "paper_se": se_theirs, "difference": mine - theirs, "combined_se": combined,
-                "z": z, "verdict": _verdict(z),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "env": int(row["env"]),
+                    "agent": row["agent"],
+                    "metric": metric,
+                    "ours": mine,
+                    "ours_se": se_mine,
+                    "paper": theirs,
+                    "paper_se": se_theirs,
+                    "difference": mine - theirs,
+                    "combined_se": combined,
+                    "z": z,
+                    "verdict": _verdict(z),
+                }
+            )
     rows.sort(key=lambda r: r["env"])
     return pd.DataFrame(rows, columns=list(VERSUS_COLUMNS))
 
@@ -147,8 +167,13 @@ def _size(env: int) -> str:
 
 def _claim(claim: str, env: int | None, holds: bool | None, detail: str) -> dict[str, object]:
     """One row of the claims table."""
-    return {"claim": claim, "statement": STATEMENTS[claim], "env": pd.NA if env is None else int(env),
-            "holds": pd.NA if holds is None else bool(holds), "detail": detail}  # fmt: skip
+    return {
+        "claim": claim,
+        "statement": STATEMENTS[claim],
+        "env": pd.NA if env is None else int(env),
+        "holds": pd.NA if holds is None else bool(holds),
+        "detail": detail,
+    }
 
 
 def _blocks(ours: pd.DataFrame) -> dict[int, pd.DataFrame]:
@@ -160,10 +185,12 @@ def _trade_off(env: int, block: pd.DataFrame) -> dict[str, object]:
     """Claim (a) in one env."""
     if "qsnn" not in block.index or len(block) < 2:
         return _claim("a", env, None, f"{_size(env)} lacks QSNN or any agent to rank it against")
-    ranks = pd.DataFrame({
-        m: block[m].astype(float).rank(ascending=not _HIGHER_BETTER[m], method="average", na_option="bottom")
-        for m in COMPARED_METRICS
-    })  # fmt: skip
+    ranks = pd.DataFrame(
+        {
+            m: block[m].astype(float).rank(ascending=not _HIGHER_BETTER[m], method="average", na_option="bottom")
+            for m in COMPARED_METRICS
+        }
+    )
     mean_rank = ranks.mean(axis=1).sort_values(kind="stable")
     qsnn = mean_rank["qsnn"]
     holds = qsnn <= mean_rank.min() + _EPS
@@ -172,10 +199,12 @@ def _trade_off(env: int, block: pd.DataFrame) -> dict[str, object]:
     rival, rival_rank = others.index[0], others.iloc[0]
     relation = "ahead of" if qsnn < rival_rank - _EPS else ("tied with" if holds else "behind")
     return _claim(
-        "a", env, holds,
+        "a",
+        env,
+        holds,
         f"In {_size(env)}, QSNN's mean rank is {qsnn:.2f} among {len(block)} agents ({per_metric}); "
         f"it is {relation} {_label(rival)}, the best other agent, at {rival_rank:.2f}.",
-    )  # fmt: skip
+    )
 
 
 def _pair_sr(block: pd.DataFrame, agents: tuple[str, str]) -> float:
@@ -194,11 +223,13 @@ def _robustness(blocks: dict[int, pd.DataFrame]) -> dict[str, object]:
     change_spiking, change_dense = spiking[1] - spiking[0], dense[1] - dense[0]
     holds = change_spiking >= change_dense - _EPS and spiking[1] >= dense[1] - _EPS
     return _claim(
-        "b", None, holds,
+        "b",
+        None,
+        holds,
         f"From {_size(envs[0])} to {_size(envs[-1])} the mean SR of SNN and QSNN goes {spiking[0]:.3f} to "
         f"{spiking[1]:.3f} ({change_spiking:+.3f}), that of MLP and QMLP {dense[0]:.3f} to {dense[1]:.3f} "
         f"({change_dense:+.3f}); in {_size(envs[-1])} spiking {spiking[1]:.3f} against dense {dense[1]:.3f}.",
-    )  # fmt: skip
+    )
 
 
 def _se(value: object) -> float:
@@ -240,11 +271,13 @@ def _qtable(env: int, block: pd.DataFrame) -> dict[str, object]:
     checks = (best_sr - sr <= SR_TOLERANCE + _EPS, pl > median_pl, tr > max_tr)
     competitive, longer, oscillatory = ("yes" if ok else "no" for ok in checks)
     return _claim(
-        "d", env, all(checks),
+        "d",
+        env,
+        all(checks),
         f"In {_size(env)}: SR {sr:.3f} against the best {best_sr:.3f}, within {SR_TOLERANCE:g}: {competitive}; "
         f"PL {_number(pl, '.2f')} above the others' median {_number(median_pl, '.2f')}: {longer}; "
         f"TR {tr:.4f} above the others' highest {max_tr:.4f}: {oscillatory}.",
-    )  # fmt: skip
+    )
 
 
 def paper_claims(ours: pd.DataFrame) -> pd.DataFrame:
@@ -297,11 +330,15 @@ def versus_paper_latex(table: pd.DataFrame) -> str:
             if previous is not None and row["agent"] != previous:
                 lines.append(r"\addlinespace")
             cells = [
-                env_cell, agent_cell, latex_escape(METRIC_LABELS[metric]),
+                env_cell,
+                agent_cell,
+                latex_escape(METRIC_LABELS[metric]),
                 format_mean_se(row["ours"], row["ours_se"], decimals, se_decimals),
                 format_mean_se(row["paper"], row["paper_se"], decimals, se_decimals),
-                format_signed(row["difference"], se_decimals), format_signed(row["z"], 2), latex_escape(row["verdict"]),
-            ]  # fmt: skip
+                format_signed(row["difference"], se_decimals),
+                format_signed(row["z"], 2),
+                latex_escape(row["verdict"]),
+            ]
             lines.append(" & ".join(cells) + r" \\")
             previous = row["agent"]
     lines += [r"\bottomrule", r"\end{tabular}"]
@@ -318,9 +355,11 @@ def _holds_text(value: object) -> str:
 def claims_latex(claims: pd.DataFrame) -> str:
     """The claims table (booktabs): claim, environment, verdict and the numbers behind it."""
     lines = [
-        r"\begin{tabular}{p{0.25\linewidth}llp{0.5\linewidth}}", r"\toprule",
-        r"Claim & Environment & Verdict & Detail \\", r"\midrule",
-    ]  # fmt: skip
+        r"\begin{tabular}{p{0.25\linewidth}llp{0.5\linewidth}}",
+        r"\toprule",
+        r"Claim & Environment & Verdict & Detail \\",
+        r"\midrule",
+    ]
     for claim, block in _midrule_groups(lines, claims, "claim"):
         for position, (_, row) in enumerate(block.iterrows()):
             statement = f"({latex_escape(claim)}) {latex_escape(row['statement'])}" if position == 0 else ""
@@ -362,11 +401,13 @@ def agent_comparison_latex(table: pd.DataFrame) -> str:
             cells = [
                 env_label(env) if previous is None else "",
                 latex_escape(f"{_label(pair[0])} vs {_label(pair[1])}") if pair != previous else "",
-                latex_escape(METRIC_LABELS[row["metric"]]), format_signed(row["delta"], decimals),
+                latex_escape(METRIC_LABELS[row["metric"]]),
+                format_signed(row["delta"], decimals),
                 _interval(row["episode_low"], row["episode_high"], decimals),
                 _interval(row["seed_low"], row["seed_high"], decimals),
-                latex_escape("McNemar" if row["test"] == "mcnemar" else row["test"]), format_p(row["p"]),
-            ]  # fmt: skip
+                latex_escape("McNemar" if row["test"] == "mcnemar" else row["test"]),
+                format_p(row["p"]),
+            ]
             lines.append(" & ".join(cells) + r" \\")
             previous = pair
     lines += [r"\bottomrule", r"\end{tabular}"]

@@ -23,8 +23,18 @@ PAPER_SOURCE: str = (
 )
 #: Columns of the paper's main table, in order (SE over its 100 test episodes).
 PAPER_COLUMNS: tuple[str, ...] = (
-    "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se", "n_episodes",
-)  # fmt: skip
+    "env",
+    "agent",
+    "sr",
+    "sr_se",
+    "spl",
+    "spl_se",
+    "pl",
+    "pl_se",
+    "tr",
+    "tr_se",
+    "n_episodes",
+)
 #: The paper's one hardware episode (20x20 QSNN on IBM ibm_fez, 1024 shots; Table tab:ibm_hardware).
 PAPER_HARDWARE: MappingProxyType[str, Any] = MappingProxyType(
     {

@@ -62,8 +62,11 @@ def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame) -> Figure:
     """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL (see the module)."""
     metrics = list(SEED_STUDY_METRICS)
     _check(per_seed, ["env", "agent", "train_seed", *metrics], "per-seed metrics table")
-    _check(summary, ["env", "agent", "n_seeds", *(f"{m}_{part}" for m in metrics for part in ("mean", "low", "high"))],
-           "seed summary")  # fmt: skip
+    _check(
+        summary,
+        ["env", "agent", "n_seeds", *(f"{m}_{part}" for m in metrics for part in ("mean", "low", "high"))],
+        "seed summary",
+    )
     placed = slots(summary)
     figure = Figure(figsize=(max(4.5, 1.2 + 0.55 * len(placed)) * 2, 3.8), layout="constrained")
     axes = figure.subplots(1, len(metrics), squeeze=False)[0]
@@ -74,21 +77,42 @@ def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame) -> Figure:
             seeds = per_seed[(per_seed["env"] == env) & (per_seed["agent"] == agent)].sort_values("train_seed")
             values = seeds[metric].to_numpy(dtype=float)
             if values.size:
-                ax.plot(x + seed_offsets(values.size), values, linestyle="none", marker="o", markersize=4.5,
-                        color=colour, alpha=0.75, label="training seed" if x == placed[0][2] else None)  # fmt: skip
+                ax.plot(
+                    x + seed_offsets(values.size),
+                    values,
+                    linestyle="none",
+                    marker="o",
+                    markersize=4.5,
+                    color=colour,
+                    alpha=0.75,
+                    label="training seed" if x == placed[0][2] else None,
+                )
             row = indexed.loc[(env, agent)]
             mean, low, high = (float(row[f"{metric}_{part}"]) for part in ("mean", "low", "high"))
-            ax.hlines(mean, x - MEAN_HALF_WIDTH, x + MEAN_HALF_WIDTH, color="#111111", linewidth=1.6,
-                      label="mean over seeds" if x == placed[0][2] else None)  # fmt: skip
+            ax.hlines(
+                mean,
+                x - MEAN_HALF_WIDTH,
+                x + MEAN_HALF_WIDTH,
+                color="#111111",
+                linewidth=1.6,
+                label="mean over seeds" if x == placed[0][2] else None,
+            )
             if np.isfinite(low) and np.isfinite(high):
-                ax.vlines(x, low, high, color="#111111", linewidth=1.0,
-                          label="95% t-interval" if x == placed[0][2] else None)  # fmt: skip
-        ax.set_xticks([x for _, _, x in placed], [AGENT_LABELS.get(agent, agent) for _, agent, _ in placed],
-                      fontsize=8)  # fmt: skip
+                ax.vlines(
+                    x, low, high, color="#111111", linewidth=1.0, label="95% t-interval" if x == placed[0][2] else None
+                )
+        ax.set_xticks([x for _, _, x in placed], [AGENT_LABELS.get(agent, agent) for _, agent, _ in placed], fontsize=8)
         for env in dict.fromkeys(env for env, _, _ in placed):
             xs = [x for e, _, x in placed if e == env]
-            ax.text((xs[0] + xs[-1]) / 2, -0.16, f"{env}×{env}", transform=ax.get_xaxis_transform(),
-                    ha="center", va="top", fontsize=9)  # fmt: skip
+            ax.text(
+                (xs[0] + xs[-1]) / 2,
+                -0.16,
+                f"{env}×{env}",
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="top",
+                fontsize=9,
+            )
         ax.set(ylabel=SEED_STUDY_METRICS[metric], ylim=(-0.03, 1.03), xlim=(-0.7, placed[-1][2] + 0.7))
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8, loc="lower left")

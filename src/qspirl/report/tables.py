@@ -28,20 +28,49 @@ from ..evaluation.metrics import of_protocol
 
 #: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
 SEED_COLUMNS: tuple[str, ...] = (
-    "n_seeds", "sr_seed_mean", "sr_seed_low", "sr_seed_high", "spl_seed_mean", "spl_seed_low", "spl_seed_high",
-    "pl_seed_mean", "pl_seed_low", "pl_seed_high", "tr_seed_mean", "tr_seed_low", "tr_seed_high",
-)  # fmt: skip
+    "n_seeds",
+    "sr_seed_mean",
+    "sr_seed_low",
+    "sr_seed_high",
+    "spl_seed_mean",
+    "spl_seed_low",
+    "spl_seed_high",
+    "pl_seed_mean",
+    "pl_seed_low",
+    "pl_seed_high",
+    "tr_seed_mean",
+    "tr_seed_low",
+    "tr_seed_high",
+)
 #: The reported run's metrics under each greedy protocol (``{metric}_{protocol}`` and its ``_se``).
 PROTOCOL_COLUMNS: tuple[str, ...] = tuple(
-    f"{metric}_{protocol}{suffix}" for protocol in PROTOCOLS for metric in ("sr", "spl", "pl", "tr")
+    f"{metric}_{protocol}{suffix}"
+    for protocol in PROTOCOLS
+    for metric in ("sr", "spl", "pl", "tr")
     for suffix in ("", "_se")
-)  # fmt: skip
+)
 #: Columns of ``results/tables/main_results.parquet``, in order: the reported run under the headline
 #: protocol (``protocol``), then under each protocol, then its seeds.
 MAIN_COLUMNS: tuple[str, ...] = (
-    "env", "agent", "sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se",
-    "n_episodes", "n_success", "config", "seed", "below_threshold", "protocol", *PROTOCOL_COLUMNS, *SEED_COLUMNS,
-)  # fmt: skip
+    "env",
+    "agent",
+    "sr",
+    "sr_se",
+    "spl",
+    "spl_se",
+    "pl",
+    "pl_se",
+    "tr",
+    "tr_se",
+    "n_episodes",
+    "n_success",
+    "config",
+    "seed",
+    "below_threshold",
+    "protocol",
+    *PROTOCOL_COLUMNS,
+    *SEED_COLUMNS,
+)
 #: Metric column → (header, decimals of the mean, decimals of the SE, higher is better).
 METRICS: dict[str, tuple[str, int, int, bool]] = {
     "sr": (r"\textbf{SR $\uparrow$}", 3, 4, True),
@@ -95,24 +124,36 @@ def results_row(
         "seed": int(selection["seed"]),
         "below_threshold": bool(selection["below_threshold"]),
         "protocol": protocol,
-        **{f"{m}_{name}{suffix}": both[name][f"{m}{suffix}"] for name in PROTOCOLS for m in ("sr", "spl", "pl", "tr")
-           for suffix in ("", "_se")},
-    }  # fmt: skip
+        **{
+            f"{m}_{name}{suffix}": both[name][f"{m}{suffix}"]
+            for name in PROTOCOLS
+            for m in ("sr", "spl", "pl", "tr")
+            for suffix in ("", "_se")
+        },
+    }
 
 
 def seed_columns(row: Mapping[str, Any], seeds: pd.DataFrame | None) -> dict[str, Any]:
     """The seed columns of one main-table row from the seed summary; without one, its run is its only seed."""
     if seeds is None:
-        return {"n_seeds": 1, **{f"{m}_seed_{part}": row[m] if part == "mean" else math.nan
-                                 for m in METRICS for part in ("mean", "low", "high")}}  # fmt: skip
+        return {
+            "n_seeds": 1,
+            **{
+                f"{m}_seed_{part}": row[m] if part == "mean" else math.nan
+                for m in METRICS
+                for part in ("mean", "low", "high")
+            },
+        }
     match = seeds[(seeds["env"] == row["env"]) & (seeds["agent"] == row["agent"])]
     if match.empty:
         raise ArtefactError(
             f"the seed summary has no row for env {row['env']}, agent {row['agent']}; rerun the seed_summary rule"
         )
     found = match.iloc[0]
-    return {"n_seeds": int(found["n_seeds"]), **{f"{m}_seed_{part}": float(found[f"{m}_{part}"])
-                                                  for m in METRICS for part in ("mean", "low", "high")}}  # fmt: skip
+    return {
+        "n_seeds": int(found["n_seeds"]),
+        **{f"{m}_seed_{part}": float(found[f"{m}_{part}"]) for m in METRICS for part in ("mean", "low", "high")},
+    }
 
 
 def results_table(
@@ -190,10 +231,14 @@ def _note(threshold: float | None) -> str:
 def protocol_note(other: str) -> str:
     """What the main table's two last columns are."""
     headline = next(name for name in PROTOCOLS if name != other)
-    words = {"unmasked": "the argmax over all five actions, the paper's policy",
-             "masked": "the argmax over the valid actions only"}  # fmt: skip
-    return (f"Metrics under the {headline} greedy protocol ({words[headline]}); the last two columns: the same "
-            f"Q-tables under the {other} protocol ({words[other]}).")  # fmt: skip
+    words = {
+        "unmasked": "the argmax over all five actions, the paper's policy",
+        "masked": "the argmax over the valid actions only",
+    }
+    return (
+        f"Metrics under the {headline} greedy protocol ({words[headline]}); the last two columns: the same "
+        f"Q-tables under the {other} protocol ({words[other]})."
+    )
 
 
 def _multi_seed(table: pd.DataFrame) -> bool:
@@ -204,8 +249,10 @@ def _multi_seed(table: pd.DataFrame) -> bool:
 def _seed_row(row: Mapping[str, Any], extra: int = 0) -> str:
     """The second row of an agent in a multi-seed main table: means over seeds and their intervals
     (``extra`` empty cells under the other protocol's columns)."""
-    cells = [format_interval(row[f"{m}_seed_mean"], row[f"{m}_seed_low"], row[f"{m}_seed_high"], spec[1])
-             for m, spec in METRICS.items()]  # fmt: skip
+    cells = [
+        format_interval(row[f"{m}_seed_mean"], row[f"{m}_seed_low"], row[f"{m}_seed_high"], spec[1])
+        for m, spec in METRICS.items()
+    ]
     label = f"over {int(row['n_seeds'])} seeds"
     return " & ".join(["", *(f"{{\\footnotesize {text}}}" for text in [label, *cells]), *[""] * extra]) + r" \\"
 
@@ -266,8 +313,9 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
 
 def seed_summary_latex(summary: pd.DataFrame) -> str:
     """The seed summary (:func:`qspirl.evaluation.stats.seed_summary`) as booktabs: mean [95% interval] over seeds."""
-    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}",
-                         *(spec[0] for spec in METRICS.values())])  # fmt: skip
+    header = " & ".join(
+        [r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}", *(spec[0] for spec in METRICS.values())]
+    )
     lines = [r"\begin{tabular}{llrcccc}", r"\toprule", header + r" \\", r"\midrule"]
     envs = sorted(summary["env"].unique())
     for index, env in enumerate(envs):

@@ -33,9 +33,15 @@ def training_figure(logs: Mapping[str, pd.DataFrame], window: int, env: int) -> 
     for agent, log in logs.items():
         if "temperature" in log.columns:
             label = f"{AGENT_LABELS.get(agent, agent)} temperature"
-            temperature_ax.plot(log["episode"].to_numpy(), log["temperature"].astype(float),
-                                color=AGENT_COLOURS.get(agent), linestyle="--", linewidth=0.9, alpha=0.8,
-                                label=label)  # fmt: skip
+            temperature_ax.plot(
+                log["episode"].to_numpy(),
+                log["temperature"].astype(float),
+                color=AGENT_COLOURS.get(agent),
+                linestyle="--",
+                linewidth=0.9,
+                alpha=0.8,
+                label=label,
+            )
     temperature_ax.set_ylabel("temperature $T$ at episode start")
     temperature_ax.set_ylim(bottom=0.0)
     # One legend for the figure, below it, so that the twin axis draws over no legend.

@@ -57,8 +57,11 @@ class TrainConfig:
             raise ConfigError("train.epsilon and train.gamma must lie in [0, 1]")
         if self.tau_min <= 0 or self.tau0 <= 0:
             raise ConfigError("train.tau0 and train.tau_min must be > 0")
-        for name, choices in (("tau_schedule", TAU_SCHEDULES), ("episode_seeds", EPISODE_SEEDS),
-                              ("spike_replay", SPIKE_REPLAYS)):  # fmt: skip
+        for name, choices in (
+            ("tau_schedule", TAU_SCHEDULES),
+            ("episode_seeds", EPISODE_SEEDS),
+            ("spike_replay", SPIKE_REPLAYS),
+        ):
             if getattr(self, name) not in choices:
                 raise ConfigError(
                     f"train.{name}={getattr(self, name)!r} is unknown; choose one of {', '.join(choices)}"

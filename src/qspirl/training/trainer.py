@@ -48,9 +48,17 @@ log = logging.getLogger(__name__)
 CHECKPOINT_NAME = "checkpoint.pt"
 #: Columns of ``train_log.parquet``, one row per episode (``temperature``: at its first step).
 LOG_COLUMNS = (
-    "episode", "env_seed", "return", "steps", "outcome", "success", "temperature",
-    "mean_loss", "total_steps", "wall_time",
-)  # fmt: skip
+    "episode",
+    "env_seed",
+    "return",
+    "steps",
+    "outcome",
+    "success",
+    "temperature",
+    "mean_loss",
+    "total_steps",
+    "wall_time",
+)
 
 
 class Learner(Protocol):
@@ -135,8 +143,15 @@ def train(
     if checkpoint.exists():
         loop, rows = _resume(checkpoint, run_config, learner, explore)
         log.info("resumed %s from episode %d", checkpoint, loop.episode)
-    log.info("training %s %s on %d×%d, seed %d, %d episodes", agent, hparams, env_config.size,
-             env_config.size, seed, train_config.episodes)  # fmt: skip
+    log.info(
+        "training %s %s on %d×%d, seed %d, %d episodes",
+        agent,
+        hparams,
+        env_config.size,
+        env_config.size,
+        seed,
+        train_config.episodes,
+    )
     recent = deque((row["success"] for row in rows[-100:]), maxlen=100)
     bar = tqdm(total=train_config.episodes, initial=loop.episode, disable=not progress, desc=f"{agent}", unit="ep")
     started = time.perf_counter() - loop.elapsed
@@ -148,12 +163,20 @@ def train(
         recent.append(row["success"])
         loop.episode += 1
         bar.update(1)
-        bar.set_postfix(sr100=f"{np.mean(recent):.2f}", tau=f"{row['temperature']:.3f}",
-                        sps=f"{loop.total_steps / max(loop.elapsed, 1e-9):.0f}")  # fmt: skip
+        bar.set_postfix(
+            sr100=f"{np.mean(recent):.2f}",
+            tau=f"{row['temperature']:.3f}",
+            sps=f"{loop.total_steps / max(loop.elapsed, 1e-9):.0f}",
+        )
         if loop.episode % train_config.checkpoint_every == 0 and loop.episode < train_config.episodes:
             _save_checkpoint(checkpoint, run_config, learner, explore, loop, rows)
-            log.info("episode %d: recent SR %.2f, tau %.3f, %.0f steps/s", loop.episode, np.mean(recent),
-                     row["temperature"], loop.total_steps / max(loop.elapsed, 1e-9))  # fmt: skip
+            log.info(
+                "episode %d: recent SR %.2f, tau %.3f, %.0f steps/s",
+                loop.episode,
+                np.mean(recent),
+                row["temperature"],
+                loop.total_steps / max(loop.elapsed, 1e-9),
+            )
     bar.close()
     model_path = _write_outputs(out_dir, run_config, learner, rows)
     checkpoint.unlink(missing_ok=True)
