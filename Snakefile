@@ -27,34 +27,13 @@ report: "workflow/report/workflow.rst"
 
 
 rule all:
+    """Every table, figure and report source of the run (and the PDF when a TeX engine is found)."""
     default_target: True
     input:
         final_outputs,
         hardware_outputs,
         report_outputs,
-
-
-# Light jobs run where Snakemake runs, also on a cluster.
-localrules:
-    all,
-    select,
-    qtable,
-    seed_qtable,
-    aggregate,
-    seed_summary,
-    render_main_table,
-    render_hyperparams,
-    render_trajectories,
-    render_training_curves,
-    render_fixed_hyperparams,
-    render_seed_study,
-    compare_agents,
-    versus_paper,
-    paper_claims,
-    numbers,
-    report_source,
-    ablation_test,
-    ledger,
+    localrule: True
 
 
 include: "workflow/rules/train.smk"

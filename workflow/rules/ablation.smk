@@ -7,6 +7,7 @@
 
 
 rule ablation_train:
+    """Train the subject run of one ledger variant (a switch flipped from its default)."""
     output:
         model=f"{ABLATION_RUN}/model.pt",
         train_log=f"{ABLATION_RUN}/train_log.parquet",
@@ -33,6 +34,7 @@ rule ablation_train:
 
 
 rule ablation_qtable:
+    """The Q-table of one ledger variant's run (its own model, or the default's re-converted)."""
     input:
         model=ablation_model,
     output:
@@ -51,12 +53,14 @@ rule ablation_qtable:
 
 
 rule ablation_test:
+    """Play one ledger variant's Q-table on the test seeds."""
     input:
         table=ablation_table,
     output:
         episodes=f"{ABLATION_RUN}/test_episodes.parquet",
     log:
         "results/logs/ablation_test/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -70,6 +74,7 @@ rule ablation_test:
 
 
 rule ledger:
+    """The reproduction ledger: each switch's SR and SPL and their change from the default."""
     input:
         unpack(ledger_inputs),
     output:
@@ -77,6 +82,7 @@ rule ledger:
         tex="results/paper/ledger.tex",
     log:
         "results/logs/ledger.log",
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -3,6 +3,7 @@
 
 
 rule seed_summary:
+    """Every training seed's test metrics and their mean with a 95% t-interval."""
     input:
         episodes=seed_episode_files(),
     output:
@@ -17,6 +18,7 @@ rule seed_summary:
         "results/logs/aggregate/seed_summary.log",
     benchmark:
         "results/benchmarks/aggregate/seed_summary.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -28,6 +30,7 @@ rule seed_summary:
 
 
 rule aggregate:
+    """The main results as data: SR, SPL, PL, TR (mean ± SE) per env × agent, with the selected config."""
     input:
         episodes=per_pair(rules.evaluate.output.episodes),
         selections=per_pair(rules.select.output.selection),
@@ -38,6 +41,7 @@ rule aggregate:
         "results/logs/aggregate/main_results.log",
     benchmark:
         "results/benchmarks/aggregate/main_results.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -4,6 +4,7 @@
 
 
 rule compare_agents:
+    """Agent against agent on the shared test seeds and training seeds, in data and LaTeX."""
     input:
         episodes=seed_episode_files(),
     output:
@@ -17,6 +18,7 @@ rule compare_agents:
         "results/logs/compare/agent_comparison.log",
     benchmark:
         "results/benchmarks/compare/agent_comparison.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -29,6 +31,7 @@ rule compare_agents:
 
 
 rule versus_paper:
+    """Our main table against the paper's, number by number."""
     input:
         table=rules.aggregate.output.table,
     output:
@@ -42,6 +45,7 @@ rule versus_paper:
         "results/logs/compare/vs_paper.log",
     benchmark:
         "results/benchmarks/compare/vs_paper.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -51,6 +55,7 @@ rule versus_paper:
 
 
 rule paper_claims:
+    """The paper's claims checked against our main table, claim by claim."""
     input:
         table=rules.aggregate.output.table,
     output:
@@ -64,6 +69,7 @@ rule paper_claims:
         "results/logs/compare/paper_claims.log",
     benchmark:
         "results/benchmarks/compare/paper_claims.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -2,6 +2,7 @@
 
 
 rule evaluate:
+    """Play the selected Q-table greedily on the held-out test seeds (paper §III-E, §III-F)."""
     input:
         table=rules.qtable.output.table,
     output:
@@ -22,8 +23,8 @@ rule evaluate:
         "../scripts/play.py"
 
 
-# The same test episodes for the selected config's other training seeds (seed statistics).
 rule evaluate_seed:
+    """Play the selected config's Q-table of another training seed on the test seeds."""
     input:
         table=rules.seed_qtable.output.table,
     output:

@@ -54,6 +54,7 @@ if not HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none":
 if HARDWARE_CONFIGURED:
 
     rule hardware:
+        """One test episode of the selected QSNN with its circuit run on a Qiskit backend (paper §IV-D)."""
         input:
             unpack(hardware_inputs),
         output:
@@ -86,6 +87,7 @@ if HARDWARE_CONFIGURED:
 if NOISY_EVAL:
 
     rule noisy_eval:
+        """The selected QSNN's Q-table realised on the backend, played on every test seed."""
         input:
             unpack(hardware_inputs),
         output:
@@ -119,11 +121,10 @@ if NOISY_EVAL:
 
 if HARDWARE_OUTPUTS:
 
-    localrules:
-        hardware_all,
-
     # `snakemake hardware_all`: the configured backend's hardware results alone (the rules above
     # have the backend as a wildcard, so they cannot be targets by name).
     rule hardware_all:
+        """The configured backend's hardware results alone (snakemake hardware_all)."""
         input:
             HARDWARE_OUTPUTS,
+        localrule: True

@@ -26,10 +26,8 @@ HARDWARE_FIGURES = [
 
 if HARDWARE_CONFIGURED:
 
-    localrules:
-        render_circuit,
-
     rule render_circuit:
+        """The transpiled circuit of the hardware run drawn, with its metrics."""
         input:
             selection=f"results/selected/{HARDWARE_ENV}/{HARDWARE_AGENT}.json",
         output:
@@ -46,6 +44,7 @@ if HARDWARE_CONFIGURED:
             "results/logs/hardware/{backend}/render_circuit.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/render_circuit.tsv"
+        localrule: True
         conda:
             "../envs/qspirl.yaml"
         params:
@@ -57,10 +56,8 @@ if HARDWARE_CONFIGURED:
 
 if NOISY_EVAL:
 
-    localrules:
-        render_noisy_eval,
-
     rule render_noisy_eval:
+        """The noisy evaluation's figure: SR and SPL per condition."""
         input:
             summaries=[NOISY_OUTPUTS["summary"]],
         output:
@@ -74,6 +71,7 @@ if NOISY_EVAL:
             "results/logs/hardware/{backend}/render_noisy_eval.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/render_noisy_eval.tsv"
+        localrule: True
         conda:
             "../envs/qspirl.yaml"
         params:

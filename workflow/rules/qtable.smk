@@ -5,6 +5,7 @@
 
 
 rule run_qtable:
+    """Convert one candidate run's network into its Q-table (paper §III-D)."""
     input:
         model=rules.train.output.model,
     output:
@@ -25,6 +26,7 @@ rule run_qtable:
 
 
 rule qtable:
+    """The selected run's Q-table of an env × agent, picked from the candidates' by the selection record."""
     input:
         unpack(selected(rules.run_qtable.output.table, "tables")),
     output:
@@ -33,6 +35,7 @@ rule qtable:
         "results/logs/qtable/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/qtable/{env}/{agent}.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -42,9 +45,8 @@ rule qtable:
         "../scripts/export_qtable.py"
 
 
-# The selected config's table of another training seed (its first, reported seed is the qtable
-# rule's): the seed statistics evaluate every seed of the winning config.
 rule seed_qtable:
+    """The selected config's Q-table of another training seed, for the seed statistics."""
     input:
         unpack(selected(rules.run_qtable.output.table, "tables")),
     output:
@@ -53,6 +55,7 @@ rule seed_qtable:
         "results/logs/seed_qtable/{env}/{agent}/seed{seed}.log",
     benchmark:
         "results/benchmarks/seed_qtable/{env}/{agent}/seed{seed}.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -2,6 +2,7 @@
 
 
 rule render_main_table:
+    """The main results table in LaTeX (the paper's main table)."""
     input:
         table=rules.aggregate.output.table,
     output:
@@ -14,6 +15,7 @@ rule render_main_table:
         "results/logs/render/main_results.log",
     benchmark:
         "results/benchmarks/render/main_results.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -24,6 +26,7 @@ rule render_main_table:
 
 
 rule render_hyperparams:
+    """The selected hyperparameters per env × agent and the values searched, in LaTeX."""
     input:
         selections=per_pair(rules.select.output.selection, family_agents()),
     output:
@@ -36,6 +39,7 @@ rule render_hyperparams:
         "results/logs/render/hyperparams.log",
     benchmark:
         "results/benchmarks/render/hyperparams.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -49,6 +53,7 @@ rule render_hyperparams:
 
 
 rule render_trajectories:
+    """The figure of one test episode's trajectory per agent on each env."""
     input:
         episodes=expand(
             rules.evaluate.output.episodes,
@@ -66,6 +71,7 @@ rule render_trajectories:
         "results/logs/render/trajectories.log",
     benchmark:
         "results/benchmarks/render/trajectories.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -78,6 +84,7 @@ rule render_trajectories:
 
 
 rule render_training_curves:
+    """The training curves of one env: each agent's selected run's return per episode."""
     input:
         unpack(curve_inputs),
     output:
@@ -92,6 +99,7 @@ rule render_training_curves:
         "results/logs/render/training_curves_{env}.log",
     benchmark:
         "results/benchmarks/render/training_curves_{env}.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -103,9 +111,8 @@ rule render_training_curves:
         "../scripts/render_training_curves.py"
 
 
-# The paper's fixed-hyperparameter table (its Table III) from the config alone: the training
-# section, every size's environment and every candidate's model settings (defaults filled in).
 rule render_fixed_hyperparams:
+    """The paper's fixed-hyperparameter table (its Table III) from the config alone, defaults filled in."""
     output:
         tex=report(
             "results/paper/fixed_hyperparams.tex",
@@ -116,6 +123,7 @@ rule render_fixed_hyperparams:
         "results/logs/render/fixed_hyperparams.log",
     benchmark:
         "results/benchmarks/render/fixed_hyperparams.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -134,9 +142,8 @@ rule render_fixed_hyperparams:
         "../scripts/render_fixed_hyperparams.py"
 
 
-# The seed study: every training seed's SR and SPL, their mean and interval (all builds it only
-# with several training seeds).
 rule render_seed_study:
+    """The seed study figure: every training seed's SR and SPL, their mean and interval (several seeds)."""
     input:
         metrics="results/tables/seed_metrics.parquet",
         summary="results/tables/seed_summary.parquet",
@@ -151,6 +158,7 @@ rule render_seed_study:
         "results/logs/render/seed_study.log",
     benchmark:
         "results/benchmarks/render/seed_study.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -10,6 +10,7 @@ REPORT_PDF = "results/paper/report.pdf"
 
 
 rule numbers:
+    """The report's numbers as LaTeX macros, from the run's tables."""
     input:
         unpack(number_inputs),
     output:
@@ -18,6 +19,7 @@ rule numbers:
         "results/logs/report/numbers.log",
     benchmark:
         "results/benchmarks/report/numbers.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -38,6 +40,7 @@ rule numbers:
 
 
 rule report_source:
+    """The reproduction report's LaTeX source beside the files it reads, and its status."""
     input:
         unpack(report_inputs),
     output:
@@ -48,6 +51,7 @@ rule report_source:
         "results/logs/report/report_source.log",
     benchmark:
         "results/benchmarks/report/report_source.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:
@@ -62,10 +66,8 @@ rule report_source:
 
 if REPORT_ENGINE:
 
-    localrules:
-        report_pdf,
-
     rule report_pdf:
+        """The reproduction report compiled to PDF with the TeX engine found."""
         input:
             tex=rules.report_source.output.tex,
             sections=rules.report_source.output.sections,
@@ -79,6 +81,7 @@ if REPORT_ENGINE:
             "results/logs/report/report_pdf.log",
         benchmark:
             "results/benchmarks/report/report_pdf.tsv"
+        localrule: True
         conda:
             "../envs/qspirl.yaml"
         params:

@@ -3,6 +3,7 @@
 
 
 rule select:
+    """Choose the run an env × agent reports: SR above the threshold, then the shortest path."""
     input:
         episodes=selection_episodes(),
     output:
@@ -11,6 +12,7 @@ rule select:
         "results/logs/select/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/select/{env}/{agent}.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -6,6 +6,7 @@
 
 
 rule train:
+    """Train one agent on one env with one candidate's hyperparameters and one run seed."""
     output:
         model=f"{RUN}/model.pt",
         train_log=f"{RUN}/train_log.parquet",

@@ -2,6 +2,7 @@
 
 
 rule validate:
+    """Play one candidate run's Q-table greedily on the validation seeds (paper §III-C)."""
     input:
         table=rules.run_qtable.output.table,
     output:
@@ -22,8 +23,8 @@ rule validate:
         "../scripts/play.py"
 
 
-# Every candidate run's test episodes, for selection.split: test (selection on the test seeds).
 rule run_test:
+    """Play one candidate run's Q-table on the test seeds, for selection on the test split."""
     input:
         table=rules.run_qtable.output.table,
     output:
