@@ -26,16 +26,6 @@ include: "workflow/rules/common.smk"
 report: "workflow/report/workflow.rst"
 
 
-rule all:
-    """Every table, figure and report source of the run (and the PDF when a TeX engine is found)."""
-    default_target: True
-    input:
-        final_outputs,
-        hardware_outputs,
-        report_outputs,
-    localrule: True
-
-
 include: "workflow/rules/train.smk"
 include: "workflow/rules/qtable.smk"
 include: "workflow/rules/validate.smk"
@@ -48,3 +38,14 @@ include: "workflow/rules/ablation.smk"
 include: "workflow/rules/hardware.smk"
 include: "workflow/rules/hardware_figures.smk"
 include: "workflow/rules/report.smk"
+
+
+# After the rule files, which define what it asks for (default_target makes it the default).
+rule all:
+    """Every table, figure and report source of the run (and the PDF when a TeX engine is found)."""
+    default_target: True
+    input:
+        final_outputs,
+        hardware_outputs,
+        report_outputs,
+    localrule: True

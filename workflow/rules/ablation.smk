@@ -6,6 +6,9 @@
 # evaluation and selection variants (both protocols are in every test-episode file).
 
 
+include: "ablation_functions.smk"
+
+
 rule ablation_train:
     """Train the subject run of one ledger variant (a switch flipped from its default)."""
     output:

@@ -2,6 +2,9 @@
 # and across training seeds: every seed's metrics and their mean with a 95% t-interval.
 
 
+include: "aggregate_functions.smk"
+
+
 rule seed_summary:
     """Every training seed's test metrics and their mean with a 95% t-interval."""
     input:

@@ -1,6 +1,6 @@
 # The hardware episode (paper §IV-D): the selected 20×20 QSNN plays one test seed with its VQC run on
 # a Qiskit backend at every step (config `hardware`; backend `none` skips it: `rule all` asks for
-# HARDWARE_OUTPUTS through hardware_outputs() of common.smk, which is empty then). The selected
+# HARDWARE_OUTPUTS through hardware_outputs() of hardware_figures_functions.smk, empty then). The selected
 # run's model is picked from the candidates' models by the selection record (common.smk's
 # `selected`), as the qtable rule picks its table.
 # The noisy evaluation (rule noisy_eval, config `hardware.noisy_eval`; null: on for the local
@@ -9,8 +9,12 @@
 # Results are kept per backend (results/hardware/{backend}/, the tables named after it), so runs on
 # fake ibm_fez, Aer and a real device stand side by side; the configured backend is the one `all`
 # builds and the report shows. The backend's name and, for an IBM backend, its credentials are
-# checked by the params function hardware_params (common.smk) while the DAG is built: a refusal
+# checked by the params function hardware_params (hardware_functions.smk) while the DAG is built: a refusal
 # comes before any job starts, and Snakemake removes no output.
+
+
+include: "hardware_functions.smk"
+
 
 from snakemake.logging import logger
 

@@ -1,9 +1,13 @@
 # Figures of the hardware rules' circuit and of the noisy evaluation (hardware.smk), under the same
 # conditions: the Snakefile includes this file after hardware.smk, and `rule all` asks for
-# HARDWARE_FIGURES through hardware_outputs() of common.smk (nothing with backend `none`).
+# HARDWARE_FIGURES through hardware_outputs() (hardware_figures_functions.smk; none with backend `none`).
 # The circuit's caption carries numbers known only once the job has transpiled it (depth, two-qubit
 # gates), so the job writes it; the report reads it when it is built. Its path is the configured
 # backend's: the only one whose figures `all`, and so the report, include.
+
+
+include: "hardware_figures_functions.smk"
+
 
 CIRCUIT_OUTPUTS = {
     "pdf": "results/paper/circuit_{backend}.pdf",

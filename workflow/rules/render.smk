@@ -1,6 +1,9 @@
 # The paper's tables and figures, each from one rule and one script (results/paper/).
 
 
+include: "render_functions.smk"
+
+
 rule render_main_table:
     """The main results table in LaTeX (the paper's main table)."""
     input:

@@ -6,6 +6,10 @@
 # common.smk, config report.engine), and runs where Snakemake runs, where the engine was found;
 # otherwise report_status.json says how to compile by hand.
 
+
+include: "report_functions.smk"
+
+
 REPORT_PDF = "results/paper/report.pdf"
 
 

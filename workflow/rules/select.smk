@@ -2,6 +2,9 @@
 # on the validation episodes (selection.split: test, on every candidate run's test episodes instead).
 
 
+include: "select_functions.smk"
+
+
 rule select:
     """Choose the run an env × agent reports: SR above the threshold, then the shortest path."""
     input:

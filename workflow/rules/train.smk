@@ -5,6 +5,9 @@
 # Snakemake keeps it when it cleans up the incomplete outputs).
 
 
+include: "train_functions.smk"
+
+
 rule train:
     """Train one agent on one env with one candidate's hyperparameters and one run seed."""
     output:

@@ -1,0 +1,71 @@
+# The input, params and resources functions of the ablation rules (ablation.smk, which includes this file).
+
+from qspirl.pipeline.variants import (
+    subject,
+    variant_env,
+    variant_hparams,
+    variant_train,
+)
+
+
+def ablation_table(wildcards):
+    """Input of a variant's test episodes: its own Q-table if it retrains or converts, else the default run's."""
+    variant = VARIANTS.get(wildcards.variant)
+    own = variant is not None and (variant.trains or variant.converts)
+    table = rules.ablation_qtable.output.table if own else rules.run_qtable.output.table
+    return table.format(**wildcards)
+
+
+def ablation_model(wildcards):
+    """Input of a variant's Q-table: its own model if it retrains, else (a conversion variant) the default run's."""
+    variant = VARIANTS[wildcards.variant]
+    model = (
+        rules.ablation_train.output.model
+        if variant.trains
+        else rules.train.output.model
+    )
+    return model.format(**wildcards)
+
+
+def ablation_draws(wildcards):
+    """Params: the encoding draws of a variant's Q-table (its own for a conversion variant)."""
+    variant = VARIANTS[wildcards.variant]
+    if variant.switch == "qtable.encoding_draws":
+        return int(variant.value)
+    return config["qtable"]["encoding_draws"]
+
+
+def ledger_keys(wildcards=None):
+    """Params: [variant, env, agent, seed] of every test-episode file, [env, agent, seed] of every validation one."""
+    test, validation = [], []
+    for env in ENVS:
+        for agent in AGENT_NAMES:
+            for seed in TRAIN_SEEDS:
+                test.append([BASELINE, env, agent, seed])
+                validation.append([env, agent, seed])
+                for name, variant in VARIANTS.items():
+                    if agent in variant.agents and variant.tested:
+                        test.append([name, env, agent, seed])
+    return {"test": test, "validation": validation}
+
+
+def ledger_inputs(wildcards):
+    """Named inputs of the ledger: test episodes of every variant's runs, validation of the default's."""
+    keys = ledger_keys()
+    test = [
+        rules.ablation_test.output.episodes.format(
+            variant=name,
+            env=env,
+            agent=agent,
+            cfg=subject(config, env, agent)[0],
+            seed=seed,
+        )
+        for name, env, agent, seed in keys["test"]
+    ]
+    validation = [
+        rules.validate.output.episodes.format(
+            env=env, agent=agent, cfg=subject(config, env, agent)[0], seed=seed
+        )
+        for env, agent, seed in keys["validation"]
+    ]
+    return {"test": test, "validation": validation}
