@@ -7,8 +7,8 @@ from qspirl.report.tables import results_table
 
 log = start(snakemake)
 keys = [(int(env), agent) for env, agent in snakemake.params.pairs]
-episodes = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=False)}
-selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections, strict=False)}
+episodes = {key: read_parquet(path) for key, path in zip(keys, snakemake.input.episodes, strict=True)}
+selections = {key: read_json(path) for key, path in zip(keys, snakemake.input.selections, strict=True)}
 table = results_table(episodes, selections, read_parquet(snakemake.input.seeds), snakemake.params.protocol)
 write_parquet(snakemake.output.table, table, provenance({"inputs": list(snakemake.input.episodes)}))
 log.info("%d rows", len(table))

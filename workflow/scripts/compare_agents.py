@@ -11,7 +11,7 @@ log = start(snakemake)
 keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.models]
 frames = {
     key: of_protocol(read_parquet(path), snakemake.params.protocol)
-    for key, path in zip(keys, snakemake.input.episodes, strict=False)
+    for key, path in zip(keys, snakemake.input.episodes, strict=True)
 }
 statistics = snakemake.params.statistics
 table = compare_agents(frames, n_resamples=statistics["n_resamples"], seed=statistics["seed"])

@@ -10,11 +10,11 @@ log = start(snakemake)
 config = snakemake.config
 test = {
     tuple(key): read_parquet(path)
-    for key, path in zip(snakemake.params.files["test"], snakemake.input.test, strict=False)
+    for key, path in zip(snakemake.params.files["test"], snakemake.input.test, strict=True)
 }
 validation = {
     tuple(key): read_parquet(path)
-    for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation, strict=False)
+    for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation, strict=True)
 }
 table = ledger_table(config, parse_variants(config), test, validation)
 write_parquet(snakemake.output.table, table, provenance({"ablation": config["ablation"], "envs": config["envs"]}))

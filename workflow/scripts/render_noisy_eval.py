@@ -8,7 +8,7 @@ from qspirl.report.figures import save_figure
 
 log = start(snakemake)
 summaries = {
-    agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries, strict=False)
+    agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries, strict=True)
 }
 figure = noisy_eval_figure(summaries, snakemake.wildcards.backend)
 save_figure(figure, snakemake.output.pdf, snakemake.output.png)

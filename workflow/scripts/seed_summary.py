@@ -12,7 +12,7 @@ keys = [(int(env), agent, int(seed)) for env, agent, seed in snakemake.params.mo
 per_seed = seed_metrics(
     {
         key: of_protocol(read_parquet(path), snakemake.params.protocol)
-        for key, path in zip(keys, snakemake.input.episodes, strict=False)
+        for key, path in zip(keys, snakemake.input.episodes, strict=True)
     }
 )
 summary = seed_summary(per_seed)

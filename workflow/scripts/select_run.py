@@ -11,7 +11,7 @@ log = start(snakemake)
 runs = [(config, int(seed)) for config, seed in snakemake.params.runs]
 protocol, split = snakemake.params.protocol, snakemake.params.split
 episodes = {
-    run: of_protocol(read_parquet(path), protocol) for run, path in zip(runs, snakemake.input.episodes, strict=False)
+    run: of_protocol(read_parquet(path), protocol) for run, path in zip(runs, snakemake.input.episodes, strict=True)
 }
 env, agent = int(snakemake.wildcards.env), snakemake.wildcards.agent
 record = select_run(env, agent, episodes, snakemake.params.hparams, snakemake.params.threshold, snakemake.params.unit)
