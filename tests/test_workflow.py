@@ -352,7 +352,8 @@ def test_changing_one_agent_reruns_only_its_chain(smoke):
 
 
 def edited_library(root: Path, module: str) -> dict[str, str]:
-    """The environment of a run whose library is a copy with one statement added to a function body of ``module``."""
+    """The environment of a run whose library is a copy with one statement added to a function body of ``module``
+    (a path under the package, e.g. ``evaluation/metrics``)."""
     package = Path(next(iter(importlib.util.find_spec("qspirl").submodule_search_locations)))
     copy = root / "src" / "qspirl"
     shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
@@ -372,9 +373,10 @@ def edited_library(root: Path, module: str) -> dict[str, str]:
 @pytest.mark.workflow
 @pytest.mark.parametrize(
     ("module", "rerun", "kept"),
-    [("metrics", {"validate", "select", "qtable", "evaluate", "aggregate", "numbers"}, {"train", "run_qtable"}),
-     ("train", {"train"}, set()),
-     ("stats", {"seed_summary", "compare_agents", "numbers"},
+    [("evaluation/metrics", {"validate", "select", "qtable", "evaluate", "aggregate", "numbers"},
+      {"train", "run_qtable"}),
+     ("training/trainer", {"train"}, set()),
+     ("evaluation/stats", {"seed_summary", "compare_agents", "numbers"},
       {"train", "qtable", "evaluate", "hardware", "noisy_eval"})],
 )  # fmt: skip
 def test_a_library_change_reruns_the_jobs_that_execute_it(smoke, tmp_path, module, rerun, kept):
