@@ -25,6 +25,7 @@ from ..constants import AGENT_LABELS, AGENTS, PROTOCOLS
 from ..errors import ArtefactError
 from ..evaluation import metrics
 from ..evaluation.metrics import of_protocol
+from .latex import latex_escape
 
 #: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
 SEED_COLUMNS: tuple[str, ...] = (
@@ -341,7 +342,7 @@ def _summary_cell(row: Mapping[str, Any], metric: str, decimals: int) -> str:
 def format_hparam(value: Any, search: bool = False) -> str:
     """A hyperparameter value as the paper prints it: ReLU, 100, 0.20 (selected) or 0.2 (search set)."""
     if isinstance(value, str):
-        return ACTIVATION_LABELS.get(value, value.replace("_", r"\_"))
+        return ACTIVATION_LABELS.get(value, latex_escape(value))
     if isinstance(value, bool):
         return str(value)
     if float(value).is_integer():
