@@ -8,7 +8,7 @@
 
 from snakemake.utils import min_version
 
-from qspirl.config import apply_schema, validate_config
+from qspirl.pipeline.validation import apply_schema, validate_config
 
 min_version("8.0")
 
@@ -26,37 +26,6 @@ include: "workflow/rules/common.smk"
 report: "workflow/report/workflow.rst"
 
 
-rule all:
-    default_target: True
-    input:
-        final_outputs,
-        hardware_outputs,
-        report_outputs,
-
-
-# Light jobs run where Snakemake runs, also on a cluster.
-localrules:
-    all,
-    select,
-    qtable,
-    seed_qtable,
-    aggregate,
-    seed_summary,
-    render_main_table,
-    render_hyperparams,
-    render_trajectories,
-    render_training_curves,
-    render_fixed_hyperparams,
-    render_seed_study,
-    compare_agents,
-    versus_paper,
-    paper_claims,
-    numbers,
-    report_source,
-    ablation_test,
-    ledger,
-
-
 include: "workflow/rules/train.smk"
 include: "workflow/rules/qtable.smk"
 include: "workflow/rules/validate.smk"
@@ -69,3 +38,14 @@ include: "workflow/rules/ablation.smk"
 include: "workflow/rules/hardware.smk"
 include: "workflow/rules/hardware_figures.smk"
 include: "workflow/rules/report.smk"
+
+
+# After the rule files, which define what it asks for (default_target makes it the default).
+rule all:
+    """Every table, figure and report source of the run (and the PDF when a TeX engine is found)."""
+    default_target: True
+    input:
+        final_outputs,
+        hardware_outputs,
+        report_outputs,
+    localrule: True

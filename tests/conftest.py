@@ -11,7 +11,18 @@ numerics.pin()
 if "torch" in sys.modules:
     raise RuntimeError("a pytest plugin imported torch before the numeric pins: disable it with -p no:<plugin>")
 
-from pipeline_runs import SmokeRun, run_smoke  # noqa: E402  (after the pins, as everything of the tests)
+from pipeline_runs import SmokeRun, run_smoke  # noqa: E402  (imports no torch; after the pins all the same)
+
+
+@pytest.fixture
+def one_thread():
+    """Run on one torch thread: the per-step work is small and threads only contend (restored afterwards)."""
+    import torch  # here, not above: the pins come first
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="session")

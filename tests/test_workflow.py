@@ -32,16 +32,16 @@ import yaml
 from pipeline_runs import ROOT, SmokeRun, copy_workflow, snakemake
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet
-from qspirl.compare import CLAIM_COLUMNS, VERSUS_COLUMNS
-from qspirl.evaluate import EPISODE_COLUMNS
-from qspirl.ledger import LEDGER_COLUMNS
-from qspirl.metrics import of_protocol, summarize
-from qspirl.paper import load_paper_results
-from qspirl.qtable import load_qtable
-from qspirl.report import MAIN_COLUMNS, format_hparam, format_mean_se
-from qspirl.results_page import write_results_page
-from qspirl.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
-from qspirl.train import LOG_COLUMNS
+from qspirl.evaluation.evaluate import EPISODE_COLUMNS
+from qspirl.evaluation.metrics import of_protocol, summarize
+from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
+from qspirl.pipeline.ledger import LEDGER_COLUMNS
+from qspirl.report.paper_comparison import CLAIM_COLUMNS, VERSUS_COLUMNS
+from qspirl.report.paper_results import load_paper_results
+from qspirl.report.results_page import write_results_page
+from qspirl.report.tables import MAIN_COLUMNS, format_hparam, format_mean_se
+from qspirl.training.qtable import load_qtable
+from qspirl.training.trainer import LOG_COLUMNS
 
 SMOKE = yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())
 AGENTS = SMOKE["agents"]
@@ -331,7 +331,8 @@ def test_changing_one_agent_reruns_only_its_chain(smoke):
 
 
 def edited_library(root: Path, module: str) -> dict[str, str]:
-    """The environment of a run whose library is a copy with one statement added to a function body of ``module``."""
+    """The environment of a run whose library is a copy with one statement added to a function body of ``module``
+    (a path under the package, e.g. ``evaluation/metrics``)."""
     package = Path(next(iter(importlib.util.find_spec("qspirl").submodule_search_locations)))
     copy = root / "src" / "qspirl"
     shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
@@ -351,9 +352,10 @@ def edited_library(root: Path, module: str) -> dict[str, str]:
 @pytest.mark.workflow
 @pytest.mark.parametrize(
     ("module", "rerun", "kept"),
-    [("metrics", {"validate", "select", "qtable", "evaluate", "aggregate", "numbers"}, {"train", "run_qtable"}),
-     ("train", {"train"}, set()),
-     ("stats", {"seed_summary", "compare_agents", "numbers"},
+    [("evaluation/metrics", {"validate", "select", "qtable", "evaluate", "aggregate", "numbers"},
+      {"train", "run_qtable"}),
+     ("training/trainer", {"train"}, set()),
+     ("evaluation/stats", {"seed_summary", "compare_agents", "numbers"},
       {"train", "qtable", "evaluate", "hardware", "noisy_eval"})],
 )  # fmt: skip
 def test_a_library_change_reruns_the_jobs_that_execute_it(smoke, tmp_path, module, rerun, kept):

@@ -1,4 +1,4 @@
-# The reproduction ledger (qspirl.ablation, config/ablation.yaml): each variant flips one switch
+# The reproduction ledger (qspirl.pipeline.variants, config/ablation.yaml): each variant flips one switch
 # from the default; those of the environment, training or network retrain the first candidate of
 # every agent it names on every training seed, the conversion's one converts the default runs'
 # models again; those variants are played on the test seeds, and the ledger rule compares each with
@@ -6,7 +6,11 @@
 # evaluation and selection variants (both protocols are in every test-episode file).
 
 
+include: "ablation_functions.smk"
+
+
 rule ablation_train:
+    """Train the subject run of one ledger variant (a switch flipped from its default)."""
     output:
         model=f"{ABLATION_RUN}/model.pt",
         train_log=f"{ABLATION_RUN}/train_log.parquet",
@@ -33,6 +37,7 @@ rule ablation_train:
 
 
 rule ablation_qtable:
+    """The Q-table of one ledger variant's run (its own model, or the default's re-converted)."""
     input:
         model=ablation_model,
     output:
@@ -51,12 +56,14 @@ rule ablation_qtable:
 
 
 rule ablation_test:
+    """Play one ledger variant's Q-table on the test seeds."""
     input:
         table=ablation_table,
     output:
         episodes=f"{ABLATION_RUN}/test_episodes.parquet",
     log:
         "results/logs/ablation_test/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -70,6 +77,7 @@ rule ablation_test:
 
 
 rule ledger:
+    """The reproduction ledger: each switch's SR and SPL and their change from the default."""
     input:
         unpack(ledger_inputs),
     output:
@@ -77,6 +85,7 @@ rule ledger:
         tex="results/paper/ledger.tex",
     log:
         "results/logs/ledger.log",
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

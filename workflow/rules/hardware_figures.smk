@@ -1,9 +1,13 @@
 # Figures of the hardware rules' circuit and of the noisy evaluation (hardware.smk), under the same
 # conditions: the Snakefile includes this file after hardware.smk, and `rule all` asks for
-# HARDWARE_FIGURES through hardware_outputs() of common.smk (nothing with backend `none`).
+# HARDWARE_FIGURES through hardware_outputs() (hardware_figures_functions.smk; none with backend `none`).
 # The circuit's caption carries numbers known only once the job has transpiled it (depth, two-qubit
 # gates), so the job writes it; the report reads it when it is built. Its path is the configured
 # backend's: the only one whose figures `all`, and so the report, include.
+
+
+include: "hardware_figures_functions.smk"
+
 
 CIRCUIT_OUTPUTS = {
     "pdf": "results/paper/circuit_{backend}.pdf",
@@ -26,10 +30,8 @@ HARDWARE_FIGURES = [
 
 if HARDWARE_CONFIGURED:
 
-    localrules:
-        render_circuit,
-
     rule render_circuit:
+        """The transpiled circuit of the hardware run drawn, with its metrics."""
         input:
             selection=f"results/selected/{HARDWARE_ENV}/{HARDWARE_AGENT}.json",
         output:
@@ -46,6 +48,7 @@ if HARDWARE_CONFIGURED:
             "results/logs/hardware/{backend}/render_circuit.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/render_circuit.tsv"
+        localrule: True
         conda:
             "../envs/qspirl.yaml"
         params:
@@ -57,10 +60,8 @@ if HARDWARE_CONFIGURED:
 
 if NOISY_EVAL:
 
-    localrules:
-        render_noisy_eval,
-
     rule render_noisy_eval:
+        """The noisy evaluation's figure: SR and SPL per condition."""
         input:
             summaries=[NOISY_OUTPUTS["summary"]],
         output:
@@ -74,6 +75,7 @@ if NOISY_EVAL:
             "results/logs/hardware/{backend}/render_noisy_eval.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/render_noisy_eval.tsv"
+        localrule: True
         conda:
             "../envs/qspirl.yaml"
         params:

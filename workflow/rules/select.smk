@@ -2,7 +2,11 @@
 # on the validation episodes (selection.split: test, on every candidate run's test episodes instead).
 
 
+include: "select_functions.smk"
+
+
 rule select:
+    """Choose the run an env × agent reports: SR above the threshold, then the shortest path."""
     input:
         episodes=selection_episodes(),
     output:
@@ -11,6 +15,7 @@ rule select:
         "results/logs/select/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/select/{env}/{agent}.tsv"
+    localrule: True
     conda:
         "../envs/qspirl.yaml"
     params:

@@ -5,7 +5,11 @@
 # Snakemake keeps it when it cleans up the incomplete outputs).
 
 
+include: "train_functions.smk"
+
+
 rule train:
+    """Train one agent on one env with one candidate's hyperparameters and one run seed."""
     output:
         model=f"{RUN}/model.pt",
         train_log=f"{RUN}/train_log.parquet",

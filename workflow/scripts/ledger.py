@@ -1,20 +1,20 @@
-"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.ledger)."""
+"""Rule ledger: every flipped switch against the default runs, as Parquet and LaTeX (qspirl.pipeline.ledger)."""
 
 from rule_setup import start
 
-from qspirl.ablation import parse_variants
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.ledger import ledger_latex, ledger_table
+from qspirl.pipeline.ledger import ledger_latex, ledger_table
+from qspirl.pipeline.variants import parse_variants
 
 log = start(snakemake)
 config = snakemake.config
 test = {
     tuple(key): read_parquet(path)
-    for key, path in zip(snakemake.params.files["test"], snakemake.input.test, strict=False)
+    for key, path in zip(snakemake.params.files["test"], snakemake.input.test, strict=True)
 }
 validation = {
     tuple(key): read_parquet(path)
-    for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation, strict=False)
+    for key, path in zip(snakemake.params.files["validation"], snakemake.input.validation, strict=True)
 }
 table = ledger_table(config, parse_variants(config), test, validation)
 write_parquet(snakemake.output.table, table, provenance({"ablation": config["ablation"], "envs": config["envs"]}))

@@ -3,12 +3,12 @@
 from rule_setup import start
 
 from qspirl.artefacts import read_parquet
-from qspirl.figures import save_figure
-from qspirl.noisy_figure import noisy_eval_figure
+from qspirl.hardware.noisy_figure import noisy_eval_figure
+from qspirl.report.figures import save_figure
 
 log = start(snakemake)
 summaries = {
-    agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries, strict=False)
+    agent: read_parquet(path) for agent, path in zip(snakemake.params.agents, snakemake.input.summaries, strict=True)
 }
 figure = noisy_eval_figure(summaries, snakemake.wildcards.backend)
 save_figure(figure, snakemake.output.pdf, snakemake.output.png)

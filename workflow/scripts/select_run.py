@@ -4,14 +4,14 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_json
-from qspirl.metrics import of_protocol
-from qspirl.select import select_run
+from qspirl.evaluation.metrics import of_protocol
+from qspirl.evaluation.selection import select_run
 
 log = start(snakemake)
 runs = [(config, int(seed)) for config, seed in snakemake.params.runs]
 protocol, split = snakemake.params.protocol, snakemake.params.split
 episodes = {
-    run: of_protocol(read_parquet(path), protocol) for run, path in zip(runs, snakemake.input.episodes, strict=False)
+    run: of_protocol(read_parquet(path), protocol) for run, path in zip(runs, snakemake.input.episodes, strict=True)
 }
 env, agent = int(snakemake.wildcards.env), snakemake.wildcards.agent
 record = select_run(env, agent, episodes, snakemake.params.hparams, snakemake.params.threshold, snakemake.params.unit)

@@ -11,6 +11,10 @@ the legacy one gives raw estimates at ``resilience_level`` 0 and runs locally on
 
 from __future__ import annotations
 
+from . import qiskit_extra  # noqa: F401  (first: names the extra to install when Qiskit is missing)
+
+# isort: split
+
 import contextlib
 import logging
 import math
@@ -24,8 +28,8 @@ from qiskit import QuantumCircuit
 from qiskit.providers import BackendV2
 from qiskit_ibm_runtime import EstimatorV2
 
-from ..models import QSNN, QNetwork
-from ..vqc import QiskitVQC, qiskit_circuit, z_observables
+from ..agents.networks import QSNN, QNetwork
+from ..agents.vqc import QiskitVQC, qiskit_circuit, z_observables
 from .backends import execution_mode, layout_of, open_backend, transpile_vqc, two_qubit_gate_count
 from .config import HardwareConfig
 from .exact import check_matches_table, check_qsnn, circuit_inputs, exact_outputs, network_angles
@@ -124,8 +128,12 @@ def set_up(network: QNetwork, table: np.ndarray, config: HardwareConfig, encodin
     rates = circuit_inputs(network, encoding_seed)
     z_exact, q_exact = exact_outputs(network, rates)
     check_matches_table(q_exact, table)
-    log.info("%s opened as %s; the exact branch (encoding seed %d) is the Q-table", config.backend, backend.name,
-             encoding_seed)  # fmt: skip
+    log.info(
+        "%s opened as %s; the exact branch (encoding seed %d) is the Q-table",
+        config.backend,
+        backend.name,
+        encoding_seed,
+    )
     return Setup(backend, network, rates.double().numpy(), z_exact, q_exact)
 
 
@@ -148,7 +156,12 @@ def circuit_runner(
     """
     vqc, isa, metrics = transpiled_vqc(network.hparams.n_qubits, network.hparams.n_layers, backend, config)
     layout = metrics["layout"]
-    log.info("VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s", backend.name,
-             metrics["transpiled_depth"], metrics["two_qubit_gates"], layout["physical_qubits"])  # fmt: skip
+    log.info(
+        "VQC transpiled for %s: depth %d, %d two-qubit gates, physical qubits %s",
+        backend.name,
+        metrics["transpiled_depth"],
+        metrics["two_qubit_gates"],
+        layout["physical_qubits"],
+    )
     with execution_mode(backend, layout["physical_qubits"], config, threads) as mode:
         yield CircuitRunner(vqc, isa, network_angles(network), mode, config), metrics
