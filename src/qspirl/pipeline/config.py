@@ -2,7 +2,7 @@
 
 A config is a plain mapping (see ``config/config.yaml``; every key is listed in ``config/README.md``).
 Its types, ranges, enums and known keys are the JSON schema's (``config/schema/config.schema.yaml``,
-:func:`apply_schema`); :func:`validate_config` does the checks a schema cannot: agents and
+:func:`~.validation.apply_schema`); :func:`~.validation.validate_config` does the checks a schema cannot: agents and
 hyperparameters against the library, every size against :class:`~qspirl.env.grid.EnvConfig`, seed sets
 against each other and against the training seeds ``train_config.env_seed(r, k)`` (k < episodes).
 Candidates are grids: a list value in a candidate is the list of values to search, so one entry can
