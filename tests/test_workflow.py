@@ -501,7 +501,7 @@ def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
         line = next(line for line in lines if line.startswith(f"| {row['env']} | ") and f"`{row['config']}`" in line)
         assert all(f" {cell} |" in line for cell in cells), (line, cells)
     versus = read_parquet(smoke / "results/tables/vs_paper.parquet")
-    assert f"{(versus['verdict'] == 'agrees').sum()} of {len(versus)} metric rows agree" in page
+    assert f"all five actions), {(versus['verdict'] == 'agrees').sum()} of {len(versus)} (SR " in page
     ledger = read_parquet(smoke / "results/tables/ledger.parquet")
     for row in ledger.to_dict("records"):
         assert any(line.startswith(f"| `{row['switch']}` | `{row['value']}` | {row['env']} |") for line in lines), row

@@ -24,6 +24,7 @@ import pandas as pd
 from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
 from ..constants import AGENT_LABELS
 from ..errors import ArtefactError
+from .paper_comparison import versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
 
 #: Metric → (label, decimals of the mean, decimals of the SE).
@@ -136,7 +137,7 @@ def header(run: RunResults) -> list[str]:
     commit = str(meta.get("git_commit") or "unknown")[:7]
     cpu = numerics.get("cpu_model") or meta.get("platform", "an unrecorded CPU")
     pins = "pinned numerics" if numerics.get("pinned") else "native numerics"
-    torch = meta.get("torch", {}).get("build") or meta.get("versions", {}).get("torch", "?")
+    torch = meta.get("versions", {}).get("torch", "?")
     main_table = run.main
     protocol = str(main_table["protocol"].iloc[0])
     return [
@@ -183,14 +184,28 @@ def main_section(run: RunResults) -> list[str]:
     ]
 
 
-def versus_section(run: RunResults) -> list[str]:
-    """How many metric rows agree with the paper, and the ones that do not."""
-    versus = run.versus
-    verdicts = versus["verdict"].value_counts()
+def agreement(versus: pd.DataFrame) -> str:
+    """How many of a comparison's rows agree with the paper, in all and per metric."""
     by_metric = ", ".join(
         f"{FORMATS[metric][0]} {int((group['verdict'] == 'agrees').sum())} of {len(group)}"
         for metric, group in versus.groupby("metric", sort=False)
     )
+    return f"{int((versus['verdict'] == 'agrees').sum())} of {len(versus)} ({by_metric})"
+
+
+def masked_view(main: pd.DataFrame) -> pd.DataFrame:
+    """The main table with the masked policy's metrics in its metric columns."""
+    columns = {f"{m}_masked{suffix}": f"{m}{suffix}" for m in FORMATS for suffix in ("", "_se")}
+    unmasked = [column for column in main.columns if "_unmasked" in column]
+    return main.drop(columns=[*unmasked, *columns.values()]).rename(columns=columns)
+
+
+def versus_section(run: RunResults) -> list[str]:
+    """How many metric rows agree with the paper under its protocol (and under the masked one), and
+    the ones that differ."""
+    versus = run.versus
+    verdicts = versus["verdict"].value_counts()
+    masked = agreement(versus_paper(masked_view(run.main)))
     differs = versus[versus["verdict"] == "differs"]
     rows = [
         [
@@ -206,9 +221,11 @@ def versus_section(run: RunResults) -> list[str]:
     return [
         "## Against the paper",
         "",
-        f"{int(verdicts.get('agrees', 0))} of {len(versus)} metric rows agree with the paper within two combined "
-        f"standard errors, {int(verdicts.get('differs', 0))} differ, {int(verdicts.get('undetermined', 0))} "
-        f"cannot be decided ({by_metric}). `results/tables/vs_paper.parquet`; the rows that differ:",
+        f"Under the paper's greedy policy (the argmax over all five actions), {agreement(versus)} metric rows "
+        f"agree with the paper within two combined standard errors; {int(verdicts.get('differs', 0))} differ, "
+        f"{int(verdicts.get('undetermined', 0))} cannot be decided (`results/tables/vs_paper.parquet`). The same "
+        f"models under the masked policy (the argmax over the valid actions): {masked}. "
+        "The rows that differ under the paper's policy:",
         "",
         *table(["env", "agent", "metric", "ours", "paper", "z"], rows),
         "",

@@ -1,9 +1,8 @@
 """Training curves with the exploration temperature: :func:`qspirl.report.figures.training_curves_figure`
 plus each agent's Boltzmann temperature on a second axis of its success-rate panel.
 
-A module of its own, not an edit of :mod:`qspirl.report.figures`: the environment draws its frames with
-that module's code, so every job that steps an environment (training included) counts it among the
-code it executes (:mod:`qspirl.pipeline.provenance`), and a change there would rerun them all.
+A module of its own beside :mod:`qspirl.report.figures`, so that the rules drawing the trajectories
+and the training curves rerun only for their own figure's code (:mod:`qspirl.pipeline.provenance`).
 
 The temperature is the training log's ``temperature`` (``train_log.parquet``: the temperature at
 an episode's first step, max(T_min, T_0·λ^t) with t the run's step or episode as
