@@ -104,7 +104,7 @@ def test_config_keys_named_in_the_docs_exist():
 
 def test_the_ledger_page_lists_every_shipped_switch():
     page = (DOCS / "ledger.md").read_text()
-    for name in ("ablation.yaml", "ablation_quick.yaml", "smoke.yaml"):
+    for name in ("ablation.yaml", "ablation_quick.yaml", "ablation_defaults.yaml", "smoke.yaml"):
         for variant in yaml.safe_load((ROOT / "config" / name).read_text())["ablation"]["variants"]:
             assert f"| `{variant['switch']}`" in page, f"docs/ledger.md lacks {variant['switch']}"
 
