@@ -96,6 +96,9 @@ ablation:
   variants: []
 
 # The hardware episode (workflow/rules/hardware.smk): the selected 20×20 QSNN on one test seed.
+# env and agent pick the selected run that goes to the backend (a size not in envs, or an agent not
+# in agents, skips the hardware outputs with a warning); the hardware path builds the QSNN's circuit
+# only, so agent is qsnn.
 # backend: fake_fez is the local fake ibm_fez with its noise model (simulated by Aer, no account);
 # aer is noiseless (shot noise only); `none` skips the hardware rules; any other name is an IBM
 # Quantum backend (e.g. ibm_fez), which needs QISKIT_IBM_TOKEN and QISKIT_IBM_INSTANCE set.
@@ -108,6 +111,8 @@ ablation:
 # batched job, the measured Q-values frozen into a table and played like the exact one
 # (results/tables/noisy_eval.parquet, results/paper/noisy_eval.tex).
 hardware:
+  env: 20
+  agent: qsnn
   backend: fake_fez
   shots: 1024
   seed: 2000

@@ -66,6 +66,8 @@ report:
   engine: auto
 
 hardware:
+  env: 20
+  agent: qsnn
   backend: fake_fez
   shots: 1024
   seed: 2000

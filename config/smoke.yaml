@@ -90,6 +90,8 @@ report:
   engine: auto
 
 hardware:
+  env: 20
+  agent: qsnn
   backend: fake_fez
   shots: 128
   seed: 2000

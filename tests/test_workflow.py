@@ -110,6 +110,37 @@ def test_selection_on_the_test_split_plays_every_candidate_run_on_the_test_seeds
     assert counts == {"run_test": 15, "validate": 0, "select": 15, "evaluate": 15}
 
 
+def hardware_dry_run(tmp_path: Path, overlay: dict) -> tuple[subprocess.CompletedProcess, dict[str, str]]:
+    """A dry run of the default config with ``overlay``, and each planned hardware job's input files."""
+    root = copy_workflow(tmp_path)
+    (root / "hardware.yaml").write_text(yaml.safe_dump(overlay))
+    result = snakemake(root, "-n", "--configfile", "hardware.yaml")
+    inputs, rule = {}, None
+    for line in result.stdout.splitlines():
+        if match := re.match(r"^(?:local)?rule (\w+):$", line):
+            rule = match.group(1)
+        elif rule in ("hardware", "noisy_eval", "render_circuit") and (match := re.match(r"^\s+input: (.*)$", line)):
+            inputs[rule] = match.group(1)
+    return result, inputs
+
+
+def test_the_hardware_run_plays_the_configured_env(tmp_path):
+    """``hardware.env: 30`` with ``envs: [30]``: the hardware jobs take the 30×30 QSNN's selection."""
+    result, inputs = hardware_dry_run(tmp_path, {"envs": [30], "hardware": {"env": 30}})
+    assert result.returncode == 0, result.stderr
+    assert set(inputs) == {"hardware", "noisy_eval", "render_circuit"}
+    for files in inputs.values():
+        assert "results/selected/30/qsnn.json" in files and "/20/" not in files
+    assert "results/qtables/30/qsnn.npz" in inputs["hardware"]
+
+
+def test_a_hardware_env_that_is_not_trained_skips_the_hardware_outputs(tmp_path):
+    result, inputs = hardware_dry_run(tmp_path, {"envs": [30]})
+    assert result.returncode == 0, result.stderr
+    assert inputs == {}
+    assert "trains no qsnn at env 20; the hardware outputs are skipped" in result.stdout + result.stderr
+
+
 def test_conda_environment_pins_the_lock():
     environment = yaml.safe_load((ROOT / "workflow" / "envs" / "qspirl.yaml").read_text())
     pip = next(item["pip"] for item in environment["dependencies"] if isinstance(item, dict))

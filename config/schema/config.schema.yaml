@@ -535,13 +535,27 @@ properties:
     default: {}
   hardware:
     description: >
-      the hardware episode (workflow/rules/hardware.smk; fields of qspirl.hardware.config.HardwareConfig,
-      which checks them further); backend none skips it
+      the hardware episode (workflow/rules/hardware.smk): env and agent pick the selected run it plays, the
+      other keys are fields of qspirl.hardware.config.HardwareConfig, which checks them further; backend none
+      skips it
     type: object
     propertyNames:
-      enum: [backend, shots, seed, max_steps, optimization_level, seed_transpiler, initial_layout, channel,
-             session, resilience_level, noisy_eval]
+      enum: [env, agent, backend, shots, seed, max_steps, optimization_level, seed_transpiler, initial_layout,
+             channel, session, resilience_level, noisy_eval]
     properties:
+      env:
+        description: >
+          the grid size whose selected run plays the hardware episode and the noisy evaluation (paper section
+          IV-D: 20); a size not in envs skips the hardware outputs, with a warning
+        $ref: "#/$defs/size"
+        default: 20
+      agent:
+        description: >
+          the agent whose selected run goes to the backend: only the QSNN, whose VQC is the circuit the
+          hardware path builds and checks (qspirl.hardware.exact.check_qsnn); an agent not in agents skips
+          the hardware outputs, with a warning
+        enum: [qsnn]
+        default: qsnn
       backend:
         description: "fake_fez (local fake ibm_fez with its noise model), aer (noiseless), an IBM backend, or none"
         type: string

@@ -1,6 +1,7 @@
-# The hardware episode (paper §IV-D): the selected 20×20 QSNN plays one test seed with its VQC run on
-# a Qiskit backend at every step (config `hardware`; backend `none` skips it: `rule all` asks for
-# HARDWARE_OUTPUTS through hardware_outputs() of hardware_figures_functions.smk, empty then). The selected
+# The hardware episode (paper §IV-D): the selected QSNN of grid size hardware.env (20 in the paper)
+# plays one test seed with its VQC run on a Qiskit backend at every step (config `hardware`; an env
+# not in envs or an agent not in agents skips it with a warning, backend `none` silently: `rule all`
+# asks for HARDWARE_OUTPUTS through hardware_outputs() of hardware_figures_functions.smk, empty then). The selected
 # run's model is picked from the candidates' models by the selection record (common.smk's
 # `selected`), as the qtable rule picks its table.
 # The noisy evaluation (rule noisy_eval, config `hardware.noisy_eval`; null: on for the local
@@ -20,8 +21,9 @@ from snakemake.logging import logger
 
 from qspirl.hardware.backend_names import noisy_eval_enabled
 
-HARDWARE_ENV = 20
-HARDWARE_AGENT = "qsnn"
+# Which selected run goes to the backend (config hardware.env and hardware.agent, the schema allows qsnn only).
+HARDWARE_ENV = int(config["hardware"]["env"])
+HARDWARE_AGENT = config["hardware"]["agent"]
 HARDWARE_CONFIGURED = HARDWARE_ENV in ENVS and HARDWARE_AGENT in AGENT_NAMES
 NOISY_EVAL = HARDWARE_CONFIGURED and noisy_eval_enabled(config["hardware"])
 HARDWARE_DIR = "results/hardware/{backend}"

@@ -70,7 +70,14 @@ def test_default_config_is_the_paper_experiment(default):
     assert seed_list(default, "validation") == list(range(1000, 1100))
     assert seed_list(default, "test") == list(range(2000, 2100))
     assert default["selection"]["threshold"] == 0.95
-    assert default["hardware"] == {"backend": "fake_fez", "shots": 1024, "seed": 2000, "max_steps": None}
+    assert default["hardware"] == {
+        "env": 20,
+        "agent": "qsnn",
+        "backend": "fake_fez",
+        "shots": 1024,
+        "seed": 2000,
+        "max_steps": None,
+    }
     for env in (20, 30, 40):
         assert list(candidates(default, env, "qtable")) == ["tabular"]
         assert list(candidates(default, env, "mlp")) == ["act-relu"]
@@ -142,10 +149,11 @@ def test_schema_names_the_library_fields():
     env_keys = schema["$defs"]["env_overrides"]["propertyNames"]["enum"]
     assert sorted(train_keys) == sorted(f.name for f in fields(TrainConfig))
     assert sorted(env_keys) == sorted(f.name for f in fields(EnvConfig) if f.name != "size")
+    from qspirl.hardware.backend_names import RUN_KEYS
     from qspirl.hardware.config import HardwareConfig
 
     hardware_keys = schema["properties"]["hardware"]["propertyNames"]["enum"]
-    assert sorted(hardware_keys) == sorted(f.name for f in fields(HardwareConfig))
+    assert sorted(hardware_keys) == sorted([*RUN_KEYS, *(f.name for f in fields(HardwareConfig))])
 
 
 def test_schema_enums_are_the_library_choices():
@@ -157,6 +165,7 @@ def test_schema_enums_are_the_library_choices():
     from qspirl.env import grid as env
     from qspirl.env.layout import LAYOUTS
     from qspirl.evaluation import selection as select
+    from qspirl.hardware.backend_names import HARDWARE_AGENTS
     from qspirl.hardware.config import CHANNELS
     from qspirl.pipeline import variants as ablation
     from qspirl.report import latex_document as document
@@ -176,6 +185,7 @@ def test_schema_enums_are_the_library_choices():
     assert ablation.PROTOCOL_SWITCHES["selection.split"] == select.SPLITS
     assert tuple(props["report"]["properties"]["engine"]["enum"]) == document.ENGINE_CHOICES
     assert tuple(props["hardware"]["properties"]["channel"]["enum"]) == CHANNELS
+    assert tuple(props["hardware"]["properties"]["agent"]["enum"]) == HARDWARE_AGENTS
     switch = props["ablation"]["properties"]["variants"]["items"]["properties"]["switch"]["pattern"]
     assert switch == "^(" + "|".join(ablation.SECTIONS) + ")[.][a-z_]+$"
     assert set(train_props) == set(props["train"]["propertyNames"]["enum"])
@@ -328,6 +338,9 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
             r"config\['candidates'\]\['mlp'\]\[0\]\['activation'\]: .*should be non-empty",
         ),
         ({"hardware.max_steps": 0}, r"config\['hardware'\]\['max_steps'\]: .*0 is less than the minimum of 1"),
+        ({"hardware.agent": "mlp"}, r"config\['hardware'\]\['agent'\]: 'mlp' is not one of \['qsnn'\]"),
+        ({"hardware.env": 3}, r"config\['hardware'\]\['env'\]: 3 is less than the minimum of 4"),
+        ({"hardware.env": "twenty"}, r"config\['hardware'\]\['env'\]: 'twenty' is not of type 'integer'"),
         (
             {"resources.train.mlp": {"mem_mb": -1, "runtime": 5}},
             r"config\['resources'\]\['train'\]\['mlp'\]\['mem_mb'\]",
