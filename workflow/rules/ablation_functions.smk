@@ -1,5 +1,6 @@
 # The input, params and resources functions of the ablation rules (ablation.smk, which includes this file).
 
+from qspirl.pipeline.plan import owns_table, variant_draws
 from qspirl.pipeline.variants import (
     subject,
     variant_env,
@@ -10,8 +11,7 @@ from qspirl.pipeline.variants import (
 
 def ablation_table(wildcards):
     """Input of a variant's test episodes: its own Q-table if it retrains or converts, else the default run's."""
-    variant = VARIANTS.get(wildcards.variant)
-    own = variant is not None and (variant.trains or variant.converts)
+    own = owns_table(VARIANTS.get(wildcards.variant))
     table = rules.ablation_qtable.output.table if own else rules.run_qtable.output.table
     return table.format(**wildcards)
 
@@ -29,24 +29,13 @@ def ablation_model(wildcards):
 
 def ablation_draws(wildcards):
     """Params: the encoding draws of a variant's Q-table (its own for a conversion variant)."""
-    variant = VARIANTS[wildcards.variant]
-    if variant.switch == "qtable.encoding_draws":
-        return int(variant.value)
-    return config["qtable"]["encoding_draws"]
+    return variant_draws(config, VARIANTS[wildcards.variant])
 
 
 def ledger_keys(wildcards=None):
-    """Params: [variant, env, agent, seed] of every test-episode file, [env, agent, seed] of every validation one."""
-    test, validation = [], []
-    for env in ENVS:
-        for agent in AGENT_NAMES:
-            for seed in TRAIN_SEEDS:
-                test.append([BASELINE, env, agent, seed])
-                validation.append([env, agent, seed])
-                for name, variant in VARIANTS.items():
-                    if agent in variant.agents and variant.tested:
-                        test.append([name, env, agent, seed])
-    return {"test": test, "validation": validation}
+    """Params: [variant, env, agent, seed] of every test-episode file, [env, agent, seed] of every
+    validation one (Plan.ledger_keys)."""
+    return PLAN.ledger_keys()
 
 
 def ledger_inputs(wildcards):

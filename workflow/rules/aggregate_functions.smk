@@ -9,8 +9,8 @@ def seed_episodes(env, agent, seed):
 
 
 def seed_keys():
-    """[env, agent, training seed] of every selected config's every run."""
-    return [[env, agent, seed] for env, agent in pairs() for seed in TRAIN_SEEDS]
+    """[env, agent, training seed] of every selected config's every run (Plan.seed_keys)."""
+    return PLAN.seed_keys()
 
 
 def seed_episode_files():

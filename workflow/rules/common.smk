@@ -9,43 +9,34 @@ from dataclasses import asdict
 from pathlib import Path
 
 from qspirl.constants import AGENTS, protocol_of
-from qspirl.pipeline.config import (
-    candidates,
-    env_config_of,
-    seed_list,
-    train_config_of,
-)
+from qspirl.pipeline.config import env_config_of, train_config_of
+from qspirl.pipeline.plan import Plan
 from qspirl.pipeline.provenance import script_digest
-from qspirl.pipeline.validation import ablation_variants
 from qspirl.pipeline.variants import BASELINE
 from qspirl.report.latex_document import find_engine
 
-ENVS = [int(size) for size in config["envs"]]
-AGENT_NAMES = list(config["agents"])
-TRAIN_SEEDS = [int(seed) for seed in config["seeds"]["train"]]
-# The reported run of a selected config is its first training seed (select.select_run); when single
-# runs compete (selection.unit: run) it is known only after selection, so every seed gets its own file.
-REPORTED_SEED = TRAIN_SEEDS[0] if config["selection"]["unit"] == "config" else None
-# Hyperparameters are stored key-sorted, so reordering keys in the YAML triggers no rerun.
-CANDIDATES = {
-    (env, agent): {
-        cid: dict(sorted(hparams.items()))
-        for cid, hparams in candidates(config, env, agent).items()
-    }
-    for env in ENVS
-    for agent in AGENT_NAMES
-}
+# What the workflow builds for this config (qspirl.pipeline.plan): the functions below and in the
+# <stage>_functions.smk files turn it into the rules' paths.
+PLAN = Plan.of(config)
+ENVS = PLAN.envs
+AGENT_NAMES = PLAN.agents
+TRAIN_SEEDS = PLAN.train_seeds
+# The reported run of a selected config is its first training seed (select.select_run); when single runs
+# compete (selection.unit: run) it is known only after selection, so every seed gets its own file.
+REPORTED_SEED = PLAN.reported_seed
+# (env, agent) → config id → hyperparameters, key-sorted, so reordering keys in the YAML triggers no rerun.
+CANDIDATES = PLAN.candidates
 ENV_CONFIGS = {env: env_config_of(config, env).to_dict() for env in ENVS}
 TRAIN_CONFIG = asdict(train_config_of(config))
-VALIDATION_SEEDS = seed_list(config, "validation")
-TEST_SEEDS = seed_list(config, "test")
+VALIDATION_SEEDS = PLAN.validation_seeds
+TEST_SEEDS = PLAN.test_seeds
 # Every evaluation plays both greedy protocols; selection and the headline numbers use this one.
 PROTOCOL = protocol_of(config["evaluate"]["mask_invalid"])
 RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
 # The ledger's variants (config ablation.variants) by name, and where their runs live.
-VARIANTS = {variant.name: variant for variant in ablation_variants(config)}
+VARIANTS = PLAN.variants
 ABLATION_RUN = "results/ablation/{variant}/{env}/{agent}/{cfg}/seed{seed}"
-HARDWARE_BACKEND = config["hardware"]["backend"]
+HARDWARE_BACKEND = PLAN.backend
 SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 # Found when the DAG is built, where Snakemake runs: the report rules are local rules.
 REPORT_ENGINE = find_engine(config["report"]["engine"])
@@ -66,16 +57,8 @@ def library_code(script):
 
 
 def runs_of(env, agent, seed=None):
-    """(config id, training seed) of every candidate run of an env × agent, in a stable order.
-
-    With ``seed``, only the candidate configs' runs with that training seed.
-    """
-    return [
-        (cid, run_seed)
-        for cid in CANDIDATES[(int(env), agent)]
-        for run_seed in TRAIN_SEEDS
-        if seed is None or run_seed == int(seed)
-    ]
+    """(config id, training seed) of every candidate run of an env × agent (Plan.runs_of)."""
+    return PLAN.runs_of(env, agent, seed)
 
 
 def candidate_files(env, agent, pattern, seed=None):
@@ -142,9 +125,8 @@ def env_config(wildcards):
 
 
 def pairs(agents=None):
-    """[env, agent] of every configured env × agent (optionally only some agents)."""
-    chosen = [a for a in AGENT_NAMES if agents is None or a in agents]
-    return [[env, agent] for env in ENVS for agent in chosen]
+    """[env, agent] of every configured env × agent (optionally only some agents; Plan.pairs)."""
+    return PLAN.pairs(agents)
 
 
 def per_pair(pattern, agents=None):
@@ -164,10 +146,10 @@ def final_outputs(wildcards):
     ]
     for table in (rules.compare_agents, rules.versus_paper, rules.paper_claims):
         outputs += [table.output.table, table.output.tex]
-    if any(agent in AGENT_NAMES for agent in family_agents()):
+    if PLAN.hyperparams_table:
         outputs.append(rules.render_hyperparams.output.tex)
     outputs.append(rules.render_fixed_hyperparams.output.tex)
-    if len(TRAIN_SEEDS) > 1:
+    if PLAN.seed_study:
         outputs += [
             rules.render_seed_study.output.pdf,
             rules.render_seed_study.output.png,
@@ -175,6 +157,6 @@ def final_outputs(wildcards):
     for env in ENVS:
         curves = rules.render_training_curves.output
         outputs += [curves.pdf.format(env=env), curves.png.format(env=env)]
-    if VARIANTS:
+    if PLAN.ledger:
         outputs += [rules.ledger.output.table, rules.ledger.output.tex]
     return outputs

@@ -19,13 +19,11 @@ include: "hardware_functions.smk"
 
 from snakemake.logging import logger
 
-from qspirl.hardware.backend_names import noisy_eval_enabled
-
 # Which selected run goes to the backend (config hardware.env and hardware.agent, the schema allows qsnn only).
-HARDWARE_ENV = int(config["hardware"]["env"])
-HARDWARE_AGENT = config["hardware"]["agent"]
-HARDWARE_CONFIGURED = HARDWARE_ENV in ENVS and HARDWARE_AGENT in AGENT_NAMES
-NOISY_EVAL = HARDWARE_CONFIGURED and noisy_eval_enabled(config["hardware"])
+HARDWARE_ENV = PLAN.hardware_env
+HARDWARE_AGENT = PLAN.hardware_agent
+HARDWARE_CONFIGURED = PLAN.hardware_configured
+NOISY_EVAL = PLAN.noisy_eval
 HARDWARE_DIR = "results/hardware/{backend}"
 EPISODE_OUTPUTS = {
     "episode": f"{HARDWARE_DIR}/episode.parquet",
@@ -50,7 +48,7 @@ HARDWARE_OUTPUTS = [
     ]
 ]
 
-if not HARDWARE_CONFIGURED and config["hardware"]["backend"] != "none":
+if PLAN.hardware_skipped_with_warning:
     logger.warning(
         f"hardware.backend is {config['hardware']['backend']!r} but the config trains no "
         f"{HARDWARE_AGENT} at env {HARDWARE_ENV}; the hardware outputs are skipped"

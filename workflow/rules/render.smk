@@ -48,7 +48,7 @@ rule render_hyperparams:
     params:
         envs=ENVS,
         pairs=pairs(family_agents()),
-        search=family_search_space(),
+        search=family_search_space(config),
         threshold=config["selection"]["threshold"],
         code=library_code("render_hyperparams.py"),
     script:

@@ -1,20 +1,6 @@
 # The input, params and resources functions of the render rules (render.smk, which includes this file).
 
-from qspirl.pipeline.config import search_space
-from qspirl.report.tables import FAMILIES
-
-
-def family_agents():
-    """The agents the hyperparameter table reports."""
-    return [agent for family in FAMILIES for agent in family[1:]]
-
-
-def family_search_space():
-    """Params: group label → searched values per hyperparameter (classical and quantum together)."""
-    return {
-        group: search_space(config, [classical, quantum])
-        for group, classical, quantum in FAMILIES
-    }
+from qspirl.pipeline.plan import family_agents, family_search_space
 
 
 def curve_inputs(wildcards):

@@ -44,9 +44,8 @@ def report_optional():
 
 
 def report_sections(wildcards):
-    """Params: the optional report sections (qspirl.report.latex_document) whose files ``all`` builds."""
-    built = set(final_outputs(wildcards)) | set(hardware_outputs(wildcards))
-    return [name for name, files in report_optional().items() if set(files) <= built]
+    """Params: the optional report sections (qspirl.report.latex_document) that ``all`` builds (Plan.report_sections)."""
+    return PLAN.report_sections()
 
 
 def report_inputs(wildcards):

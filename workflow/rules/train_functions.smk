@@ -3,13 +3,7 @@
 
 def run_hparams(wildcards):
     """Params: the hyperparameters of the job's config id (a config id not configured is an error)."""
-    found = CANDIDATES.get((int(wildcards.env), wildcards.agent), {})
-    if wildcards.cfg not in found:
-        raise ValueError(
-            f"config {wildcards.cfg!r} is not a candidate of {wildcards.agent} at env "
-            f"{wildcards.env}; configured: {', '.join(found) or 'none'}"
-        )
-    return found[wildcards.cfg]
+    return PLAN.hparams_of(wildcards.env, wildcards.agent, wildcards.cfg)
 
 
 def train_budget(key):

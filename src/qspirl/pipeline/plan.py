@@ -1,0 +1,197 @@
+"""What the workflow builds for a config: its runs, the keys of its aggregated tables and its optional parts.
+
+The Snakefile's input and params functions (``workflow/rules/*.smk``) are thin wrappers: they turn
+what :class:`Plan` computes from the validated config into the rules' file paths. Everything here is
+a function of the config alone, so it is tested without Snakemake (``tests/unit/pipeline/test_plan.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..constants import SKIP_BACKEND
+from ..hardware.backend_names import noisy_eval_enabled
+from ..report.latex_document import OPTIONAL_SECTIONS
+from ..report.tables import FAMILIES
+from .config import candidates, search_space, seed_list
+from .validation import ablation_variants
+from .variants import BASELINE, Variant
+
+
+def family_agents() -> list[str]:
+    """The agents the hyperparameter table reports (the classical and quantum member of each family)."""
+    return [agent for family in FAMILIES for agent in family[1:]]
+
+
+def family_search_space(config: Mapping[str, Any]) -> dict[str, dict[str, list[Any]]]:
+    """Family label → hyperparameter → the values searched (its classical and quantum agent together)."""
+    return {group: search_space(config, [classical, quantum]) for group, classical, quantum in FAMILIES}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The config expanded once: envs, agents, seeds, every env × agent's candidates, the variants."""
+
+    envs: list[int]
+    agents: list[str]
+    train_seeds: list[int]
+    #: The reported run of a selected config is its first training seed; None when single runs
+    #: compete (``selection.unit: run``), where it is known only after selection.
+    reported_seed: int | None
+    #: (env, agent) → config id → its hyperparameters, key-sorted (reordering YAML keys reruns nothing).
+    candidates: dict[tuple[int, str], dict[str, dict[str, Any]]]
+    validation_seeds: list[int]
+    test_seeds: list[int]
+    #: The ledger's variants (``ablation.variants``) by name.
+    variants: dict[str, Variant]
+    #: ``hardware.backend``, and the selected run the backend plays (``hardware.env``, ``hardware.agent``).
+    backend: str
+    hardware_env: int
+    hardware_agent: str
+    noisy_eval_on: bool
+
+    @classmethod
+    def of(cls, config: Mapping[str, Any]) -> Plan:
+        """The plan of a validated config (schema defaults filled)."""
+        envs = [int(size) for size in config["envs"]]
+        agents = list(config["agents"])
+        train_seeds = [int(seed) for seed in config["seeds"]["train"]]
+        hardware = config["hardware"]
+        return cls(
+            envs=envs,
+            agents=agents,
+            train_seeds=train_seeds,
+            reported_seed=train_seeds[0] if config["selection"]["unit"] == "config" else None,
+            candidates={
+                (env, agent): {
+                    cid: dict(sorted(hparams.items())) for cid, hparams in candidates(config, env, agent).items()
+                }
+                for env in envs
+                for agent in agents
+            },
+            validation_seeds=seed_list(config, "validation"),
+            test_seeds=seed_list(config, "test"),
+            variants={variant.name: variant for variant in ablation_variants(config)},
+            backend=hardware["backend"],
+            hardware_env=int(hardware["env"]),
+            hardware_agent=hardware["agent"],
+            noisy_eval_on=noisy_eval_enabled(hardware),
+        )
+
+    # ------------------------------------------------------------------------------------------
+    # Runs
+    # ------------------------------------------------------------------------------------------
+
+    def runs_of(self, env: int | str, agent: str, seed: int | str | None = None) -> list[tuple[str, int]]:
+        """(config id, training seed) of every candidate run of an env × agent, in a stable order.
+
+        With ``seed``, only the candidate configs' runs with that training seed.
+        """
+        return [
+            (cid, run_seed)
+            for cid in self.candidates[(int(env), agent)]
+            for run_seed in self.train_seeds
+            if seed is None or run_seed == int(seed)
+        ]
+
+    def hparams_of(self, env: int | str, agent: str, cfg: str) -> dict[str, Any]:
+        """The hyperparameters of config id ``cfg``; a ValueError naming the configured ones if it is none."""
+        found = self.candidates.get((int(env), agent), {})
+        if cfg not in found:
+            raise ValueError(
+                f"config {cfg!r} is not a candidate of {agent} at env {env}; configured: {', '.join(found) or 'none'}"
+            )
+        return found[cfg]
+
+    def pairs(self, agents: Iterable[str] | None = None) -> list[list[Any]]:
+        """[env, agent] of every configured env × agent (optionally only some agents)."""
+        wanted = None if agents is None else set(agents)
+        chosen = [agent for agent in self.agents if wanted is None or agent in wanted]
+        return [[env, agent] for env in self.envs for agent in chosen]
+
+    def seed_keys(self) -> list[list[Any]]:
+        """[env, agent, training seed] of every selected config's every run."""
+        return [[env, agent, seed] for env, agent in self.pairs() for seed in self.train_seeds]
+
+    def ledger_keys(self) -> dict[str, list[list[Any]]]:
+        """[variant, env, agent, seed] of every ledger test-episode file, [env, agent, seed] of every validation one."""
+        test, validation = [], []
+        for env in self.envs:
+            for agent in self.agents:
+                for seed in self.train_seeds:
+                    test.append([BASELINE, env, agent, seed])
+                    validation.append([env, agent, seed])
+                    for name, variant in self.variants.items():
+                        if agent in variant.agents and variant.tested:
+                            test.append([name, env, agent, seed])
+        return {"test": test, "validation": validation}
+
+    # ------------------------------------------------------------------------------------------
+    # The optional parts
+    # ------------------------------------------------------------------------------------------
+
+    @property
+    def hardware_configured(self) -> bool:
+        """True when the config trains the run the hardware rules play (``hardware.env`` × ``hardware.agent``)."""
+        return self.hardware_env in self.envs and self.hardware_agent in self.agents
+
+    @property
+    def hardware_skipped_with_warning(self) -> bool:
+        """True when a backend is named but the config does not train the run it would play."""
+        return not self.hardware_configured and self.backend != SKIP_BACKEND
+
+    @property
+    def noisy_eval(self) -> bool:
+        """True when the noisy evaluation's rules exist (``hardware.noisy_eval``, null: local backends)."""
+        return self.hardware_configured and self.noisy_eval_on
+
+    @property
+    def hardware_built(self) -> bool:
+        """True when ``all`` builds the hardware episode and the circuit figure."""
+        return self.hardware_configured and self.backend != SKIP_BACKEND
+
+    @property
+    def noisy_eval_built(self) -> bool:
+        """True when ``all`` builds the noisy evaluation and its figure."""
+        return self.noisy_eval and self.backend != SKIP_BACKEND
+
+    @property
+    def hyperparams_table(self) -> bool:
+        """True when the run has an agent the hyperparameter table reports."""
+        return any(agent in self.agents for agent in family_agents())
+
+    @property
+    def seed_study(self) -> bool:
+        """True with more than one training seed (the seed-study figure)."""
+        return len(self.train_seeds) > 1
+
+    @property
+    def ledger(self) -> bool:
+        """True when the config has ledger variants."""
+        return bool(self.variants)
+
+    def report_sections(self) -> list[str]:
+        """The optional report sections (``latex_document.OPTIONAL_SECTIONS``) that ``all`` builds, in order."""
+        on = {
+            "hyperparams": self.hyperparams_table,
+            "seeds": self.seed_study,
+            "hardware": self.hardware_built,
+            "circuit": self.hardware_built,
+            "noisy": self.noisy_eval_built,
+            "ledger": self.ledger,
+        }
+        return [name for name in OPTIONAL_SECTIONS if on[name]]
+
+
+def variant_draws(config: Mapping[str, Any], variant: Variant) -> int:
+    """The encoding draws of a variant's Q-table: its own value for a conversion variant, else the config's."""
+    if variant.switch == "qtable.encoding_draws":
+        return int(variant.value)
+    return int(config["qtable"]["encoding_draws"])
+
+
+def owns_table(variant: Variant | None) -> bool:
+    """True when a variant's test episodes read its own Q-table (it retrains or converts), not the default run's."""
+    return variant is not None and (variant.trains or variant.converts)

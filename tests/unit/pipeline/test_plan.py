@@ -1,0 +1,147 @@
+"""What the workflow builds for a config (qspirl.pipeline.plan), against the shipped configs and small overlays."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from qspirl.pipeline.plan import Plan, family_agents, family_search_space, owns_table, variant_draws
+from qspirl.pipeline.validation import load_config
+from qspirl.pipeline.variants import BASELINE
+
+CONFIG = Path(__file__).resolve().parents[3] / "config"
+AGENTS = ["qtable", "mlp", "snn", "qmlp", "qsnn"]
+
+
+def plan_of(*names: str, tmp_path: Path | None = None, overlay: dict | None = None) -> Plan:
+    """The plan of config/config.yaml with the named shipped files and an ``overlay`` on top."""
+    paths = [CONFIG / "config.yaml", *(CONFIG / name for name in names)]
+    if overlay is not None:
+        assert tmp_path is not None
+        paths.append(tmp_path / "overlay.yaml")
+        paths[-1].write_text(yaml.safe_dump(overlay))
+    return Plan.of(load_config(*paths))
+
+
+@pytest.fixture(scope="module")
+def default() -> Plan:
+    return plan_of()
+
+
+@pytest.fixture(scope="module")
+def smoke() -> Plan:
+    return plan_of("smoke.yaml")
+
+
+def test_the_default_plan_is_the_papers_experiment(default):
+    assert (default.envs, default.agents, default.train_seeds) == ([20, 30, 40], AGENTS, [1])
+    assert default.reported_seed == 1
+    assert default.validation_seeds == list(range(1000, 1100)) and default.test_seeds == list(range(2000, 2100))
+    assert default.runs_of(20, "qsnn") == [("fmax100-T10-dt0.1-tm0.04-ts0.01", 1)]
+    assert default.runs_of("30", "qtable", seed="1") == [("tabular", 1)]
+    assert default.runs_of(30, "qtable", seed=2) == []
+    assert sum(len(default.runs_of(env, agent)) for env, agent in default.pairs()) == 15
+    assert default.variants == {} and not default.ledger and not default.seed_study
+    assert (default.hardware_env, default.hardware_agent, default.backend) == (20, "qsnn", "fake_fez")
+    assert default.hardware_configured and default.noisy_eval and not default.hardware_skipped_with_warning
+    # One training seed, no variants: no seed study, no ledger; fake_fez is local, so the noisy evaluation runs.
+    assert default.report_sections() == ["hyperparams", "hardware", "circuit", "noisy"]
+
+
+def test_candidates_are_key_sorted_and_a_config_id_not_configured_is_refused(smoke):
+    hparams = smoke.hparams_of("20", "mlp", "act-tanh")
+    assert list(hparams) == sorted(hparams) and hparams["activation"] == "tanh"
+    with pytest.raises(
+        ValueError, match=r"config 'act-gelu' is not a candidate of mlp at env 20; configured: act-relu, act-tanh"
+    ):
+        smoke.hparams_of(20, "mlp", "act-gelu")
+    with pytest.raises(ValueError, match="configured: none"):
+        smoke.hparams_of(30, "mlp", "act-relu")
+
+
+def test_the_smoke_plan_runs_two_candidates_of_mlp_and_snn_and_every_ledger_variant_once(smoke):
+    assert (smoke.envs, smoke.agents, smoke.train_seeds) == ([20], AGENTS, [1])
+    assert smoke.runs_of(20, "mlp") == [("act-relu", 1), ("act-tanh", 1)]
+    assert [cid for cid, _ in smoke.runs_of(20, "snn")] == [
+        "fmax100-T10-dt0.2-tm0.02-ts0.01",
+        "fmax100-T5-dt0.2-tm0.02-ts0.01",
+    ]
+    assert smoke.pairs() == [[20, agent] for agent in AGENTS]
+    assert smoke.pairs(["qsnn", "snn"]) == [[20, "snn"], [20, "qsnn"]]  # the configured order
+    assert smoke.seed_keys() == [[20, agent, 1] for agent in AGENTS]
+    keys = smoke.ledger_keys()
+    assert keys["validation"] == [[20, agent, 1] for agent in AGENTS]
+    tested = [name for name, variant in smoke.variants.items() if variant.tested]
+    assert len(tested) == 14  # the protocol variants reuse the default runs' episodes
+    assert [key for key in keys["test"] if key[0] == BASELINE] == [[BASELINE, 20, agent, 1] for agent in AGENTS]
+    assert sorted(key[0] for key in keys["test"] if key[0] != BASELINE) == sorted(tested)
+    assert ["env.layout-uniform", 20, "qtable", 1] in keys["test"]
+    assert smoke.report_sections() == ["hyperparams", "hardware", "circuit", "noisy", "ledger"]
+
+
+def test_the_quick_ablation_flips_each_switch_on_three_seeds_without_hardware():
+    plan = plan_of("ablation_quick.yaml")
+    assert (plan.envs, plan.agents, plan.train_seeds) == ([20], ["qtable", "snn"], [1, 2, 3])
+    # Per seed: the Q-table's default and 7 variants, the SNN's default and 12 variants.
+    assert len(plan.ledger_keys()["test"]) == 3 * (8 + 13)
+    assert len(plan.ledger_keys()["validation"]) == 3 * 2
+    assert plan.backend == "none" and not plan.hardware_built and not plan.hardware_skipped_with_warning
+    assert plan.report_sections() == ["hyperparams", "seeds", "ledger"]
+
+
+def test_five_seeds_add_the_seed_study():
+    plan = plan_of("seeds.yaml")
+    assert plan.train_seeds == [1, 2, 3, 4, 5] and plan.reported_seed == 1
+    assert len(plan.seed_keys()) == 15 * 5
+    assert plan.report_sections() == ["hyperparams", "seeds", "hardware", "circuit", "noisy"]
+
+
+def test_single_runs_competing_have_no_reported_seed_before_selection():
+    assert plan_of("seeds.yaml", "seeds_run.yaml").reported_seed is None
+
+
+@pytest.mark.parametrize(
+    ("hardware", "sections", "noisy"),
+    [
+        ({"backend": "none"}, ["hyperparams"], False),
+        ({"backend": "aer"}, ["hyperparams", "hardware", "circuit", "noisy"], True),
+        ({"backend": "ibm_fez"}, ["hyperparams", "hardware", "circuit"], False),  # null: off on an IBM device
+        ({"backend": "ibm_fez", "noisy_eval": True}, ["hyperparams", "hardware", "circuit", "noisy"], True),
+        ({"backend": "aer", "noisy_eval": False}, ["hyperparams", "hardware", "circuit"], False),
+    ],
+)
+def test_the_backend_decides_the_hardware_sections(tmp_path, hardware, sections, noisy):
+    plan = plan_of(tmp_path=tmp_path, overlay={"hardware": hardware})
+    assert plan.report_sections() == sections
+    assert plan.noisy_eval_built == noisy
+
+
+def test_the_hardware_run_is_the_configured_env_and_agent(tmp_path):
+    at_30 = plan_of(tmp_path=tmp_path, overlay={"envs": [30], "hardware": {"env": 30}})
+    assert (at_30.hardware_env, at_30.hardware_configured, at_30.hardware_built) == (30, True, True)
+    untrained = plan_of(tmp_path=tmp_path, overlay={"envs": [30]})
+    assert not untrained.hardware_configured and untrained.hardware_skipped_with_warning
+    assert untrained.report_sections() == ["hyperparams"] and not untrained.noisy_eval
+    no_qsnn = plan_of(tmp_path=tmp_path, overlay={"agents": ["qtable"], "figures": {"trajectory_agent": "qtable"}})
+    assert not no_qsnn.hardware_configured and no_qsnn.hardware_skipped_with_warning
+    assert no_qsnn.report_sections() == []  # the Q-table is in no hyperparameter family
+    skipped = plan_of(tmp_path=tmp_path, overlay={"envs": [30], "hardware": {"backend": "none"}})
+    assert not skipped.hardware_skipped_with_warning  # backend none skips without a warning
+
+
+def test_the_hyperparameter_table_reports_the_network_families():
+    assert sorted(family_agents()) == ["mlp", "qmlp", "qsnn", "snn"]
+    config = load_config(CONFIG / "config.yaml", CONFIG / "smoke.yaml")
+    space = family_search_space(config)
+    assert space["MLP"]["activation"] == ["relu", "tanh"]  # the smoke MLP's two candidates, QMLP's relu
+
+
+def test_a_variants_table_and_encoding_draws(smoke):
+    variants = smoke.variants
+    config = load_config(CONFIG / "config.yaml", CONFIG / "smoke.yaml")
+    assert variant_draws(config, variants["qtable.encoding_draws-10"]) == 10
+    assert variant_draws(config, variants["env.layout-uniform"]) == config["qtable"]["encoding_draws"] == 1
+    assert owns_table(variants["qtable.encoding_draws-10"]) and owns_table(variants["env.layout-uniform"])
+    assert not owns_table(variants["evaluate.mask_invalid-true"]) and not owns_table(None)
