@@ -1,11 +1,12 @@
 # The input, params and resources functions of the hardware rules (hardware.smk, which includes this file).
 
-from qspirl.hardware.backend_names import hardware_for
+from qspirl.pipeline.plan import hardware_settings
 
 
 def hardware_params(wildcards):
-    """Params: the hardware section for the job's backend (refused for a bad name or a missing token)."""
-    return hardware_for(config["hardware"], wildcards.backend)
+    """Params: the hardware section for the job's backend, without hardware.env and hardware.agent
+    (refused for a bad name or a missing token)."""
+    return hardware_settings(config["hardware"], wildcards.backend)
 
 
 def hardware_inputs(wildcards):

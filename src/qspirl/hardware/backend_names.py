@@ -29,15 +29,6 @@ TOKEN_VAR: str = "QISKIT_IBM_TOKEN"
 
 INSTANCE_VAR: str = "QISKIT_IBM_INSTANCE"
 
-#: The ``hardware`` keys that pick the selected run the backend plays (grid size and agent), read
-#: when the workflow is planned; they are no fields of ``HardwareConfig``, so :func:`hardware_for`
-#: leaves them out of a job's section.
-RUN_KEYS: tuple[str, ...] = ("env", "agent")
-
-#: The agents whose selected run the hardware path can play: it builds and checks the QSNN's VQC
-#: (:func:`qspirl.hardware.exact.check_qsnn`), so the schema's ``hardware.agent`` enum is this.
-HARDWARE_AGENTS: tuple[str, ...] = ("qsnn",)
-
 
 def noisy_eval_enabled(hardware: Mapping[str, Any]) -> bool:
     """Whether the noisy Q-table evaluation runs: ``hardware.noisy_eval``, or if null, on local backends only.
@@ -99,12 +90,9 @@ def check_credentials(backend: str, environ: Mapping[str, str] = os.environ) -> 
 def hardware_for(hardware: Mapping[str, Any], backend: str, environ: Mapping[str, str] = os.environ) -> dict[str, Any]:
     """The ``hardware`` section for a run on ``backend``, key-sorted; refused for a bad name or missing token.
 
-    Without the :data:`RUN_KEYS` (which run plays is the rules' inputs, not the backend's settings),
-    so the result is what ``HardwareConfig.from_dict`` takes. The hardware rules take it as a param,
-    so the refusal comes while the DAG is built: before any job starts and before Snakemake removes
-    any output.
+    The hardware rules take it as a param, so the refusal comes while the DAG is built: before any
+    job starts and before Snakemake removes any output.
     """
     check_backend(backend)
     check_credentials(backend, environ)
-    settings = {key: value for key, value in hardware.items() if key not in RUN_KEYS}
-    return dict(sorted({**settings, "backend": backend}.items()))
+    return dict(sorted({**hardware, "backend": backend}.items()))

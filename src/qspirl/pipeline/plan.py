@@ -12,12 +12,27 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..constants import SKIP_BACKEND
-from ..hardware.backend_names import noisy_eval_enabled
+from ..hardware.backend_names import hardware_for, noisy_eval_enabled
 from ..report.latex_document import OPTIONAL_SECTIONS
 from ..report.tables import FAMILIES
 from .config import candidates, search_space, seed_list
 from .validation import ablation_variants
 from .variants import BASELINE, Variant
+
+#: The ``hardware`` keys that pick the selected run the backend plays (grid size and agent). They
+#: are the hardware rules' inputs, not the backend's settings: no fields of ``HardwareConfig``, and
+#: left out of a job's section (:func:`hardware_settings`), so setting them reruns no hardware job.
+HARDWARE_RUN_KEYS: tuple[str, ...] = ("env", "agent")
+
+#: The agents whose selected run the hardware path can play: it builds and checks the QSNN's VQC
+#: (:func:`qspirl.hardware.exact.check_qsnn`), so the schema's ``hardware.agent`` enum is this.
+HARDWARE_AGENTS: tuple[str, ...] = ("qsnn",)
+
+
+def hardware_settings(hardware: Mapping[str, Any], backend: str) -> dict[str, Any]:
+    """The ``hardware`` section of a job on ``backend`` without :data:`HARDWARE_RUN_KEYS`: what
+    ``HardwareConfig.from_dict`` takes (``hardware_for``: refused for a bad name or a missing token)."""
+    return hardware_for({key: value for key, value in hardware.items() if key not in HARDWARE_RUN_KEYS}, backend)
 
 
 def family_agents() -> list[str]:

@@ -149,11 +149,11 @@ def test_schema_names_the_library_fields():
     env_keys = schema["$defs"]["env_overrides"]["propertyNames"]["enum"]
     assert sorted(train_keys) == sorted(f.name for f in fields(TrainConfig))
     assert sorted(env_keys) == sorted(f.name for f in fields(EnvConfig) if f.name != "size")
-    from qspirl.hardware.backend_names import RUN_KEYS
     from qspirl.hardware.config import HardwareConfig
+    from qspirl.pipeline.plan import HARDWARE_RUN_KEYS
 
     hardware_keys = schema["properties"]["hardware"]["propertyNames"]["enum"]
-    assert sorted(hardware_keys) == sorted([*RUN_KEYS, *(f.name for f in fields(HardwareConfig))])
+    assert sorted(hardware_keys) == sorted([*HARDWARE_RUN_KEYS, *(f.name for f in fields(HardwareConfig))])
 
 
 def test_schema_enums_are_the_library_choices():
@@ -165,9 +165,9 @@ def test_schema_enums_are_the_library_choices():
     from qspirl.env import grid as env
     from qspirl.env.layout import LAYOUTS
     from qspirl.evaluation import selection as select
-    from qspirl.hardware.backend_names import HARDWARE_AGENTS
     from qspirl.hardware.config import CHANNELS
     from qspirl.pipeline import variants as ablation
+    from qspirl.pipeline.plan import HARDWARE_AGENTS
     from qspirl.report import latex_document as document
     from qspirl.training.config import EPISODE_SEEDS, SPIKE_REPLAYS
 

@@ -7,7 +7,16 @@ from pathlib import Path
 import pytest
 import yaml
 
-from qspirl.pipeline.plan import Plan, family_agents, family_search_space, owns_table, variant_draws
+from qspirl.errors import ConfigError
+from qspirl.hardware.config import HardwareConfig
+from qspirl.pipeline.plan import (
+    Plan,
+    family_agents,
+    family_search_space,
+    hardware_settings,
+    owns_table,
+    variant_draws,
+)
 from qspirl.pipeline.validation import load_config
 from qspirl.pipeline.variants import BASELINE
 
@@ -129,6 +138,17 @@ def test_the_hardware_run_is_the_configured_env_and_agent(tmp_path):
     assert no_qsnn.report_sections() == []  # the Q-table is in no hyperparameter family
     skipped = plan_of(tmp_path=tmp_path, overlay={"envs": [30], "hardware": {"backend": "none"}})
     assert not skipped.hardware_skipped_with_warning  # backend none skips without a warning
+
+
+def test_a_hardware_jobs_section_leaves_out_which_run_plays():
+    """hardware.env and hardware.agent pick the run (the rules' inputs); the job's section is what
+    HardwareConfig takes, the same as without them, so setting them reruns no hardware job."""
+    hardware = {"env": 30, "agent": "qsnn", "backend": "fake_fez", "shots": 128, "seed": 2000}
+    settings = hardware_settings(hardware, "aer")
+    assert settings == {"backend": "aer", "seed": 2000, "shots": 128}
+    assert HardwareConfig.from_dict(settings).shots == 128
+    with pytest.raises(ConfigError, match="fake_nowhere"):
+        hardware_settings(hardware, "fake_nowhere")
 
 
 def test_the_hyperparameter_table_reports_the_network_families():

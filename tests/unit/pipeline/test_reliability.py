@@ -74,17 +74,6 @@ def test_an_ibm_backend_needs_its_token_when_planned():
         hardware_for(hardware, "fake_nowhere", environ={})
 
 
-def test_the_hardware_section_of_a_job_leaves_out_which_run_plays():
-    """hardware.env and hardware.agent pick the run (the rules' inputs); the job's section is what
-    HardwareConfig takes, the same as without them, so setting them reruns nothing."""
-    from qspirl.hardware.config import HardwareConfig
-
-    hardware = {"env": 30, "agent": "qsnn", "backend": "fake_fez", "shots": 128, "seed": 2000}
-    settings = hardware_for(hardware, "aer", environ={})
-    assert settings == {"backend": "aer", "seed": 2000, "shots": 128}
-    assert HardwareConfig.from_dict(settings).shots == 128
-
-
 # ----------------------------------------------------------------------------------------------
 # The digest of the library code a job executes
 # ----------------------------------------------------------------------------------------------
