@@ -60,6 +60,7 @@ class RunResults:
     hardware: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     noisy: Mapping[str, pd.DataFrame] = field(default_factory=dict)
     ledger: pd.DataFrame | None = None
+    ledger_meta: Mapping[str, Any] = field(default_factory=dict)
 
 
 def load_run(results: Path) -> RunResults:
@@ -83,6 +84,7 @@ def load_run(results: Path) -> RunResults:
         hardware={name: record for name, record in hardware.items() if not record.get("skipped")},
         noisy=noisy,
         ledger=read_parquet(ledger_path) if ledger_path.exists() else None,
+        ledger_meta=parquet_meta(ledger_path) if ledger_path.exists() else {},
     )
 
 
@@ -383,6 +385,7 @@ def ledger_section(run: RunResults) -> list[str]:
     """Each switch's effect on test SR and SPL against the default, over seeds."""
     if run.ledger is None:
         return []
+    commit = str(run.ledger_meta.get("git_commit") or "unknown")[:7]
     rows = [
         [
             f"`{row['switch']}`",
@@ -399,8 +402,8 @@ def ledger_section(run: RunResults) -> list[str]:
     return [
         "## The reproduction ledger",
         "",
-        "Each switch against the default over the same training seeds, mean and "
-        "95% interval ([ledger](ledger.md)); `results/tables/ledger.parquet`:",
+        "Each switch against the default over the same training seeds, mean and 95% interval "
+        f"([ledger](ledger.md)); `results/tables/ledger.parquet`, written at commit `{commit}`:",
         "",
         *table(["switch", "value", "env", "agent", "seeds", "SR", "ΔSR", "ΔSPL"], rows),
         "",
