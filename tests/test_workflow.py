@@ -32,6 +32,7 @@ import yaml
 from pipeline_runs import ROOT, SmokeRun, copy_workflow, snakemake
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet
+from qspirl.constants import AGENT_LABELS
 from qspirl.evaluation.evaluate import EPISODE_COLUMNS
 from qspirl.evaluation.metrics import of_protocol, summarize
 from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
@@ -529,7 +530,8 @@ def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
     for row in main.to_dict("records"):
         cells = [f"{row['sr']:.2f} ± {row['sr_se']:.3f}", f"{row['spl']:.3f} ± {row['spl_se']:.3f}",
                  f"{row['sr_masked']:.2f} ± {row['sr_masked_se']:.3f}"]  # fmt: skip
-        line = next(line for line in lines if line.startswith(f"| {row['env']} | ") and f"`{row['config']}`" in line)
+        label = AGENT_LABELS[row["agent"]] + ("†" if row["below_threshold"] else "")
+        line = next(line for line in lines if line.startswith(f"| {row['env']} | {label} | `{row['config']}` |"))
         assert all(f" {cell} |" in line for cell in cells), (line, cells)
     versus = read_parquet(smoke / "results/tables/vs_paper.parquet")
     assert f"all five actions), {(versus['verdict'] == 'agrees').sum()} of {len(versus)} (SR " in page
