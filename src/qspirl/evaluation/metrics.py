@@ -35,6 +35,19 @@ NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = (
 )
 #: Columns :func:`summarize` needs.
 SUMMARY_COLUMNS: tuple[str, ...] = ("success", "path_length", "shortest_path_length", "turn_rate")
+#: The keys of :func:`summarize`, in order: each metric's mean and SE, then the episode counts.
+SUMMARY_KEYS: tuple[str, ...] = (
+    "sr",
+    "sr_se",
+    "spl",
+    "spl_se",
+    "pl",
+    "pl_se",
+    "tr",
+    "tr_se",
+    "n_episodes",
+    "n_success",
+)
 
 Cell = tuple[int, int]
 

@@ -27,18 +27,7 @@ from . import metrics
 #: Success rates this close below the threshold count as reaching it (95/100 in floating point).
 TOLERANCE: float = 1e-9
 #: Summary fields recorded for every candidate.
-CANDIDATE_FIELDS: tuple[str, ...] = (
-    "sr",
-    "sr_se",
-    "spl",
-    "spl_se",
-    "pl",
-    "pl_se",
-    "tr",
-    "tr_se",
-    "n_episodes",
-    "n_success",
-)
+CANDIDATE_FIELDS: tuple[str, ...] = metrics.SUMMARY_KEYS
 #: What competes in :func:`select_run`: configs (seeds pooled) or single runs.
 UNITS: tuple[str, ...] = ("config", "run")
 #: The seeds candidates are compared on (``selection.split``): the validation layouts, or the test

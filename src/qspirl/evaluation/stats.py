@@ -27,21 +27,7 @@ CONFIDENCE: float = 0.95
 #: Metrics of a per-seed metrics frame that :func:`seed_summary` summarizes.
 SEED_METRICS: tuple[str, ...] = ("sr", "spl", "pl", "tr")
 #: Columns of :func:`seed_metrics`: a model's test summary (as ``metrics.summarize``) per training seed.
-SEED_METRICS_COLUMNS: tuple[str, ...] = (
-    "env",
-    "agent",
-    "train_seed",
-    "sr",
-    "sr_se",
-    "spl",
-    "spl_se",
-    "pl",
-    "pl_se",
-    "tr",
-    "tr_se",
-    "n_episodes",
-    "n_success",
-)
+SEED_METRICS_COLUMNS: tuple[str, ...] = ("env", "agent", "train_seed", *metrics.SUMMARY_KEYS)
 #: Agent pairs (a, b) compared by default, each as a - b: the QSNN against every other agent, then
 #: the QMLP against the MLP (the QSNN against the SNN is among the first).
 DEFAULT_PAIRS: tuple[tuple[str, str], ...] = (

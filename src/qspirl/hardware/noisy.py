@@ -33,7 +33,7 @@ from ..constants import NOISELESS_BACKEND, PROTOCOLS
 from ..env import state as state_codec
 from ..env.grid import EnvConfig
 from ..evaluation.evaluate import evaluate_policy
-from ..evaluation.metrics import of_protocol, summarize
+from ..evaluation.metrics import SUMMARY_KEYS, of_protocol, summarize
 from ..training.qtable import greedy_policy
 from .backends import open_backend
 from .config import HardwareConfig
@@ -58,16 +58,7 @@ NOISY_COLUMNS: tuple[str, ...] = (
     "backend",
     "backend_name",
     "shots",
-    "sr",
-    "sr_se",
-    "spl",
-    "spl_se",
-    "pl",
-    "pl_se",
-    "tr",
-    "tr_se",
-    "n_episodes",
-    "n_success",
+    *SUMMARY_KEYS,
     "n_states",
     "changed_actions",
     "mean_abs_z_error",

@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import dijkstra
 from qspirl.errors import ConfigError, UnreachableGoalError
 from qspirl.evaluation.metrics import (
     SQRT2,
+    SUMMARY_KEYS,
     episode_spl,
     mean_se,
     octile_distance,
@@ -114,6 +115,7 @@ def test_summarize_hand_checked_frame():
     for key, value in expected.items():
         assert summary[key] == pytest.approx(value), key
     assert summary["n_episodes"] == 4 and summary["n_success"] == 3
+    assert tuple(summary) == SUMMARY_KEYS  # the tables that hold a summary take their columns from it
 
 
 def test_summarize_without_successes_gives_nan_pl_tr():
