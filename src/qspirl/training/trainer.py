@@ -23,7 +23,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -40,6 +40,7 @@ from ..artefacts import atomic_path, provenance, write_json, write_parquet
 from ..constants import AGENTS
 from ..env.grid import EnvConfig, GridNavEnv
 from ..errors import ArtefactError, ConfigError
+from .bundles import RunSpec, check_bundle
 from .config import TrainConfig, run_streams
 from .dqn import DQNLearner
 from .tabular import TabularLearner
@@ -186,6 +187,18 @@ def train(
     checkpoint.unlink(missing_ok=True)
     log.info("wrote %s after %.1f s", model_path, loop.elapsed)
     return model_path
+
+
+def train_bundle(
+    runs: Sequence[RunSpec],
+    env_config: EnvConfig,
+    train_config: TrainConfig,
+    progress: bool = False,
+) -> list[Path]:
+    """Train the runs of one bundle (:mod:`qspirl.training.bundles`), each into its ``out_dir``; the
+    paths of their ``model.pt``, in order. The bundle's checkpoint lives in its first run's directory."""
+    check_bundle(runs)
+    return [train(run.agent, run.hparams, env_config, train_config, run.seed, run.out_dir, progress) for run in runs]
 
 
 def _run_episode(
