@@ -113,6 +113,20 @@ def _norse_kernel(mem_rate: float, syn_rate: float, steps: int, dtype: torch.dty
 # ----------------------------------------------------------------------------------------------
 
 
+def norse_constants(
+    tau_mem: float, tau_syn: float, steps: int, dtype: torch.dtype
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The (T, T) drive kernel a·D_{1−b} and the membrane's leak 1 − a of :class:`_NorseBPTT`."""
+    mem_rate = NORSE_DT / tau_mem
+    kernel = _norse_kernel(mem_rate, NORSE_DT / tau_syn, steps, dtype)
+    return kernel, torch.tensor(1.0 - mem_rate, dtype=dtype)
+
+
+def synaptic_constants(alpha: float, beta: float, steps: int, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    """The (T, T) kernel D_β D_α and the reset decay β of :class:`_SynapticBPTT`."""
+    return _synaptic_kernel(float(alpha), float(beta), steps, dtype), torch.tensor(float(beta), dtype=dtype)
+
+
 class NorseLIF(nn.Module):
     """A layer of Norse 1.1.0 ``LIFCell`` neurons at its default 1 ms step (v_leak = v_reset = 0, θ = 1).
 
@@ -133,7 +147,10 @@ class NorseLIF(nn.Module):
 
     def forward(self, current: torch.Tensor) -> torch.Tensor:
         """Spikes (T, B, n) of 0.0/1.0 in ``current``'s dtype."""
-        return _NorseBPTT.apply(current, self.mem_rate, self.syn_rate, self.reset == "graph")
+        kernel, leak = norse_constants(self.tau_mem, self.tau_syn, current.shape[0], current.dtype)
+        runs = current.flatten(1)[None]  # a stack of one run: (1, T, B·n)
+        spikes = _NorseBPTT.apply(runs, kernel[None], leak.view(1, 1), self.reset == "graph")
+        return spikes[0].view_as(current)
 
     def extra_repr(self) -> str:
         """Shown by print(module)."""
@@ -161,34 +178,33 @@ class _NorseBPTT(torch.autograd.Function):
         g_t = σ'(u_t − θ)·∂L/∂z_t + (1−a)·c_t·g_{t+1},   g_{T+1} = 0,
 
     one kernel a step, and ∂L/∂I = (a·D_{1−b})ᵀ g, again one matmul.
+
+    Runs are stacked on a leading axis: ``current`` (K, T, M), ``kernel`` (K, T, T) and ``leak``
+    (K, 1) hold each run's own, so one call serves a bundle of runs (:mod:`qspirl.agents.stacked`).
     """
 
     @staticmethod
-    def forward(ctx, current, mem_rate, syn_rate, reset_in_graph):
-        steps = current.shape[0]
-        kernel = _norse_kernel(float(mem_rate), float(syn_rate), steps, current.dtype)
-        leak = 1.0 - mem_rate
-        membrane = (kernel @ current.flatten(1)).view_as(current)  # a·j_t, then u_t in place
+    def forward(ctx, current, kernel, leak, reset_in_graph):
+        membrane = torch.bmm(kernel, current)  # a·j_t, then u_t in place
         keep = torch.empty_like(current)  # k_t
-        torch.le(membrane[0], THRESHOLD, out=keep[0])
-        for t in range(1, steps):
-            membrane[t].addcmul_(membrane[t - 1], keep[t - 1], value=leak)
-            torch.le(membrane[t], THRESHOLD, out=keep[t])
-        ctx.save_for_backward(membrane, keep, kernel)
-        ctx.leak = leak
+        torch.le(membrane[:, 0], THRESHOLD, out=keep[:, 0])
+        for t in range(1, current.shape[1]):
+            membrane[:, t].addcmul_(leak * membrane[:, t - 1], keep[:, t - 1])
+            torch.le(membrane[:, t], THRESHOLD, out=keep[:, t])
+        ctx.save_for_backward(membrane, keep, kernel, leak)
         ctx.reset_in_graph = reset_in_graph
         return 1.0 - keep
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_spikes):
-        membrane, keep, kernel = ctx.saved_tensors
+        membrane, keep, kernel, leak = ctx.saved_tensors
         surrogate = ((membrane - THRESHOLD).abs() + 1.0).pow_(-2)  # σ'(u_t − θ)
         carry = keep.addcmul(membrane, surrogate, value=-1.0) if ctx.reset_in_graph else keep  # c_t
         grad = grad_spikes * surrogate  # σ'(u_t − θ)·∂L/∂z_t, then g_t
-        for t in range(grad.shape[0] - 2, -1, -1):
-            grad[t].addcmul_(carry[t], grad[t + 1], value=ctx.leak)
-        return (kernel.T @ grad.flatten(1)).view_as(grad_spikes), None, None, None
+        for t in range(grad.shape[1] - 2, -1, -1):
+            grad[:, t].addcmul_(leak * carry[:, t], grad[:, t + 1])
+        return torch.bmm(kernel.transpose(1, 2), grad), None, None, None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -206,8 +222,12 @@ def run_synaptic(neuron: snn.Synaptic, current: torch.Tensor) -> torch.Tensor:
     in module buffers, which breaks ``copy.deepcopy`` after a forward. tests/unit/agents/test_networks.py
     checks spikes and gradients against the module.
     """
-    alpha, beta = neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1)
-    return _SynapticBPTT.apply(current, alpha, beta, neuron.threshold, SURROGATE_SLOPE)
+    kernel, beta = synaptic_constants(
+        neuron.alpha.clamp(0, 1), neuron.beta.clamp(0, 1), current.shape[0], current.dtype
+    )
+    runs = current.flatten(1)[None]  # a stack of one run: (1, T, B·n)
+    spikes = _SynapticBPTT.apply(runs, kernel[None], beta.view(1, 1), neuron.threshold, SURROGATE_SLOPE)
+    return spikes[0].view_as(current)
 
 
 class _SynapticBPTT(torch.autograd.Function):
@@ -222,18 +242,20 @@ class _SynapticBPTT(torch.autograd.Function):
     snnTorch): g_I = (D_β D_α)ᵀ (g_s·σ'(mem − θ)), again one matmul. Autograd recording every step
     keeps ~10 tensors a step and launches ~3× the kernels of the stepwise loop this replaced, which
     was itself ~1.4× slower per T = 20 SNN update than this.
+
+    Runs are stacked on a leading axis as in :class:`_NorseBPTT`: ``current`` (K, T, M), ``kernel``
+    (K, T, T), ``beta`` (K, 1).
     """
 
     @staticmethod
-    def forward(ctx, current, alpha, beta, threshold, slope):
-        kernel = _synaptic_kernel(float(alpha), float(beta), current.shape[0], current.dtype)
-        drive = (kernel @ current.flatten(1)).view_as(current).div_(threshold).sub_(1)  # w_t/θ − 1
+    def forward(ctx, current, kernel, beta, threshold, slope):
+        drive = torch.bmm(kernel, current).div_(threshold).sub_(1)  # w_t/θ − 1
         resets = torch.zeros_like(current)  # r_t
         spikes = torch.empty_like(current)
-        torch.gt(drive[0], 0, out=spikes[0])
-        for t in range(1, current.shape[0]):
-            torch.addcmul(spikes[t - 1], resets[t - 1], beta, out=resets[t])
-            torch.gt(drive[t], resets[t], out=spikes[t])
+        torch.gt(drive[:, 0], 0, out=spikes[:, 0])
+        for t in range(1, current.shape[1]):
+            torch.addcmul(spikes[:, t - 1], resets[:, t - 1], beta, out=resets[:, t])
+            torch.gt(drive[:, t], resets[:, t], out=spikes[:, t])
         ctx.save_for_backward(drive.sub_(resets).mul_(threshold), kernel)  # mem_t − θ
         ctx.slope = slope
         return spikes
@@ -243,4 +265,4 @@ class _SynapticBPTT(torch.autograd.Function):
     def backward(ctx, grad_spikes):
         shifted, kernel = ctx.saved_tensors
         grad_drive = grad_spikes / (ctx.slope * shifted.abs() + 1.0) ** 2
-        return (kernel.T @ grad_drive.flatten(1)).view_as(grad_spikes), None, None, None, None
+        return torch.bmm(kernel.transpose(1, 2), grad_drive), None, None, None, None

@@ -294,6 +294,10 @@ class _AdjointCircuit(torch.autograd.Function):
         return _angle_gradients(stacked.permute(1, 2, 0, 3), angles), None, None
 
 
+#: Each run's batch is padded to a multiple of this many circuits (two AVX-512 vectors of complex64).
+BATCH_ALIGN: int = 16
+
+
 def _real_dtype(*tensors: torch.Tensor) -> torch.dtype:
     """float64 if any input is double, else float32: the simulator's real precision (state complex64/128)."""
     return torch.float64 if any(t.dtype == torch.float64 for t in tensors) else torch.float32
@@ -302,12 +306,30 @@ def _real_dtype(*tensors: torch.Tensor) -> torch.dtype:
 def expval_z(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
     """⟨Z_i⟩ of shape (B, q) for inputs x (B, q), simulated for the whole batch at once, in x's dtype."""
     _check_shapes(x, scaling, weights)
-    n_layers, n_qubits, _ = scaling.shape
+    return expval_z_runs(x[None], scaling[None], weights[None])[0]
+
+
+def expval_z_runs(x: torch.Tensor, scaling: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """⟨Z_i⟩ (K, N, q) of K circuits with their own ``scaling``, ``weights`` (K, L, q, 3), each on its
+    own inputs x (K, N, q): the K·N circuits are one batch of the simulator.
+
+    Each run's numbers are computed alike whatever K (a bundle of runs, :mod:`qspirl.agents.stacked`):
+    the simulator's complex kernels run a row's last few elements through a scalar loop whose
+    rounding differs from the vectorised one, so each run's batch is padded with zero inputs to a
+    multiple of :data:`BATCH_ALIGN` (no row then has such a tail), and the final contraction with
+    the Z signs is one matmul per run (``bmm``).
+    """
+    runs, batch, n_qubits = x.shape
+    padded = -(-batch // BATCH_ALIGN) * BATCH_ALIGN
+    if padded != batch:
+        x = torch.cat([x, x.new_zeros(runs, padded - batch, n_qubits)], dim=1)
+    n_layers = scaling.shape[1]
     real = _real_dtype(x, scaling, weights)
-    angles = scaling.to(real) * x.to(real)[:, None, :, None] + weights.to(real)  # (B, L, q, 3)
-    angles = angles.permute(3, 1, 2, 0).reshape(3, n_layers * n_qubits, x.shape[0])  # (3, L·q, B)
-    probs = _AdjointCircuit.apply(angles, n_qubits, n_layers)
-    return (_z_signs(n_qubits, real, probs.device).T @ probs).T.to(x.dtype)
+    angles = scaling.to(real)[:, None] * x.to(real)[:, :, None, :, None] + weights.to(real)[:, None]  # (K, N, L, q, 3)
+    angles = angles.permute(4, 2, 3, 0, 1).reshape(3, n_layers * n_qubits, runs * padded)  # (3, L·q, K·N)
+    probs = _AdjointCircuit.apply(angles, n_qubits, n_layers).view(-1, runs, padded).transpose(0, 1)  # (K, 2^q, N)
+    signs = _z_signs(n_qubits, real, probs.device).T.expand(runs, -1, -1)  # (K, q, 2^q)
+    return torch.bmm(signs, probs).transpose(1, 2)[:, :batch].to(x.dtype)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1,12 +1,12 @@
-"""The Q-table agent's learner (paper §III-B): Q ∈ R^{2560×5}, zero-initialised, one TD(0) step per
-environment step with step size ``train.tabular_lr`` (the paper's learning rate, as in the authors'
-code). It explores like the networks (:mod:`qspirl.agents.exploration`); its replay is the latest transition
-only, and it has no target.
+"""The Q-table agent's learner (paper §III-B) for a bundle of K runs: each run's Q ∈ R^{2560×5},
+zero-initialised, one TD(0) step per environment step with step size ``train.tabular_lr`` (the
+paper's learning rate, as in the authors' code). It explores like the networks
+(:mod:`qspirl.agents.exploration`); its replay is the latest transition only, and it has no target.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -16,45 +16,53 @@ from ..agents.replay import Observation
 from ..constants import NUM_ACTIONS
 from ..env import state as state_codec
 from .config import TrainConfig
+from .dqn import Transition
 
 
 class TabularLearner:
-    """Q ∈ R^{2560×5}, zero-initialised, TD(0) with step size ``tabular_lr``."""
+    """K tables Q ∈ R^{2560×5}, zero-initialised, TD(0) with step size ``tabular_lr``."""
 
-    def __init__(self, config: TrainConfig) -> None:
+    def __init__(self, config: TrainConfig, runs: int = 1) -> None:
         self.config = config
-        self.table = np.zeros((state_codec.NUM_STATES, NUM_ACTIONS), dtype=np.float64)
-        self.transition: tuple[int, int, float, int, bool] | None = None
+        self.tables = np.zeros((runs, state_codec.NUM_STATES, NUM_ACTIONS), dtype=np.float64)
+        self.transitions: Sequence[Transition] = ()
 
-    def observe(self, state_index: int) -> Observation:
-        return Observation(state_index)
+    def __len__(self) -> int:
+        return len(self.tables)
 
-    def q_values(self, state: Observation) -> np.ndarray:
-        return self.table[state.index]
+    def observe(self, positions: Sequence[int], state_indices: Sequence[int]) -> list[Observation]:
+        return [Observation(int(index)) for index in state_indices]
 
-    def store(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
-        """Keep the transition for :meth:`update` (the table learns from each transition once)."""
-        self.transition = (state.index, action, reward, next_state.index, done)
+    def q_values(self, observations: Sequence[Observation]) -> np.ndarray:
+        return self.tables[np.arange(len(self.tables)), [o.index for o in observations]]
+
+    def store(self, transitions: Sequence[Transition]) -> None:
+        """Keep each run's transition for :meth:`update` (a table learns from each transition once)."""
+        self.transitions = transitions
 
     def update(self) -> None:
-        """One TD(0) step on the stored transition: Q(s,a) ← Q(s,a) + α·(r + γ(1−d)·max_a' Q(s',a') − Q(s,a))."""
-        if self.transition is None:
+        """One TD(0) step per run on its transition: Q(s,a) ← Q(s,a) + α·(r + γ(1−d)·max_a' Q(s',a') − Q(s,a))."""
+        if not self.transitions:
             return None
-        s, action, reward, s_next, done = self.transition
-        self.transition = None
-        target = reward if done else reward + self.config.gamma * self.table[s_next].max()
-        self.table[s, action] += self.config.tabular_lr * (target - self.table[s, action])
+        for table, (state, action, reward, next_state, done) in zip(self.tables, self.transitions, strict=True):
+            target = reward if done else reward + self.config.gamma * table[next_state.index].max()
+            table[state.index, action] += self.config.tabular_lr * (target - table[state.index, action])
+        self.transitions = ()
         return None
 
     def sync(self) -> None:
         """No target table: nothing to copy."""
 
+    def keep(self, positions: Sequence[int]) -> None:
+        """Keep only the runs at ``positions``."""
+        self.tables = self.tables[list(positions)]
+
     def state_dict(self) -> dict[str, Any]:
-        return {"table": self.table.copy()}
+        return {"tables": self.tables.copy()}
 
     def load_state_dict(self, data: Mapping[str, Any]) -> None:
-        self.table[:] = data["table"]
+        self.tables = data["tables"].copy()
 
-    def model_payload(self) -> dict[str, Any]:
-        """The table as a tensor, for ``model.pt``."""
-        return {"table": torch.from_numpy(self.table.copy())}
+    def model_payload(self, position: int) -> dict[str, Any]:
+        """The run's table as a tensor, for ``model.pt``."""
+        return {"table": torch.from_numpy(self.tables[position].copy())}

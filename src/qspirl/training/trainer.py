@@ -1,13 +1,18 @@
-"""Training: one loop for the four DQN agents and the tabular TD(0) agent, with the same exploration.
+"""Training: one loop for the four DQN agents and the tabular TD(0) agent, with the same exploration,
+run for a bundle of K runs in lockstep (a single run is a bundle of one).
 
 Read top to bottom like CleanRL's ``dqn.py``: every hyperparameter lives in :class:`TrainConfig`
-(:mod:`qspirl.training.config`), every random stream (exploration, replay sampling, Poisson spikes) is
-spawned from one ``numpy.random.SeedSequence`` of the run seed (:func:`run_streams`), one
-environment step is one block of :func:`_run_episode` (act, step the environment, store, learn,
-sync the target; :class:`~qspirl.training.dqn.DQNLearner`,
-:class:`~qspirl.training.tabular.TabularLearner`), and the whole
-loop state is checkpointed at episode boundaries so that a killed run resumes to the same model,
-bit for bit.
+(:mod:`qspirl.training.config`), every random stream of a run (exploration, replay sampling,
+Poisson spikes) is spawned from one ``numpy.random.SeedSequence`` of its seed (:func:`run_streams`),
+and one environment step of the bundle is one block of :func:`_step` (act, step the environments,
+store, learn, sync the targets; :class:`~qspirl.training.dqn.DQNLearner`,
+:class:`~qspirl.training.tabular.TabularLearner`). Every run of the bundle takes one step per
+block, so the K networks act in one forward pass and learn in one backward pass
+(:mod:`qspirl.agents.stacked`); a run that has played its last episode writes its artefacts and
+leaves the bundle. A run consumes its own streams in the order it would alone, and its numbers do
+not depend on the others (tests/unit/training/test_bundle.py), so its artefacts are the same in any
+bundle. The whole bundle is checkpointed (environments mid-episode included) so that a killed
+bundle resumes to the same models, bit for bit.
 
 The defaults follow the paper (§III-C) and, where it is silent, the authors' public training code:
 Boltzmann exploration over the valid actions with a temperature decayed per environment step
@@ -22,9 +27,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -42,7 +46,7 @@ from ..env.grid import EnvConfig, GridNavEnv
 from ..errors import ArtefactError, ConfigError
 from .bundles import RunSpec, check_bundle
 from .config import TrainConfig, run_streams
-from .dqn import DQNLearner
+from .dqn import DQNLearner, Transition
 from .tabular import TabularLearner
 
 log = logging.getLogger(__name__)
@@ -64,22 +68,29 @@ LOG_COLUMNS = (
 
 
 class Learner(Protocol):
-    """What differs between the tabular and the network agents: observing, acting values, storing and learning."""
+    """What differs between the tabular and the network agents, for the runs still in the bundle
+    (positions 0 … K−1): observing, acting values, storing, learning, leaving."""
 
-    def observe(self, state_index: int) -> Observation:
-        """The observation of a visited state (with its one spike train, if the agent stores it)."""
+    def __len__(self) -> int:
+        """The number of runs still in the bundle."""
 
-    def q_values(self, state: Observation) -> np.ndarray:
-        """Q-values of one state, for acting."""
+    def observe(self, positions: Sequence[int], state_indices: Sequence[int]) -> list[Observation]:
+        """The observations of the runs at ``positions`` (with one spike train each, if stored)."""
 
-    def store(self, state: Observation, action: int, reward: float, next_state: Observation, done: bool) -> None:
-        """Keep one transition for learning (the replay buffer; the table: the latest transition)."""
+    def q_values(self, observations: Sequence[Observation]) -> np.ndarray:
+        """Q-values (K, 5) of every run's current state, for acting."""
 
-    def update(self) -> float | None:
-        """Learn when due; return the loss of any gradient step taken."""
+    def store(self, transitions: Sequence[Transition]) -> None:
+        """Keep each run's transition for learning (the replay buffers; a table: the latest one)."""
+
+    def update(self) -> list[float] | None:
+        """Learn when due; the losses of any gradient steps taken (one per run)."""
 
     def sync(self) -> None:
-        """Copy the online network into the target when due (the table has no target)."""
+        """Copy the online networks into the targets when due (a table has no target)."""
+
+    def keep(self, positions: Sequence[int]) -> None:
+        """Keep only the runs at ``positions`` (the others have finished)."""
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to resume learning exactly."""
@@ -87,28 +98,67 @@ class Learner(Protocol):
     def load_state_dict(self, data: Mapping[str, Any]) -> None:
         """Restore :meth:`state_dict`."""
 
-    def model_payload(self) -> dict[str, Any]:
-        """What ``model.pt`` stores besides the run configuration."""
+    def model_payload(self, position: int) -> dict[str, Any]:
+        """What ``model.pt`` of the run at ``position`` stores besides its configuration."""
 
 
-def make_learner(agent: str, hparams: Mapping[str, Any], config: TrainConfig, seed: int) -> Learner:
-    """The learner of ``agent``; an unknown name is a ConfigError listing the known ones."""
+def make_learner(
+    agent: str,
+    hparams: Sequence[Mapping[str, Any]],
+    config: TrainConfig,
+    seeds: Sequence[int],
+    device: torch.device | str = "cpu",
+) -> Learner:
+    """The learner of a bundle of ``agent`` runs; an unknown name is a ConfigError listing the known ones."""
     if agent not in AGENTS:
         raise ConfigError(f"agent '{agent}' is unknown; choose one of {', '.join(AGENTS)}")
     if agent == "qtable":
-        if hparams:
-            raise ConfigError(f"the qtable agent takes no hyperparameters; got {sorted(hparams)}")
-        return TabularLearner(config)
-    return DQNLearner(agent, hparams, config, seed)
+        if any(hparams):
+            raise ConfigError(f"the qtable agent takes no hyperparameters; got {sorted(next(h for h in hparams if h))}")
+        return TabularLearner(config, len(seeds))
+    return DQNLearner(agent, hparams, config, seeds, device)
+
+
+def resolve_device(name: str) -> torch.device:
+    """The torch device of ``train.device``: ``cpu``, ``cuda`` (refused without one) or ``auto``."""
+    available = torch.cuda.is_available()
+    if name == "cuda" and not available:
+        raise ConfigError("train.device is cuda but torch sees no CUDA device here; set train.device: cpu or auto")
+    if name not in ("auto", "cpu", "cuda"):
+        raise ConfigError(f"train.device={name!r} is unknown; choose one of auto, cpu, cuda")
+    return torch.device("cuda" if name == "cuda" or (name == "auto" and available) else "cpu")
 
 
 @dataclass
-class _Progress:
-    """Loop counters that a checkpoint must restore."""
+class _Run:
+    """One run of a bundle: its configuration, environment, exploration stream, counters, log, the
+    episode in progress and, once finished, its model payload."""
 
+    spec: RunSpec
+    config: dict[str, Any]
+    env: GridNavEnv
+    explore: np.random.Generator
     episode: int = 0
-    elapsed: float = 0.0
     total_steps: int = 0
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    state: Observation | None = None
+    env_seed: int = 0
+    first_temperature: float = 0.0
+    episode_return: float = 0.0
+    losses: list[float] = field(default_factory=list)
+    payload: dict[str, Any] | None = None
+
+
+def run_config(spec: RunSpec, env_config: EnvConfig, train_config: TrainConfig) -> dict[str, Any]:
+    """What identifies a run (recorded in its model and checked on resume): agent, every
+    hyperparameter resolved, environment, training configuration, seed."""
+    return {
+        "agent": spec.agent,
+        "hparams": build_params(spec.agent, spec.hparams).to_dict(),
+        "env": env_config.to_dict(),
+        "train": asdict(train_config),
+        "seed": spec.seed,
+    }
 
 
 def train(
@@ -120,73 +170,9 @@ def train(
     out_dir: str | Path,
     progress: bool = False,
 ) -> Path:
-    """Train one agent and write ``model.pt``, ``train_log.parquet`` and ``meta.json`` into ``out_dir``.
-
-    If ``out_dir/checkpoint.pt`` exists from an interrupted run of the same configuration, training
-    resumes from it. Returns the path of ``model.pt``.
-
-    The run records every hyperparameter, defaults resolved, so a model or checkpoint keeps its
-    meaning when a later version changes a default (a checkpoint of another default is refused).
-    """
-    hparams = build_params(agent, hparams).to_dict()
-    train_config.check_seeds(seed)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    run_config = {
-        "agent": agent,
-        "hparams": hparams,
-        "env": env_config.to_dict(),
-        "train": asdict(train_config),
-        "seed": seed,
-    }
-    learner = make_learner(agent, hparams, train_config, seed)
-    env = GridNavEnv(env_config, training=True)
-    explore = np.random.default_rng(run_streams(seed)["explore"])
-    loop = _Progress()
-    rows: list[dict[str, Any]] = []
-    checkpoint = out_dir / CHECKPOINT_NAME
-    if checkpoint.exists():
-        loop, rows = _resume(checkpoint, run_config, learner, explore)
-        log.info("resumed %s from episode %d", checkpoint, loop.episode)
-    log.info(
-        "training %s %s on %d×%d, seed %d, %d episodes",
-        agent,
-        hparams,
-        env_config.size,
-        env_config.size,
-        seed,
-        train_config.episodes,
-    )
-    recent = deque((row["success"] for row in rows[-100:]), maxlen=100)
-    bar = tqdm(total=train_config.episodes, initial=loop.episode, disable=not progress, desc=f"{agent}", unit="ep")
-    started = time.perf_counter() - loop.elapsed
-    while loop.episode < train_config.episodes:
-        row = _run_episode(env, learner, train_config, seed, loop, explore)
-        loop.elapsed = time.perf_counter() - started
-        row.update(total_steps=loop.total_steps, wall_time=loop.elapsed)
-        rows.append(row)
-        recent.append(row["success"])
-        loop.episode += 1
-        bar.update(1)
-        bar.set_postfix(
-            sr100=f"{np.mean(recent):.2f}",
-            tau=f"{row['temperature']:.3f}",
-            sps=f"{loop.total_steps / max(loop.elapsed, 1e-9):.0f}",
-        )
-        if loop.episode % train_config.checkpoint_every == 0 and loop.episode < train_config.episodes:
-            _save_checkpoint(checkpoint, run_config, learner, explore, loop, rows)
-            log.info(
-                "episode %d: recent SR %.2f, tau %.3f, %.0f steps/s",
-                loop.episode,
-                np.mean(recent),
-                row["temperature"],
-                loop.total_steps / max(loop.elapsed, 1e-9),
-            )
-    bar.close()
-    model_path = _write_outputs(out_dir, run_config, learner, rows)
-    checkpoint.unlink(missing_ok=True)
-    log.info("wrote %s after %.1f s", model_path, loop.elapsed)
-    return model_path
+    """Train one agent (a bundle of one) and write ``model.pt``, ``train_log.parquet`` and
+    ``meta.json`` into ``out_dir``; the path of ``model.pt``. See :func:`train_bundle`."""
+    return train_bundle([RunSpec(agent, hparams or {}, seed, Path(out_dir))], env_config, train_config, progress)[0]
 
 
 def train_bundle(
@@ -195,110 +181,190 @@ def train_bundle(
     train_config: TrainConfig,
     progress: bool = False,
 ) -> list[Path]:
-    """Train the runs of one bundle (:mod:`qspirl.training.bundles`), each into its ``out_dir``; the
-    paths of their ``model.pt``, in order. The bundle's checkpoint lives in its first run's directory."""
+    """Train the runs of one bundle (:mod:`qspirl.training.bundles`) in lockstep, each into its
+    ``out_dir``; the paths of their ``model.pt``, in order.
+
+    The bundle's checkpoint is ``checkpoint.pt`` in its first run's directory: if it exists from an
+    interrupted bundle of the same runs, training resumes from it. Each run records every
+    hyperparameter, defaults resolved, so a model or checkpoint keeps its meaning when a later
+    version changes a default (a checkpoint of another default is refused).
+    """
     check_bundle(runs)
-    return [train(run.agent, run.hparams, env_config, train_config, run.seed, run.out_dir, progress) for run in runs]
+    for spec in runs:
+        train_config.check_seeds(spec.seed)
+        Path(spec.out_dir).mkdir(parents=True, exist_ok=True)
+    device = resolve_device(getattr(train_config, "device", "cpu"))
+    bundle = [
+        _Run(spec, run_config(spec, env_config, train_config), GridNavEnv(env_config, training=True),
+             np.random.default_rng(run_streams(spec.seed)["explore"]))
+        for spec in runs
+    ]  # fmt: skip
+    configs = [run.config["hparams"] for run in bundle]
+    learner = make_learner(runs[0].agent, configs, train_config, [spec.seed for spec in runs], device)
+    checkpoint = Path(runs[0].out_dir) / CHECKPOINT_NAME
+    elapsed = 0.0
+    if checkpoint.exists():
+        bundle, elapsed = _resume(checkpoint, bundle, learner)
+        log.info("resumed %s at episodes %s", checkpoint, [run.episode for run in bundle])
+    meta = {"device": str(device), "bundle": [str(spec.out_dir) for spec in runs]}
+    seeds = [spec.seed for spec in runs]
+    size, episodes = env_config.size, train_config.episodes
+    log.info("training %d %s run(s) on %d×%d, seeds %s, %d episodes each, on %s", len(runs), runs[0].agent, size, size,
+             seeds, episodes, device)  # fmt: skip
+    for run in bundle:
+        if run.payload is not None:
+            _write_outputs(run, meta)
+    active = [i for i, run in enumerate(bundle) if run.payload is None]
+    done = sum(run.episode for run in bundle)
+    bar = tqdm(
+        total=train_config.episodes * len(bundle), initial=done, disable=not progress, desc=runs[0].agent, unit="ep"
+    )
+    started = time.perf_counter() - elapsed
+    every = train_config.checkpoint_every
+    next_checkpoint = (min((bundle[i].episode for i in active), default=0) // every + 1) * every
+    while active:
+        members = [bundle[i] for i in active]
+        finished = _step(members, learner, train_config, time.perf_counter() - started, bar)
+        for position in finished:
+            members[position].payload = learner.model_payload(position)
+            _write_outputs(members[position], meta)
+        if finished:
+            staying = [p for p in range(len(members)) if p not in finished]
+            if staying:
+                learner.keep(staying)
+            active = [active[p] for p in staying]
+        slowest = min((bundle[i].episode for i in active), default=train_config.episodes)
+        if slowest >= next_checkpoint and active:
+            next_checkpoint = (slowest // every + 1) * every
+            _save_checkpoint(checkpoint, bundle, learner, active, time.perf_counter() - started)
+            log.info("checkpoint at episodes %s, %.0f steps/s", [r.episode for r in bundle], _rate(bundle, started))
+    bar.close()
+    checkpoint.unlink(missing_ok=True)
+    log.info("wrote %d run(s) after %.1f s", len(bundle), time.perf_counter() - started)
+    return [Path(spec.out_dir) / "model.pt" for spec in runs]
 
 
-def _run_episode(
-    env: GridNavEnv,
-    learner: Learner,
-    config: TrainConfig,
-    seed: int,
-    loop: _Progress,
-    explore: np.random.Generator,
-) -> dict[str, Any]:
-    """One training episode on environment seed ``config.env_seed(seed, episode)``; returns its log row."""
-    env_seed = config.env_seed(seed, loop.episode)
-    env.reset(seed=env_seed)
-    state = learner.observe(env.state_index)
-    first_temperature = config.temperature(loop.episode, loop.total_steps + 1)
-    episode_return, losses = 0.0, []
-    while True:
-        # Act: Boltzmann over the Q-values at the run's current temperature (ε: a random valid action).
-        loop.total_steps += 1
-        temperature = config.temperature(loop.episode, loop.total_steps)
-        action = boltzmann_action(
-            learner.q_values(state),
-            temperature,
-            config.epsilon,
-            env.valid_actions_list(),
-            explore,
-            config.explore_valid_only,
-        )
-        # Step the environment and observe the next state (its one spike train, if stored).
-        reward, terminated, truncated = env.step_fast(action)
-        next_state = learner.observe(env.state_index)
-        # Store the transition; a timeout counts as done unless bootstrap_on_timeout.
-        done = terminated or (truncated and not config.bootstrap_on_timeout)
-        learner.store(state, action, reward, next_state, done)
-        # Learn: DQN past learning_starts, one gradient step on a replayed batch; the table, one TD(0) step.
-        loss = learner.update()
-        if loss is not None:
-            losses.append(loss)
-        # Sync the target network every target_sync stored transitions (the table has none).
-        learner.sync()
-        episode_return += reward
-        state = next_state
+def _rate(bundle: Sequence[_Run], started: float) -> float:
+    """Environment steps per second summed over the bundle's runs."""
+    return sum(run.total_steps for run in bundle) / max(time.perf_counter() - started, 1e-9)
+
+
+def _begin_episode(run: _Run, config: TrainConfig) -> None:
+    """Reset the run's environment to its next training episode's seed (``config.env_seed``)."""
+    run.env_seed = config.env_seed(run.spec.seed, run.episode)
+    run.env.reset(seed=run.env_seed)
+    run.first_temperature = config.temperature(run.episode, run.total_steps + 1)
+    run.episode_return, run.losses = 0.0, []
+
+
+def _step(members: Sequence[_Run], learner: Learner, config: TrainConfig, elapsed: float, bar: tqdm) -> list[int]:
+    """One environment step of every run in the bundle; the positions of the runs that finished."""
+    starting = [p for p, run in enumerate(members) if run.state is None]
+    for p in starting:
+        _begin_episode(members[p], config)
+    for p, observation in zip(
+        starting, learner.observe(starting, [members[p].env.state_index for p in starting]), strict=True
+    ):
+        members[p].state = observation
+    # Act: Boltzmann over each run's Q-values at its current temperature (ε: a random valid action).
+    q_values = learner.q_values([run.state for run in members])
+    actions = []
+    for run, q in zip(members, q_values, strict=True):
+        run.total_steps += 1
+        temperature = config.temperature(run.episode, run.total_steps)
+        valid = run.env.valid_actions_list()
+        actions.append(boltzmann_action(q, temperature, config.epsilon, valid, run.explore, config.explore_valid_only))
+    # Step the environments and observe the next states (one spike train each, if stored).
+    outcomes = [run.env.step_fast(action) for run, action in zip(members, actions, strict=True)]
+    positions = range(len(members))
+    next_states = learner.observe(positions, [run.env.state_index for run in members])
+    # Store the transitions; a timeout counts as done unless bootstrap_on_timeout.
+    learner.store([
+        (run.state, action, reward, nxt, terminated or (truncated and not config.bootstrap_on_timeout))
+        for run, action, (reward, terminated, truncated), nxt in zip(members, actions, outcomes, next_states,
+                                                                      strict=True)
+    ])  # fmt: skip
+    # Learn: DQN past learning_starts, one gradient step per run on its replayed batch; a table, one TD(0) step.
+    losses = learner.update()
+    # Sync the target networks every target_sync stored transitions (a table has none).
+    learner.sync()
+    finished = []
+    for p, run, (reward, terminated, truncated), nxt in zip(positions, members, outcomes, next_states, strict=True):
+        run.episode_return += reward
+        if losses is not None:
+            run.losses.append(losses[p])
+        run.state = nxt
         if terminated or truncated:
-            break
+            run.rows.append(_episode_row(run, elapsed))
+            run.episode += 1
+            run.state = None
+            bar.update(1)
+            if run.episode == config.episodes:
+                finished.append(p)
+    return finished
+
+
+def _episode_row(run: _Run, elapsed: float) -> dict[str, Any]:
+    """The log row of the run's episode that just ended."""
     return {
-        "episode": loop.episode,
-        "env_seed": env_seed,
-        "return": episode_return,
-        "steps": env.steps,
-        "outcome": env.outcome,
-        "success": env.outcome == "goal",
-        "temperature": first_temperature,
-        "mean_loss": float(np.mean(losses)) if losses else math.nan,
+        "episode": run.episode,
+        "env_seed": run.env_seed,
+        "return": run.episode_return,
+        "steps": run.env.steps,
+        "outcome": run.env.outcome,
+        "success": run.env.outcome == "goal",
+        "temperature": run.first_temperature,
+        "mean_loss": float(np.mean(run.losses)) if run.losses else math.nan,
+        "total_steps": run.total_steps,
+        "wall_time": elapsed,
     }
 
 
 def _save_checkpoint(
-    path: Path,
-    run_config: dict[str, Any],
-    learner: Learner,
-    explore: np.random.Generator,
-    loop: _Progress,
-    rows: list[dict[str, Any]],
+    path: Path, bundle: Sequence[_Run], learner: Learner, active: Sequence[int], elapsed: float
 ) -> None:
-    """Everything the loop needs to continue exactly: learner, generators, counters, log rows."""
+    """Everything the bundle needs to continue exactly: runs (environments, generators, counters,
+    logs, episodes in progress, finished models), the learner of the active runs, elapsed time."""
     payload = {
-        "run_config": run_config,
+        "run_configs": [run.config for run in bundle],
+        "runs": list(bundle),
+        "active": list(active),
         "learner": learner.state_dict(),
-        "explore": explore.bit_generator.state,
-        "loop": asdict(loop),
-        "rows": rows,
+        "elapsed": elapsed,
     }
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
 
 
-def _resume(
-    path: Path, run_config: dict[str, Any], learner: Learner, explore: np.random.Generator
-) -> tuple[_Progress, list[dict[str, Any]]]:
-    """Restore a checkpoint written by the same run configuration."""
+def _resume(path: Path, bundle: list[_Run], learner: Learner) -> tuple[list[_Run], float]:
+    """Restore a checkpoint written by a bundle of the same runs."""
     try:
         payload = torch.load(path, weights_only=False)
+        configs = payload["run_configs"]
     except Exception as exc:  # a truncated or foreign file: say which and how to recover
         raise ArtefactError(f"checkpoint {path} is unreadable ({exc}); delete it to restart the run") from exc
-    if payload["run_config"] != run_config:
-        raise ArtefactError(f"checkpoint {path} belongs to another configuration; delete it to start this run afresh")
+    if configs != [run.config for run in bundle]:
+        raise ArtefactError(
+            f"checkpoint {path} belongs to another configuration or bundle; delete it to start these runs afresh"
+        )
+    restored = payload["runs"]
+    for run, old in zip(restored, bundle, strict=True):
+        run.spec = old.spec  # the same run, perhaps in a moved results directory
+    learner.keep(payload["active"])
     learner.load_state_dict(payload["learner"])
-    explore.bit_generator.state = payload["explore"]
-    return _Progress(**payload["loop"]), payload["rows"]
+    return restored, payload["elapsed"]
 
 
-def _write_outputs(out_dir: Path, run_config: dict[str, Any], learner: Learner, rows: list[dict[str, Any]]) -> Path:
+def _write_outputs(run: _Run, bundle_meta: Mapping[str, Any]) -> Path:
     """model.pt (weights + config), train_log.parquet (one row per episode), meta.json (provenance)."""
-    meta = provenance(run_config, seed=run_config["seed"])
-    frame = pd.DataFrame(rows, columns=list(LOG_COLUMNS))
+    out_dir = Path(run.spec.out_dir)
+    meta = {**provenance(run.config, seed=run.config["seed"]), "training": dict(bundle_meta)}
+    frame = pd.DataFrame(run.rows, columns=list(LOG_COLUMNS))
     frame["success"] = frame["success"].astype(bool)
     write_parquet(out_dir / "train_log.parquet", frame, meta)
     model_path = out_dir / "model.pt"
     with atomic_path(model_path) as tmp:
-        torch.save({**run_config, **learner.model_payload(), "provenance": meta}, tmp)
+        torch.save({**run.config, **run.payload, "provenance": meta}, tmp)
     summary = {
         "episodes": len(frame),
         "total_steps": int(frame["total_steps"].iloc[-1]) if len(frame) else 0,

@@ -83,20 +83,20 @@ def test_killed_run_resumes_to_the_same_model(agent, tmp_path, monkeypatch):
     config = TrainConfig(episodes=8, learning_starts=20, batch_size=16, target_sync=25, checkpoint_every=3)
     reference = torch.load(train(agent, HPARAMS[agent], ENV20, config, 1, tmp_path / "ref"), weights_only=False)
 
-    real_episode = train_module._run_episode
-    calls = {"n": 0}
+    real_step = train_module._step
+    started = {"episodes": 0}
 
-    def dies_in_episode_seven(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 7:
+    def dies_in_episode_seven(members, *args, **kwargs):
+        started["episodes"] += sum(run.state is None for run in members)
+        if started["episodes"] == 7:
             raise KeyboardInterrupt
-        return real_episode(*args, **kwargs)
+        return real_step(members, *args, **kwargs)
 
-    monkeypatch.setattr(train_module, "_run_episode", dies_in_episode_seven)
+    monkeypatch.setattr(train_module, "_step", dies_in_episode_seven)
     with pytest.raises(KeyboardInterrupt):
         train(agent, HPARAMS[agent], ENV20, config, 1, tmp_path / "run")
     assert (tmp_path / "run" / "checkpoint.pt").exists() and not (tmp_path / "run" / "model.pt").exists()
-    monkeypatch.setattr(train_module, "_run_episode", real_episode)
+    monkeypatch.setattr(train_module, "_step", real_step)
     resumed = torch.load(train(agent, HPARAMS[agent], ENV20, config, 1, tmp_path / "run"), weights_only=False)
     key = "table" if agent == "qtable" else "state_dict"
     expected, actual = reference[key], resumed[key]
@@ -120,7 +120,7 @@ def test_checkpoint_of_another_configuration_is_refused(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         train("qtable", {}, ENV20, config, 1, tmp_path)
     monkeypatch.setattr(train_module, "_write_outputs", real)
-    with pytest.raises(ArtefactError, match="another configuration; delete it"):
+    with pytest.raises(ArtefactError, match="another configuration or bundle; delete it"):
         train("qtable", {}, ENV20, config, 2, tmp_path)
 
 
@@ -140,7 +140,7 @@ def test_a_run_records_every_hyperparameter_so_a_changed_default_cannot_reinterp
     monkeypatch.setattr(train_module, "_write_outputs", real)
     # The same mapping under a version whose default hidden width is another: the checkpoint is refused.
     monkeypatch.setattr(train_module, "build_params", lambda agent, hparams: build_params(agent, {"hidden": 31}))
-    with pytest.raises(ArtefactError, match="another configuration; delete it"):
+    with pytest.raises(ArtefactError, match="another configuration or bundle; delete it"):
         train("mlp", {}, ENV20, config, 1, tmp_path / "b")
 
 
