@@ -1,0 +1,67 @@
+"""Training throughput of the bundled trainer: environment steps per second summed over the runs of
+a bundle of K seeds, for each agent at its selected 20×20 hyperparameters, on one thread.
+
+Run: python benchmarks/bench_bundle.py [--sizes 1 5 16 64] [--agents mlp snn qmlp qsnn] [--steps N]
+Each bundle trains K seeds for a few episodes with learning from step 128 on (one batch-128
+update per run and step, as in training after its first 1,000 steps), so the figure is the
+steady-state cost of a step; K = 1 is the single-run trainer (a bundle of one), measured in the
+same process, and every other K is printed as a ratio against it. Numerics pinned, as in training.
+"""
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from qspirl import numerics
+
+numerics.pin()
+
+import pandas as pd  # noqa: E402  (after the pins)
+import torch  # noqa: E402
+
+from qspirl.pipeline.config import candidates, env_config_of, read_yaml  # noqa: E402
+from qspirl.training.bundles import RunSpec  # noqa: E402
+from qspirl.training.config import TrainConfig  # noqa: E402
+from qspirl.training.trainer import train_bundle  # noqa: E402
+
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
+
+
+def throughput(agent: str, hparams: dict, size: int, env_size: int, steps: int) -> tuple[float, float]:
+    """(environment steps per second summed over the bundle, seconds) for K = ``size`` seeds."""
+    config = read_yaml(CONFIG)
+    env = env_config_of(config, env_size)
+    # Episodes end by collision, goal or timeout (300 steps): enough of them for about ``steps`` each.
+    train = TrainConfig(episodes=max(2, steps // 60), learning_starts=128, checkpoint_every=10_000)
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = [RunSpec(agent, hparams, seed, Path(tmp) / f"seed{seed}") for seed in range(1, size + 1)]
+        started = time.perf_counter()
+        train_bundle(runs, env, train)
+        seconds = time.perf_counter() - started
+        total = sum(int(pd.read_parquet(run.out_dir / "train_log.parquet")["total_steps"].iloc[-1]) for run in runs)
+    return total / seconds, seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 16, 64])
+    parser.add_argument("--agents", nargs="+", default=["mlp", "snn", "qmlp", "qsnn"])
+    parser.add_argument("--env", type=int, default=20)
+    parser.add_argument("--steps", type=int, default=600, help="about this many environment steps per run")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    config = read_yaml(CONFIG)
+    print(f"env {args.env}×{args.env}, one thread, ~{args.steps} steps per run; steps/s summed over the bundle")
+    print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'× K=1':>7}")
+    for agent in args.agents:
+        hparams = next(iter(candidates(config, args.env, agent).values()))
+        baseline = None
+        for size in sorted(set(args.sizes) | {1}):
+            rate, seconds = throughput(agent, hparams, size, args.env, args.steps)
+            baseline = baseline or rate
+            print(f"{agent:6} {size:>4} {rate:>9.0f} {seconds:>8.1f} {rate / baseline:>7.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
