@@ -48,25 +48,26 @@ def median_ms(fn, repeats: int) -> float:
 def ready_learner(agent: str, hparams: dict) -> DQNLearner:
     """A learner with a replay buffer of 1000 random transitions (observed as in training: spiking
     agents store each state's spike train), one update already done (warm-up)."""
-    learner = DQNLearner(agent, hparams, TrainConfig(learning_starts=0), seed=1)
+    learner = DQNLearner(agent, [hparams], TrainConfig(learning_starts=0), seeds=[1])
     rng = np.random.default_rng(0)
     for _ in range(1000):
-        state, following = (learner.observe(int(s)) for s in rng.integers(2560, size=2))
-        learner.buffer.add(state, int(rng.integers(5)), 1.0, following, False)
+        (state,), (following,) = (learner.observe([0], [int(s)]) for s in rng.integers(2560, size=2))
+        learner.buffers[0].add(state, int(rng.integers(5)), 1.0, following, False)
     update(learner)
     return learner
 
 
 def update(learner: DQNLearner) -> float:
-    """One gradient step on a replay batch, as in training."""
-    return learner._update(learner.buffer.sample(learner.config.batch_size, learner.sampler))
+    """One gradient step on a replay batch, as in training (a bundle of one)."""
+    batch = learner.buffers[0].sample(learner.config.batch_size, learner.samplers[0])
+    return learner._update({name: value[None] for name, value in batch.items()})[0]
 
 
 def step_costs(learner: DQNLearner, repeats: int, seed: int = 0) -> tuple[float, float]:
     """(ms per update, ms per action: observing the state and its Q-values), medians over ``repeats`` calls."""
     states = np.random.default_rng(seed).integers(2560, size=repeats).tolist()
     update_ms = median_ms(lambda: update(learner), repeats)
-    action = median_ms(lambda: learner.q_values(learner.observe(states.pop())), repeats)
+    action = median_ms(lambda: learner.q_values(learner.observe([0], [states.pop()])), repeats)
     return update_ms, action
 
 
