@@ -38,6 +38,11 @@ LINEARS: dict[str, dict[str, tuple[str, ...]]] = {
     "qsnn": {"spiking": ("stack.linears.0", "stack.linears.1"), "post": ("post.0", "post.2")},
 }
 
+#: At most this many circuits go through the simulator at once (whole runs; a run's batch at least):
+#: the state of 8 qubits for 640 circuits, 1.3 MB of complex64, stays in cache, and a bundle of
+#: 16 QSNN runs simulated as one batch of 2,048 was slower than in chunks (benchmarks/README.md).
+CIRCUIT_BATCH: int = 640
+
 Params = dict[str, torch.Tensor]
 
 
@@ -133,7 +138,9 @@ class StackedNetwork:
         scaling, weights = params["vqc.scaling"], params["vqc.weights"]
         if self.hparams[0].quantum_backend == "pennylane":
             return torch.stack([pennylane_expval_z(x[r], scaling[r], weights[r]) for r in range(len(self))])
-        return expval_z_runs(x, scaling, weights)
+        per_call = max(1, CIRCUIT_BATCH // x.shape[1])
+        chunks = [slice(r, r + per_call) for r in range(0, len(self), per_call)]
+        return torch.cat([expval_z_runs(x[c], scaling[c], weights[c]) for c in chunks])
 
     def forward(
         self, params: Sequence[torch.Tensor], x: torch.Tensor, generators: Sequence[torch.Generator]
