@@ -259,7 +259,7 @@ properties:
       $ref: "#/$defs/env_overrides"
     default: {}
   train:
-    description: "fields of qspirl.training.config.TrainConfig: the paper's values and, where it is silent, the authors' code's (docs/training.md)"
+    description: "fields of qspirl.training.config.TrainConfig: the paper's values and, where it is silent, the authors' code's (docs/training.md); bundle, how many runs one job trains"
     type: object
     propertyNames:
       enum:
@@ -283,6 +283,8 @@ properties:
         - spike_replay
         - bootstrap_on_timeout
         - checkpoint_every
+        - device
+        - bundle
     properties:
       episodes:
         description: "training episodes of one run (the paper: 800)"
@@ -355,6 +357,21 @@ properties:
       spike_replay:
         description: "spiking agents replay each visited state's one stored spike train (stored, the authors' code) or draw afresh (fresh)"
         enum: [stored, fresh]
+      device:
+        description: "where a training job's networks run: cpu, cuda, or auto (cuda when the job sees a GPU)"
+        enum: [cpu, cuda, auto]
+      bundle:
+        description: >-
+          runs per training job (a workflow setting, not part of a run: its files do not depend on it):
+          one number for every agent, or agent: number (agents not named keep their default); 1 is one
+          job per run (docs/pipeline.md)
+        oneOf:
+          - $ref: "#/$defs/count"
+          - type: object
+            propertyNames:
+              $ref: "#/$defs/agent"
+            additionalProperties:
+              $ref: "#/$defs/count"
   seeds:
     description: "the run seeds and the environment seeds of validation and test (paper section III-E: test 2000..2099)"
     type: object

@@ -39,6 +39,9 @@ SCHEMA_PATH: Path = Path("config/schema/config.schema.yaml")
 EMPTY_ID: str = "tabular"
 #: The key of a candidate entry that restricts it to some environment sizes.
 ENVS_KEY: str = "envs"
+#: ``train`` keys that set how the workflow trains, not what a run is: no fields of TrainConfig, and
+#: left out of a run's train config, so changing them reruns nothing (docs/pipeline.md).
+WORKFLOW_TRAIN_KEYS: tuple[str, ...] = ("bundle",)
 _ID_CHARS = re.compile(r"^[A-Za-z0-9.+_-]+$")
 
 
@@ -109,8 +112,10 @@ def env_config_of(config: Mapping[str, Any], size: int) -> EnvConfig:
 
 
 def train_config_of(config: Mapping[str, Any]) -> TrainConfig:
-    """The training hyperparameters: the defaults (docs/choices.md) overridden by ``train``."""
-    return TrainConfig.from_dict(dict(config.get("train") or {}))
+    """The training hyperparameters: the defaults (docs/choices.md) overridden by ``train`` (less
+    :data:`WORKFLOW_TRAIN_KEYS`, which no run depends on)."""
+    train = config.get("train") or {}
+    return TrainConfig.from_dict({key: value for key, value in train.items() if key not in WORKFLOW_TRAIN_KEYS})
 
 
 def seed_range(seeds: Mapping[str, Any], name: str) -> range:

@@ -212,10 +212,12 @@ def library_defaults() -> dict[tuple[str, ...], str]:
     from ..env.grid import OBSTACLE_COUNTS, EnvConfig
     from ..hardware.config import HardwareConfig
     from ..training.config import TrainConfig
+    from .plan import DEFAULT_BUNDLE
 
     found: dict[tuple[str, ...], str] = {}
     for name, value in _field_defaults(TrainConfig).items():
         found[("train", name)] = _code(value)
+    found[("train", "bundle")] = ", ".join(f"{agent}: {_code(size)}" for agent, size in DEFAULT_BUNDLE.items())
     for name, value in _field_defaults(HardwareConfig).items():
         found[("hardware", name)] = _code(value)
     by_size = {size: EnvConfig.for_size(size).to_dict() for size in OBSTACLE_COUNTS}

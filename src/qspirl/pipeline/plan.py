@@ -9,12 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from ..constants import SKIP_BACKEND
+from ..constants import AGENTS, SKIP_BACKEND
 from ..hardware.backend_names import hardware_for, noisy_eval_enabled
 from ..report.latex_document import OPTIONAL_SECTIONS
 from ..report.tables import FAMILIES
+from ..training.bundles import RunSpec, group_bundles
 from .config import candidates, search_space, seed_list
 from .validation import ablation_variants
 from .variants import BASELINE, Variant
@@ -23,6 +25,13 @@ from .variants import BASELINE, Variant
 #: are the hardware rules' inputs, not the backend's settings: no fields of ``HardwareConfig``, and
 #: left out of a job's section (:func:`hardware_settings`), so setting them reruns no hardware job.
 HARDWARE_RUN_KEYS: tuple[str, ...] = ("env", "agent")
+
+#: A run's directory under the results directory (workflow/rules/common.smk ``RUN``, ``qspirl train``).
+RUN_DIR: str = "runs/{env}/{agent}/{cfg}/seed{seed}"
+
+#: Runs per training job of each agent unless ``train.bundle`` says otherwise (chosen, docs/choices.md):
+#: fewer for the quantum agents, whose circuits make a run slower and larger.
+DEFAULT_BUNDLE: dict[str, int] = {"qtable": 16, "mlp": 16, "snn": 16, "qmlp": 8, "qsnn": 8}
 
 #: The agents whose selected run the hardware path can play: it builds and checks the QSNN's VQC
 #: (:func:`qspirl.hardware.exact.check_qsnn`), so the schema's ``hardware.agent`` enum is this.
@@ -33,6 +42,44 @@ def hardware_settings(hardware: Mapping[str, Any], backend: str) -> dict[str, An
     """The ``hardware`` section of a job on ``backend`` without :data:`HARDWARE_RUN_KEYS`: what
     ``HardwareConfig.from_dict`` takes (``hardware_for``: refused for a bad name or a missing token)."""
     return hardware_for({key: value for key, value in hardware.items() if key not in HARDWARE_RUN_KEYS}, backend)
+
+
+def bundle_sizes(setting: int | Mapping[str, int] | None) -> dict[str, int]:
+    """Agent → runs per training job of ``train.bundle``: one number for every agent, or a mapping of
+    some agents (the others keep :data:`DEFAULT_BUNDLE`); None: the defaults."""
+    if setting is None:
+        return dict(DEFAULT_BUNDLE)
+    if isinstance(setting, Mapping):
+        return {**DEFAULT_BUNDLE, **{agent: int(size) for agent, size in setting.items()}}
+    return dict.fromkeys(AGENTS, int(setting))
+
+
+def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
+    """``mem_mb`` and ``runtime`` of a job of ``size`` runs from one run's (``resources.train.<agent>``).
+
+    The runtime is ``size`` runs' (today's engine trains them one after the other); the memory grows
+    by half a run's for each further run (one process and one torch, K runs' networks and replay
+    buffers). Estimates until measured from results/benchmarks/train/ (docs/slurm.md).
+    """
+    mem_mb, runtime = int(budget["mem_mb"]), int(budget["runtime"])
+    return {"mem_mb": mem_mb + (size - 1) * ((mem_mb + 1) // 2), "runtime": runtime * size}
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """One training job: runs of one env × agent that train in one process (qspirl.training.bundles)."""
+
+    env: int
+    agent: str
+    #: Its place among the env × agent's bundles, from 0.
+    index: int
+    #: (config id, training seed) of its runs, in the order they train.
+    members: tuple[tuple[str, int], ...]
+
+    @property
+    def name(self) -> str:
+        """``{env}_{agent}_{index:03d}``: unique in the plan, and usable in a rule name."""
+        return f"{self.env}_{self.agent}_{self.index:03d}"
 
 
 def family_agents() -> list[str]:
@@ -66,6 +113,8 @@ class Plan:
     hardware_env: int
     hardware_agent: str
     noisy_eval_on: bool
+    #: Agent → runs per training job (``train.bundle``, :func:`bundle_sizes`).
+    bundle_sizes: dict[str, int]
 
     @classmethod
     def of(cls, config: Mapping[str, Any]) -> Plan:
@@ -93,6 +142,7 @@ class Plan:
             hardware_env=int(hardware["env"]),
             hardware_agent=hardware["agent"],
             noisy_eval_on=noisy_eval_enabled(hardware),
+            bundle_sizes=bundle_sizes((config.get("train") or {}).get("bundle")),
         )
 
     # ------------------------------------------------------------------------------------------
@@ -119,6 +169,39 @@ class Plan:
                 f"config {cfg!r} is not a candidate of {agent} at env {env}; configured: {', '.join(found) or 'none'}"
             )
         return found[cfg]
+
+    def run_dir(self, env: int | str, agent: str, cfg: str, seed: int | str, results: Path = Path("results")) -> Path:
+        """The directory of one run under ``results`` (:data:`RUN_DIR`)."""
+        return results / RUN_DIR.format(env=env, agent=agent, cfg=cfg, seed=seed)
+
+    def run_spec(
+        self, env: int | str, agent: str, cfg: str, seed: int | str, results: Path = Path("results")
+    ) -> RunSpec:
+        """One run as the trainer takes it: agent, the config's hyperparameters, seed, run directory."""
+        return RunSpec(agent, self.hparams_of(env, agent, cfg), int(seed), self.run_dir(env, agent, cfg, seed, results))
+
+    def bundles_of(self, env: int | str, agent: str) -> list[Bundle]:
+        """The training jobs of an env × agent: its runs (every candidate's on every training seed)
+        grouped by what they must share (:func:`~qspirl.training.bundles.group_bundles`) and cut at
+        the agent's bundle size.
+
+        The runs go seed by seed (every candidate of the first seed, then of the second, …),
+        not in :meth:`runs_of`'s order, so a training seed added at the end of ``seeds.train`` changes
+        only the last, unfilled bundle of each group and adds new ones: every other bundle keeps its
+        runs and its outputs stay up to date (a bundle whose runs change reruns, as its params do).
+        """
+        runs = [(cid, seed) for seed in self.train_seeds for cid in self.candidates[(int(env), agent)]]
+        by_dir = {self.run_dir(env, agent, cid, seed): (cid, seed) for cid, seed in runs}
+        specs = [self.run_spec(env, agent, cid, seed) for cid, seed in by_dir.values()]
+        groups = group_bundles(specs, self.bundle_sizes[agent])
+        return [
+            Bundle(int(env), agent, index, tuple(by_dir[spec.out_dir] for spec in group))
+            for index, group in enumerate(groups)
+        ]
+
+    def bundles(self) -> list[Bundle]:
+        """The training jobs of the config: :meth:`bundles_of` every env × agent."""
+        return [bundle for env, agent in self.pairs() for bundle in self.bundles_of(env, agent)]
 
     def pairs(self, agents: Iterable[str] | None = None) -> list[list[Any]]:
         """[env, agent] of every configured env × agent (optionally only some agents)."""

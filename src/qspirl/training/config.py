@@ -20,6 +20,8 @@ from ..errors import ConfigError, reject_unknown_keys
 #: Choices of the switches in :class:`TrainConfig` (the first is the default).
 EPISODE_SEEDS: tuple[str, ...] = ("shared", "per_run")
 SPIKE_REPLAYS: tuple[str, ...] = ("stored", "fresh")
+#: Where a bundle's networks train (docs/training.md): cpu, cuda, or auto (cuda when available).
+DEVICES: tuple[str, ...] = ("cpu", "cuda", "auto")
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,7 @@ class TrainConfig:
     spike_replay: str = "stored"
     bootstrap_on_timeout: bool = False
     checkpoint_every: int = 50
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         for name in ("episodes", "buffer_size", "batch_size", "target_sync", "seed_stride", "checkpoint_every"):
@@ -61,6 +64,7 @@ class TrainConfig:
             ("tau_schedule", TAU_SCHEDULES),
             ("episode_seeds", EPISODE_SEEDS),
             ("spike_replay", SPIKE_REPLAYS),
+            ("device", DEVICES),
         ):
             if getattr(self, name) not in choices:
                 raise ConfigError(

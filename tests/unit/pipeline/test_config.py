@@ -15,6 +15,7 @@ import yaml
 from qspirl.env.grid import EnvConfig
 from qspirl.errors import ConfigError
 from qspirl.pipeline.config import (
+    WORKFLOW_TRAIN_KEYS,
     candidates,
     config_id,
     env_config_of,
@@ -147,7 +148,7 @@ def test_schema_names_the_library_fields():
     schema = yaml.safe_load(SCHEMA.read_text())
     train_keys = schema["properties"]["train"]["propertyNames"]["enum"]
     env_keys = schema["$defs"]["env_overrides"]["propertyNames"]["enum"]
-    assert sorted(train_keys) == sorted(f.name for f in fields(TrainConfig))
+    assert sorted(train_keys) == sorted([*WORKFLOW_TRAIN_KEYS, *(f.name for f in fields(TrainConfig))])
     assert sorted(env_keys) == sorted(f.name for f in fields(EnvConfig) if f.name != "size")
     from qspirl.hardware.config import HardwareConfig
     from qspirl.pipeline.plan import HARDWARE_RUN_KEYS
@@ -169,7 +170,7 @@ def test_schema_enums_are_the_library_choices():
     from qspirl.pipeline import variants as ablation
     from qspirl.pipeline.plan import HARDWARE_AGENTS
     from qspirl.report import latex_document as document
-    from qspirl.training.config import EPISODE_SEEDS, SPIKE_REPLAYS
+    from qspirl.training.config import DEVICES, EPISODE_SEEDS, SPIKE_REPLAYS
 
     schema = yaml.safe_load(SCHEMA.read_text())
     defs, props = schema["$defs"], schema["properties"]
@@ -178,7 +179,7 @@ def test_schema_enums_are_the_library_choices():
     assert tuple(env_props["layout"]["enum"]) == LAYOUTS
     assert tuple(env_props["obstacle_distance"]["enum"]) == env.OBSTACLE_DISTANCES
     for key, choices in (("tau_schedule", TAU_SCHEDULES), ("episode_seeds", EPISODE_SEEDS),
-                         ("spike_replay", SPIKE_REPLAYS)):  # fmt: skip
+                         ("spike_replay", SPIKE_REPLAYS), ("device", DEVICES)):  # fmt: skip
         assert tuple(train_props[key]["enum"]) == choices
     assert tuple(props["selection"]["properties"]["unit"]["enum"]) == select.UNITS
     assert tuple(props["selection"]["properties"]["split"]["enum"]) == select.SPLITS
@@ -349,11 +350,27 @@ def test_a_size_with_its_obstacle_counts_is_accepted(default):
         ({"envs": [20, 3]}, r"config\['envs'\]\[1\]: 3 is less than the minimum of 4"),
         ({"report.engine": "pdflatex"}, r"config\['report'\]\['engine'\]: 'pdflatex' is not one of \['auto'"),
         ({"statistics.seed": -1}, r"config\['statistics'\]\['seed'\]: -1 is less than the minimum of 0"),
+        ({"train.bundle": 0}, r"config\['train'\]\['bundle'\]: 0 is not valid under any of the given schemas"),
+        ({"train.bundle": {"qsnm": 2}}, r"config\['train'\]\['bundle'\]: .*'qsnm' is not one of"),
+        ({"train.device": "gpu"}, r"config\['train'\]\['device'\]: 'gpu' is not one of \['cpu', 'cuda', 'auto'\]"),
     ],
 )
 def test_schema_rejects(default, changes, message):
     with pytest.raises(ConfigError, match=message):
         apply_schema(broken(default, **changes), SCHEMA)
+
+
+def test_the_bundle_size_is_no_part_of_a_runs_train_config(default):
+    """``train.bundle`` sets how many runs a job trains, not what a run is: its train config is the same."""
+    for bundle in (1, 4, {"qsnn": 2}):
+        config = broken(default, **{"train.bundle": bundle})
+        apply_schema(config, SCHEMA)
+        assert train_config_of(config) == train_config_of(default)
+
+
+def test_an_unknown_device_names_the_choices():
+    with pytest.raises(ConfigError, match=r"train.device='gpu' is unknown; choose one of cpu, cuda, auto"):
+        train_config_of({"train": {"device": "gpu"}})
 
 
 def test_load_config_always_checks_the_schema(tmp_path):

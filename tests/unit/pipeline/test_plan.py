@@ -10,7 +10,10 @@ import yaml
 from qspirl.errors import ConfigError
 from qspirl.hardware.config import HardwareConfig
 from qspirl.pipeline.plan import (
+    DEFAULT_BUNDLE,
     Plan,
+    bundle_budget,
+    bundle_sizes,
     family_agents,
     family_search_space,
     hardware_settings,
@@ -165,3 +168,60 @@ def test_a_variants_table_and_encoding_draws(smoke):
     assert variant_draws(config, variants["env.layout-uniform"]) == config["qtable"]["encoding_draws"] == 1
     assert owns_table(variants["qtable.encoding_draws-10"]) and owns_table(variants["env.layout-uniform"])
     assert not owns_table(variants["evaluate.mask_invalid-true"]) and not owns_table(None)
+
+
+# ----------------------------------------------------------------------------------------------
+# Training bundles
+# ----------------------------------------------------------------------------------------------
+
+
+def test_train_bundle_sizes_default_per_agent_or_one_for_all():
+    assert bundle_sizes(None) == DEFAULT_BUNDLE
+    assert bundle_sizes(1) == dict.fromkeys(AGENTS, 1)
+    assert bundle_sizes({"qsnn": 2}) == {**DEFAULT_BUNDLE, "qsnn": 2}
+
+
+def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_half_a_run_of_memory_each():
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 1) == {"mem_mb": 2000, "runtime": 60}
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 5000, "runtime": 240}
+    assert bundle_budget({"mem_mb": 1001, "runtime": 1}, 2) == {"mem_mb": 1502, "runtime": 2}
+
+
+def test_bundle_one_is_one_job_per_run(tmp_path):
+    plan = plan_of("smoke.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": 1}})
+    bundles = plan.bundles()
+    runs = [(env, agent, *run) for env, agent in plan.pairs() for run in plan.runs_of(env, agent)]
+    assert [(b.env, b.agent, *b.members[0]) for b in bundles] == runs
+    assert all(len(b.members) == 1 for b in bundles)
+    assert [b.name for b in bundles][:3] == ["20_qtable_000", "20_mlp_000", "20_mlp_001"]
+
+
+def test_bundles_group_compatible_runs_and_cut_them_at_the_agents_size(smoke, tmp_path):
+    """The smoke SNN candidates differ in num_steps (a shape), so they train apart; the MLP's in the
+    activation only, so they share a bundle."""
+    assert [(b.name, b.members) for b in smoke.bundles_of(20, "mlp")] == [
+        ("20_mlp_000", (("act-relu", 1), ("act-tanh", 1)))
+    ]
+    assert [len(b.members) for b in smoke.bundles_of(20, "snn")] == [1, 1]
+    plan = plan_of("search.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": {"snn": 5}}})
+    for env, agent in plan.pairs():
+        bundles = plan.bundles_of(env, agent)
+        assert sorted(run for b in bundles for run in b.members) == sorted(plan.runs_of(env, agent))
+        assert all(1 <= len(b.members) <= plan.bundle_sizes[agent] for b in bundles)
+        assert [b.index for b in bundles] == list(range(len(bundles)))
+    assert len({b.name for b in plan.bundles()}) == len(plan.bundles())
+
+
+def test_a_seed_added_at_the_end_changes_only_the_last_bundle_of_each_group(tmp_path):
+    sizes = {"train": {"bundle": {"mlp": 3}}, "candidates": {"mlp": [{"activation": ["relu", "tanh"]}]}}
+    before = plan_of(tmp_path=tmp_path, overlay={**sizes, "seeds": {"train": [1, 2, 3]}}).bundles_of(20, "mlp")
+    after = plan_of(tmp_path=tmp_path, overlay={**sizes, "seeds": {"train": [1, 2, 3, 4]}}).bundles_of(20, "mlp")
+    assert [b.members for b in before] == [(("act-relu", 1), ("act-tanh", 1), ("act-relu", 2)),
+                                           (("act-tanh", 2), ("act-relu", 3), ("act-tanh", 3))]  # fmt: skip
+    assert after[:2] == before and after[2].members == (("act-relu", 4), ("act-tanh", 4))
+
+
+def test_a_run_spec_is_the_pipelines_run_directory_and_hyperparameters(smoke):
+    spec = smoke.run_spec(20, "mlp", "act-tanh", 1, Path("out"))
+    assert spec.out_dir == Path("out/runs/20/mlp/act-tanh/seed1") and spec.seed == 1
+    assert spec.hparams == smoke.hparams_of(20, "mlp", "act-tanh") and spec.agent == "mlp"
