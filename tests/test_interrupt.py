@@ -123,7 +123,7 @@ def test_killed_during_training_resumes_from_the_checkpoint_to_the_same_bits(ref
     assert checkpoints and not (checkpoints[0].parent / "model.pt").exists(), "the kill missed the training job"
     result = snakemake(root, *COMMAND, timeout=900)
     assert result.returncode == 0, result.stdout[-5000:] + result.stderr[-5000:]
-    assert "resumed" in (root / f"results/logs/train/20/qsnn/{checkpoints[0].parent.parent.name}/seed1.log").read_text()
+    assert any("resumed" in log.read_text() for log in (root / "results/logs/train/20/qsnn").glob("bundle*.log"))
     assert not list(runs.glob("*/seed1/checkpoint.pt"))
     assert_same_bits(root, reference)
 

@@ -37,6 +37,8 @@ from qspirl.evaluation.evaluate import EPISODE_COLUMNS
 from qspirl.evaluation.metrics import of_protocol, summarize
 from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
 from qspirl.pipeline.ledger import LEDGER_COLUMNS
+from qspirl.pipeline.plan import Plan
+from qspirl.pipeline.validation import load_config
 from qspirl.report.paper_comparison import CLAIM_COLUMNS, VERSUS_COLUMNS
 from qspirl.report.paper_results import load_paper_results
 from qspirl.report.results_page import write_results_page
@@ -54,15 +56,20 @@ BACKEND = SMOKE["hardware"]["backend"]
 SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all",
                 "seed_summary", "compare_agents", "versus_paper", "paper_claims", "numbers", "report_source",
                 "report_pdf", "render_fixed_hyperparams"}  # fmt: skip
+#: The dry run's line of a bundle's training job: its env, agent and index (qspirl.pipeline.plan.Bundle.name).
+TRAIN_JOB = re.compile(r"^\s*rule train_(\d+)_([a-z]+)_(\d+):$")
 #: Whether the report is compiled here: as the workflow decides (report.engine: auto).
 TEX_ENGINE = shutil.which("latexmk") or shutil.which("tectonic")
 
 
 def planned_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
-    """(rule, wildcards) of every job a dry run lists."""
+    """(rule, wildcards) of every job a dry run lists, a group job's members too. A bundle's training job
+    (rule train_<env>_<agent>_<index>, workflow/rules/train.smk) is listed as rule train with its env and agent."""
     jobs: list[tuple[str, dict[str, str]]] = []
     for line in output.splitlines():
-        if match := re.match(r"^(?:local)?rule (\w+):$", line):
+        if match := TRAIN_JOB.match(line):
+            jobs.append(("train", {"env": match.group(1), "agent": match.group(2)}))
+        elif match := re.match(r"^\s*(?:local)?rule (\w+):$", line):
             jobs.append((match.group(1), {}))
         elif jobs and (match := re.match(r"^\s+wildcards: (.*)$", line)):
             jobs[-1][1].update(item.split("=", 1) for item in match.group(1).split(", "))
@@ -186,9 +193,10 @@ def test_every_run_has_its_artefacts(smoke):
         episodes = read_parquet(run / "val_episodes.parquet")
         assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == VALIDATION * 2
         assert episodes["protocol"].tolist() == ["unmasked"] * len(VALIDATION) + ["masked"] * len(VALIDATION)
-        relative = run.relative_to(smoke / "results/runs")
-        assert (smoke / "results/logs/train" / f"{relative}.log").exists()
-        assert (smoke / "results/benchmarks/train" / f"{relative}.tsv").exists()
+    for bundle in Plan.of(load_config(ROOT / "config" / "config.yaml", ROOT / "config" / "smoke.yaml")).bundles():
+        where = f"{bundle.env}/{bundle.agent}/bundle{bundle.index:03d}"
+        assert (smoke / "results/logs/train" / f"{where}.log").exists()
+        assert (smoke / "results/benchmarks/train" / f"{where}.tsv").exists()
 
 
 @pytest.mark.workflow
@@ -358,7 +366,9 @@ def test_changing_one_agent_reruns_only_its_chain(smoke):
     jobs = planned_jobs(result.stdout)
     per_agent = [(rule, wildcards) for rule, wildcards in jobs if "agent" in wildcards]
     assert {wildcards["agent"] for _, wildcards in per_agent} == {"mlp"}
-    assert {wildcards.get("cfg") for rule, wildcards in per_agent if rule == "train"} == {"act-sigmoid"}
+    # The MLP's candidates share one bundle (they differ in the activation only), whose runs changed: it reruns.
+    trained = re.findall(r"results/runs/20/mlp/([^/]+)/seed1/model\.pt", result.stdout)
+    assert set(trained) == {"act-relu", "act-sigmoid"}
     assert {rule for rule, wildcards in jobs if "agent" not in wildcards} <= SHARED_RULES
 
 

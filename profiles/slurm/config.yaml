@@ -6,7 +6,7 @@
 #   export SBATCH_ACCOUNT=<your account> SBATCH_PARTITION=<a partition>
 # (Slurm's own variables: sbatch honours them too). Unset, the partition is the cluster's default
 # and the account is guessed, which fails in plugin 2.8.0: set SBATCH_ACCOUNT if yours needs one.
-# Per-rule mem_mb (MB), runtime (minutes) and cpus_per_task are under `set-resources` (train's are
+# Per-rule mem_mb (MB), runtime (minutes) and cpus_per_task are under `set-resources` (training's are
 # per agent in the config file); change them in a copy of this directory (`--profile path/to/copy`),
 # as a --set-resources on the command line replaces the whole list below instead of adding to it.
 __use_yte__: true
@@ -16,7 +16,7 @@ __definitions__:
 executor: slurm
 # Jobs in the queue at once; many clusters cap jobs per user (ask: sacctmgr show qos).
 jobs: 100
-# Each failed job is submitted up to twice more; a train job that hit its time limit resumes from
+# Each failed job is submitted up to twice more; a training job that hit its time limit resumes from
 # its checkpoint.pt, so every attempt continues the training instead of starting over.
 retries: 2
 # One failed run does not stop the other runs of the search.
@@ -42,13 +42,15 @@ default-resources:
   ?if os.environ.get("SBATCH_ACCOUNT"):
     slurm_account: ?repr(os.environ["SBATCH_ACCOUNT"])
 
-# One Slurm job per training run: train, its Q-table and its validation run back to back in one
-# allocation (Snakemake groups a run's three jobs, as they form one connected chain), and one per
+# One Slurm job per training bundle: the bundle's train job, its runs' Q-tables and their validation
+# back to back in one allocation (Snakemake groups the connected jobs of one group), and one per
 # env x agent for select, qtable and evaluate (with several training seeds, also each seed's
-# seed_qtable and evaluate_seed). The search is then 3,261 + 15 + 8 jobs instead of
-# 9,836, and no run waits in the queue three times. A group's runtime is the sum of its rules'.
+# seed_qtable and evaluate_seed). The bundle rules (train_<env>_<agent>_<index>, one per bundle of
+# the config) carry `group: run` themselves (workflow/rules/train.smk): a profile cannot name them.
+# The search is then 324 + 15 + 8 jobs with the default train.bundle (3,261 + 15 + 8 with bundle 1)
+# instead of 9,836, and no run waits in the queue three times. A group's runtime is the sum of its
+# rules' (docs/slurm.md).
 groups:
-  train: run
   run_qtable: run
   validate: run
   select: pick
@@ -61,8 +63,8 @@ groups:
   ablation_qtable: ablation
 
 # mem_mb (MB), runtime (minutes) and cpus_per_task of each rule not covered by default-resources.
-# train is not here: its mem_mb and runtime are per agent, under `resources: train:` in the config
-# file (config/search.yaml), which the train rule reads; a train entry here would override them.
+# Training is not here: its mem_mb and runtime are per agent, under `resources: train:` in the config
+# file (config/search.yaml), scaled to a bundle's runs by the train rules (docs/slurm.md).
 # Estimates until measured from the rules' benchmark files (results/benchmarks/<rule>/...).
 set-resources:
   run_qtable:

@@ -79,8 +79,15 @@ def test_profile_resources_and_groups_name_existing_rules(monkeypatch):
     named = {entry.split(":")[0] for entry in settings["set-resources"]}
     named |= {entry.split("=")[0] for entry in settings["groups"]}
     assert named <= rules, f"not rules of the workflow: {sorted(named - rules)}"
-    # train's mem_mb and runtime are per agent in the config; set-resources would override them.
-    assert not [e for e in settings["set-resources"] if re.match(r"train:(mem_mb|runtime)=", e)]
+    # A bundle's mem_mb and runtime come from the config's per-agent ones; set-resources would override them.
+    assert not [e for e in settings["set-resources"] if re.match(r"train(_\w+)?:(mem_mb|runtime)=", e)]
+
+
+def test_a_bundle_its_q_tables_and_their_validation_form_one_group(monkeypatch):
+    """The bundle rules (generated, so the profile cannot name them) carry group run themselves."""
+    groups = dict(entry.split("=") for entry in profile_settings(monkeypatch)["groups"])
+    assert groups["run_qtable"] == groups["validate"] == "run"
+    assert re.search(r"^\s+group:\s+\"run\"$", (ROOT / "workflow/rules/train.smk").read_text(), re.M)
 
 
 def test_workflow_profile_keeps_the_cluster_settings(monkeypatch):

@@ -26,9 +26,7 @@ rule ablation_train:
         mem_mb=train_budget("mem_mb"),
         runtime=train_budget("runtime"),
     params:
-        hparams=lambda w: variant_hparams(
-            config, int(w.env), w.agent, VARIANTS[w.variant]
-        ),
+        runs=ablation_runs,
         env_config=lambda w: variant_env(config, int(w.env), VARIANTS[w.variant]),
         train_config=lambda w: variant_train(config, VARIANTS[w.variant]),
         code=library_code("train.py"),

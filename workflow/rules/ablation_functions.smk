@@ -1,6 +1,7 @@
 # The input, params and resources functions of the ablation rules (ablation.smk, which includes this file).
 
 from qspirl.pipeline.plan import owns_table, variant_draws
+from qspirl.training.bundles import RunSpec
 from qspirl.pipeline.variants import (
     subject,
     variant_env,
@@ -19,12 +20,19 @@ def ablation_table(wildcards):
 def ablation_model(wildcards):
     """Input of a variant's Q-table: its own model if it retrains, else (a conversion variant) the default run's."""
     variant = VARIANTS[wildcards.variant]
-    model = (
-        rules.ablation_train.output.model
-        if variant.trains
-        else rules.train.output.model
-    )
+    model = rules.ablation_train.output.model if variant.trains else TRAINED.model
     return model.format(**wildcards)
+
+
+def ablation_runs(wildcards, output):
+    """Params: the one run of a variant's train job (workflow/scripts/train.py takes a list of runs)."""
+    hparams = variant_hparams(
+        config, int(wildcards.env), wildcards.agent, VARIANTS[wildcards.variant]
+    )
+    spec = RunSpec(
+        wildcards.agent, hparams, int(wildcards.seed), Path(output.model).parent
+    )
+    return [run_params(spec)]
 
 
 def ablation_draws(wildcards):

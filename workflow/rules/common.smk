@@ -10,7 +10,7 @@ from pathlib import Path
 
 from qspirl.constants import AGENTS, protocol_of
 from qspirl.pipeline.config import env_config_of, train_config_of
-from qspirl.pipeline.plan import Plan
+from qspirl.pipeline.plan import RUN_DIR, Plan, bundle_budget
 from qspirl.pipeline.provenance import script_digest
 from qspirl.pipeline.variants import BASELINE
 from qspirl.report.latex_document import find_engine
@@ -32,7 +32,9 @@ VALIDATION_SEEDS = PLAN.validation_seeds
 TEST_SEEDS = PLAN.test_seeds
 # Every evaluation plays both greedy protocols; selection and the headline numbers use this one.
 PROTOCOL = protocol_of(config["evaluate"]["mask_invalid"])
-RUN = "results/runs/{env}/{agent}/{cfg}/seed{seed}"
+RUN = f"results/{RUN_DIR}"
+# The training jobs: each env × agent's runs in bundles of train.bundle (train.smk).
+BUNDLES = PLAN.bundles()
 # The ledger's variants (config ablation.variants) by name, and where their runs live.
 VARIANTS = PLAN.variants
 ABLATION_RUN = "results/ablation/{variant}/{env}/{agent}/{cfg}/seed{seed}"
@@ -62,7 +64,7 @@ def runs_of(env, agent, seed=None):
 
 
 def candidate_files(env, agent, pattern, seed=None):
-    """``pattern`` (a run's output, e.g. rules.train.output.model) of every candidate run, aligned with ``runs_of``."""
+    """``pattern`` (a run's output, e.g. TRAINED.model) of every candidate run, aligned with ``runs_of``."""
     return [
         pattern.format(env=env, agent=agent, cfg=cid, seed=run_seed)
         for cid, run_seed in runs_of(env, agent, seed)

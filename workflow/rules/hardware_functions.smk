@@ -14,6 +14,6 @@ def hardware_inputs(wildcards):
     every candidate's model; none when skipped."""
     if not HARDWARE_CONFIGURED or HARDWARE_BACKEND == "none":
         return {}
-    models = selected(rules.train.output.model, "models", HARDWARE_ENV, HARDWARE_AGENT)
+    models = selected(TRAINED.model, "models", HARDWARE_ENV, HARDWARE_AGENT)
     table = rules.qtable.output.table.format(env=HARDWARE_ENV, agent=HARDWARE_AGENT)
     return {"table": table, **models(wildcards)}

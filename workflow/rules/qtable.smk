@@ -7,7 +7,7 @@
 rule run_qtable:
     """Convert one candidate run's network into its Q-table (paper §III-D)."""
     input:
-        model=rules.train.output.model,
+        model=TRAINED.model,
     output:
         table=f"{RUN}/qtable.npz",
     log:

@@ -7,9 +7,7 @@ def curve_inputs(wildcards):
     """Named inputs of one env's training curves: each agent's selection and its runs' logs."""
     named = {}
     for agent in AGENT_NAMES:
-        logs = selected(
-            rules.train.output.train_log, "logs", agent=agent, suffix=f"_{agent}"
-        )
+        logs = selected(TRAINED.train_log, "logs", agent=agent, suffix=f"_{agent}")
         named |= logs(wildcards)
     return named
 

@@ -1,11 +1,39 @@
-# The input, params and resources functions of the train rules (train.smk, which includes this file).
+# The output, params and resources functions of the train rules (train.smk, which includes this file).
 
 
-def run_hparams(wildcards):
-    """Params: the hyperparameters of the job's config id (a config id not configured is an error)."""
-    return PLAN.hparams_of(wildcards.env, wildcards.agent, wildcards.cfg)
+def bundle_outputs(bundle):
+    """Output: the three files of every run of ``bundle``, where one run's job wrote them (RUN)."""
+    return [
+        pattern.format(env=bundle.env, agent=bundle.agent, cfg=cid, seed=seed)
+        for cid, seed in bundle.members
+        for pattern in vars(TRAINED).values()
+    ]
+
+
+def bundle_runs(bundle):
+    """Params: agent, hyperparameters, seed and run directory of every run of ``bundle``, in order."""
+    return [
+        run_params(PLAN.run_spec(bundle.env, bundle.agent, cid, seed))
+        for cid, seed in bundle.members
+    ]
+
+
+def run_params(spec):
+    """One run of a train job's ``runs`` param (what workflow/scripts/train.py makes a RunSpec of)."""
+    return {
+        "agent": spec.agent,
+        "hparams": dict(spec.hparams),
+        "seed": spec.seed,
+        "out_dir": str(spec.out_dir),
+    }
+
+
+def bundle_budget_of(bundle, key):
+    """Resources: ``mem_mb`` or ``runtime`` (minutes) of ``bundle``'s job (Plan.bundle_budget)."""
+    one_run = config["resources"]["train"][bundle.agent]
+    return bundle_budget(one_run, len(bundle.members))[key]
 
 
 def train_budget(key):
-    """Resources: ``mem_mb`` or ``runtime`` (minutes) of one training job of the job's agent."""
+    """Resources: ``mem_mb`` or ``runtime`` (minutes) of one run of the job's agent (ablation_train)."""
     return lambda wildcards: config["resources"]["train"][wildcards.agent][key]

@@ -1,20 +1,21 @@
-"""Rule train: one training run into the output's directory (resumes from its checkpoint.pt)."""
+"""Rules train_<bundle> and ablation_train: train the job's runs, each into its run directory (resumes
+from the bundle's checkpoint)."""
 
 from pathlib import Path
 
 from rule_setup import start
 
 from qspirl.env.grid import EnvConfig
+from qspirl.training.bundles import RunSpec
 from qspirl.training.config import TrainConfig
-from qspirl.training.trainer import train
+from qspirl.training.trainer import train_bundle
 
 log = start(snakemake, torch_threads=True)
-model = train(
-    snakemake.wildcards.agent,
-    snakemake.params.hparams,
+runs = [RunSpec(run["agent"], run["hparams"], int(run["seed"]), Path(run["out_dir"])) for run in snakemake.params.runs]
+models = train_bundle(
+    runs,
     EnvConfig.from_dict(snakemake.params.env_config),
     TrainConfig.from_dict(snakemake.params.train_config),
-    int(snakemake.wildcards.seed),
-    Path(snakemake.output.model).parent,
 )
-log.info("wrote %s", model)
+for model in models:
+    log.info("wrote %s", model)
