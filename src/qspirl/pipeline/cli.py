@@ -23,7 +23,8 @@ from ..constants import AGENTS, TEST_SEEDS, VALIDATION_SEEDS
 from ..errors import QspirlError
 
 SEED_SETS = {"validation": VALIDATION_SEEDS, "test": TEST_SEEDS}
-#: A pipeline run's directory under the results directory (workflow/rules/common.smk ``RUN``).
+#: A pipeline run's directory under the results directory (:data:`qspirl.pipeline.plan.RUN_DIR`, kept
+#: here so that --help imports no plan; tests/unit/pipeline/test_cli.py ties the two).
 RUN_DIR = "runs/{env}/{agent}/{cfg}/seed{seed}"
 #: ``train`` options of the hand-typed form only: with ``--config`` the config sets them.
 HAND_ONLY = ("size", "hparams", "episodes", "learning_starts")
@@ -130,9 +131,11 @@ def pick_candidate(config: Mapping[str, Any], env: int, agent: str, candidate: s
     return cid, dict(sorted(found[cid].items()))
 
 
-def _from_config(args: argparse.Namespace, agent: str) -> tuple[Path, dict, Any, Any, int]:
-    """The pipeline's train job of the merged configs: run directory, hyperparameters, env and train configs, seed."""
+def _from_config(args: argparse.Namespace, agent: str) -> tuple[list[Any], Any, Any]:
+    """The pipeline's runs of the merged configs, one per seed (RunSpecs into the pipeline's run
+    directories), and their env and train configs."""
     from .config import env_config_of, train_config_of
+    from .plan import Plan
     from .validation import load_config
 
     given = [f"--{name.replace('_', '-')}" for name in HAND_ONLY if getattr(args, name) is not None]
@@ -146,26 +149,38 @@ def _from_config(args: argparse.Namespace, agent: str) -> tuple[Path, dict, Any,
         raise UsageError(f"--env {args.env} is not in the config's envs {envs}")
     if agent not in config["agents"]:
         raise UsageError(f"agent {agent} is not in the config's agents {list(config['agents'])}")
-    seeds = [int(seed) for seed in config["seeds"]["train"]]
-    seed = seeds[0] if args.seed is None else args.seed
-    if seed not in seeds:
-        raise UsageError(f"--seed {seed} is not in the config's seeds.train {seeds}; add it with an overlay config")
-    cid, hparams = pick_candidate(config, args.env, agent, args.candidate)
-    out = (args.out or Path("results")) / RUN_DIR.format(env=args.env, agent=agent, cfg=cid, seed=seed)
-    return out, hparams, env_config_of(config, args.env), train_config_of(config), seed
+    configured = [int(seed) for seed in config["seeds"]["train"]]
+    seeds = args.seeds or [configured[0] if args.seed is None else args.seed]
+    unknown = ", ".join(str(seed) for seed in seeds if seed not in configured)
+    if unknown and not args.seeds:
+        raise UsageError(
+            f"--seed {unknown} is not in the config's seeds.train {configured}; add it with an overlay config"
+        )
+    if unknown:
+        raise UsageError(
+            f"--seeds {args.seeds_text}: {unknown} not in the config's seeds.train {configured}; "
+            "add them with an overlay config"
+        )
+    cid, _ = pick_candidate(config, args.env, agent, args.candidate)
+    plan, results = Plan.of(config), args.out or Path("results")
+    runs = [plan.run_spec(args.env, agent, cid, seed, results) for seed in dict.fromkeys(seeds)]
+    return runs, env_config_of(config, args.env), train_config_of(config)
 
 
-def _hand_typed(args: argparse.Namespace, agent: str) -> tuple[Path, dict, Any, Any, int]:
-    """The run of hand-typed hyperparameters, each checked now (the size, the hyperparameters, the budget)."""
+def _hand_typed(args: argparse.Namespace, agent: str) -> tuple[list[Any], Any, Any]:
+    """The one run of hand-typed hyperparameters, each checked now (the size, the hyperparameters, the budget)."""
     from ..agents.hparams import build_params
     from ..env.grid import EnvConfig
     from ..errors import ConfigError
+    from ..training.bundles import RunSpec
     from ..training.config import TrainConfig
 
     if args.env is not None or args.candidate is not None:
         raise UsageError("--env and --candidate need --config; without one, give --size and --hparams")
     if args.out is None:
         raise UsageError("train without --config needs --out RUN_DIR")
+    if args.seeds is not None:
+        raise UsageError("--seeds needs --config (without one, --out is one run's directory); give --seed")
     hparams = args.hparams or {}
     overrides = {"episodes": args.episodes} if args.episodes is not None else {}
     if args.learning_starts is not None:
@@ -175,25 +190,31 @@ def _hand_typed(args: argparse.Namespace, agent: str) -> tuple[Path, dict, Any, 
         env_config, train_config = EnvConfig.for_size(args.size or 20), TrainConfig(**overrides)
     except ConfigError as exc:
         raise UsageError(str(exc)) from exc
-    return args.out, hparams, env_config, train_config, 1 if args.seed is None else args.seed
+    return [RunSpec(agent, hparams, 1 if args.seed is None else args.seed, args.out)], env_config, train_config
 
 
 def cmd_train(args: argparse.Namespace) -> None:
+    """Train the runs (one per seed) in one bundle, keeping the finished ones; print every run's model."""
     if args.agent is not None and args.agent_option is not None:
         raise UsageError("give the agent once: either as the first argument or as --agent")
+    if args.seed is not None and args.seeds is not None:
+        raise UsageError("give --seed or --seeds, not both")
     agent = args.agent or args.agent_option
     if agent is None:
         raise UsageError(f"train needs an agent ({', '.join(AGENTS)})")
-    out, hparams, env_config, train_config, seed = (_from_config if args.config else _hand_typed)(args, agent)
-    finished = out / "model.pt"
-    if finished.exists() and not args.force:
-        print(f"{finished} exists: this run is finished and is kept; --force trains it again", file=sys.stderr)
-        print(finished)
-        return
-    _light_torch()
-    from ..training.trainer import train
+    runs, env_config, train_config = (_from_config if args.config else _hand_typed)(args, agent)
+    todo = [run for run in runs if args.force or not (run.out_dir / "model.pt").exists()]
+    for run in runs:
+        if run not in todo:
+            print(f"{run.out_dir / 'model.pt'} exists: this run is finished and is kept; --force trains it again",
+                  file=sys.stderr)  # fmt: skip
+    if todo:
+        _light_torch()
+        from ..training.trainer import train_bundle
 
-    print(train(agent, hparams, env_config, train_config, seed, out, progress=not args.quiet))
+        train_bundle(todo, env_config, train_config, progress=not args.quiet)
+    for run in runs:
+        print(run.out_dir / "model.pt")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -290,9 +311,10 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "train",
         help="train one agent; writes model.pt, train_log.parquet, meta.json",
-        description="Either one run of the pipeline (--config, --env, --agent: the same run directory "
-        "and the same model, bit for bit, as Snakemake's train job) or hand-typed hyperparameters "
-        "(AGENT --size --hparams --out). A run directory that holds a finished model.pt is kept unless --force.",
+        description="Either runs of the pipeline (--config, --env, --agent, --seed or --seeds: the same run "
+        "directories and the same models, bit for bit, as Snakemake's train jobs; several seeds train in one "
+        "bundle) or hand-typed hyperparameters (AGENT --size --hparams --out). A run directory that holds a "
+        "finished model.pt is kept unless --force.",
     )
     p.add_argument("agent", nargs="?", choices=AGENTS, help="the agent (or --agent)")
     p.add_argument("--agent", dest="agent_option", choices=AGENTS, help="the agent (or the first argument)")
@@ -311,6 +333,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed", type=non_negative, help="training seed r (default: the config's first seeds.train, else 1)"
     )
+    p.add_argument(
+        "--seeds",
+        action=_SeedsAction,
+        metavar="SEEDS",
+        help="with --config: several training seeds of seeds.train ('A-B' or 'a,b,c'), trained in one bundle",
+    )
     p.add_argument("--episodes", type=count, help="without --config: number of training episodes (default 800)")
     p.add_argument(
         "--learning-starts", type=non_negative, help="without --config: environment steps before the first update"
@@ -323,7 +351,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--force", action="store_true", help="train again even if the run directory holds a finished model")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_train)
+    p.set_defaults(func=cmd_train, seeds=None, seeds_text=None)
 
     p = sub.add_parser("qtable", help="convert a trained model into its 2560×5 Q-table (.npz)")
     p.add_argument("model", type=Path, help="model.pt of a run")
