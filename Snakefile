@@ -1,7 +1,7 @@
 # Q-SpiRL: regenerate every result of the paper (docs/pipeline.md shows the DAG).
-#   snakemake --cores 2                                  the default config (paper's hyperparameters)
+#   snakemake --cores 2                                  the default config (paper's hyperparameters, five seeds)
 #   snakemake --cores 2 --configfile config/smoke.yaml   every rule on tiny budgets
-#   snakemake --cores 2 --configfile config/seeds.yaml   the default on five training seeds
+#   snakemake --cores 2 --configfile config/seeds_run.yaml   the default, the best single run reported
 #   snakemake --profile profiles/slurm --configfile config/search.yaml   the full grid search
 # The config is validated before any job runs: the JSON schema (its error names the key first),
 # then the cross-field checks.

@@ -22,8 +22,9 @@ train:
 
 seeds:
   # Run seeds r: they set the network's initialisation and the exploration draws; training episode k
-  # uses environment seed k (train.episode_seeds: shared; per_run: seed_stride·r + k).
-  train: [1]
+  # uses environment seed k (train.episode_seeds: shared; per_run: seed_stride·r + k). Five (chosen;
+  # the paper trains one): selection pools a config's seeds, and the tables gain the seed study.
+  train: [1, 2, 3, 4, 5]
   validation: {first: 1000, count: 100}
   test: {first: 2000, count: 100}
 

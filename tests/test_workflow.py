@@ -96,10 +96,12 @@ def test_files_are_formatted_with_snakefmt():
 
 
 def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
+    """Five training seeds of one candidate per env × agent: one training bundle each, the seed study."""
     result = snakemake(copy_workflow(tmp_path), "-n")
     assert result.returncode == 0, result.stderr
     jobs = planned_jobs(result.stdout)
-    expected = {"train": 15, "run_qtable": 15, "validate": 15, "select": 15, "qtable": 15, "evaluate": 15,
+    expected = {"train": 15, "run_qtable": 75, "validate": 75, "select": 15, "qtable": 15, "evaluate": 15,
+                "seed_qtable": 60, "evaluate_seed": 60, "seed_summary": 1, "render_seed_study": 1,
                 "aggregate": 1, "render_main_table": 1, "render_hyperparams": 1, "render_trajectories": 1,
                 "render_training_curves": 3, "all": 1}  # fmt: skip
     assert {rule: sum(1 for name, _ in jobs if name == rule) for rule in expected} == expected
@@ -115,7 +117,7 @@ def test_selection_on_the_test_split_plays_every_candidate_run_on_the_test_seeds
     assert result.returncode == 0, result.stderr
     counts = {rule: sum(1 for name, _ in planned_jobs(result.stdout) if name == rule)
               for rule in ("run_test", "validate", "select", "evaluate")}  # fmt: skip
-    assert counts == {"run_test": 15, "validate": 0, "select": 15, "evaluate": 15}
+    assert counts == {"run_test": 75, "validate": 0, "select": 15, "evaluate": 15}  # every run of five seeds
 
 
 def hardware_dry_run(tmp_path: Path, overlay: dict) -> tuple[subprocess.CompletedProcess, dict[str, str]]:

@@ -29,7 +29,7 @@ def run_params(spec):
 
 
 def bundle_budget_of(bundle, key):
-    """Resources: ``mem_mb`` or ``runtime`` (minutes) of ``bundle``'s job (Plan.bundle_budget)."""
+    """Resources: ``mem_mb`` or ``runtime`` (minutes) of ``bundle``'s job (qspirl.pipeline.plan.bundle_budget)."""
     one_run = config["resources"]["train"][bundle.agent]
     return bundle_budget(one_run, len(bundle.members))[key]
 

@@ -46,23 +46,23 @@ def hardware_settings(hardware: Mapping[str, Any], backend: str) -> dict[str, An
 
 def bundle_sizes(setting: int | Mapping[str, int] | None) -> dict[str, int]:
     """Agent → runs per training job of ``train.bundle``: one number for every agent, or a mapping of
-    some agents (the others keep :data:`DEFAULT_BUNDLE`); None: the defaults."""
-    if setting is None:
-        return dict(DEFAULT_BUNDLE)
-    if isinstance(setting, Mapping):
-        return {**DEFAULT_BUNDLE, **{agent: int(size) for agent, size in setting.items()}}
-    return dict.fromkeys(AGENTS, int(setting))
+    some agents (the others keep :data:`DEFAULT_BUNDLE`, one run for an agent not there); None: the defaults."""
+    if setting is not None and not isinstance(setting, Mapping):
+        return dict.fromkeys(AGENTS, int(setting))
+    defaults = {agent: DEFAULT_BUNDLE.get(agent, 1) for agent in AGENTS}
+    return {**defaults, **{agent: int(size) for agent, size in (setting or {}).items()}}
 
 
 def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
     """``mem_mb`` and ``runtime`` of a job of ``size`` runs from one run's (``resources.train.<agent>``).
 
     The runtime is ``size`` runs' (today's engine trains them one after the other); the memory grows
-    by half a run's for each further run (one process and one torch, K runs' networks and replay
-    buffers). Estimates until measured from results/benchmarks/train/ (docs/slurm.md).
+    by a quarter of a run's for each further run (one process and one torch for all, each run's
+    networks and replay buffer on top). Estimates until measured from results/benchmarks/train/
+    (docs/slurm.md).
     """
     mem_mb, runtime = int(budget["mem_mb"]), int(budget["runtime"])
-    return {"mem_mb": mem_mb + (size - 1) * ((mem_mb + 1) // 2), "runtime": runtime * size}
+    return {"mem_mb": mem_mb + (size - 1) * -(-mem_mb // 4), "runtime": runtime * size}
 
 
 @dataclass(frozen=True)

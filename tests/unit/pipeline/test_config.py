@@ -85,7 +85,8 @@ def test_default_config_is_the_paper_experiment(default):
         assert list(candidates(default, env, "qmlp")) == ["act-relu"]
     for (env, agent), cid in PAPER_SPIKING.items():
         assert list(candidates(default, env, agent)) == [cid]
-    assert len(runs(default)) == 15
+    assert default["seeds"]["train"] == [1, 2, 3, 4, 5]
+    assert len(runs(default)) == 15 * 5
 
 
 def test_search_config_is_the_full_grid():
@@ -115,18 +116,9 @@ def test_smoke_config_is_small_but_complete():
     assert smoke["hardware"]["backend"] == "fake_fez" and smoke["hardware"]["max_steps"] >= 1
 
 
-def test_seeds_config_trains_every_candidate_on_five_seeds(default):
-    seeds = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml")
-    assert seeds["seeds"]["train"] == [1, 2, 3, 4, 5]
-    assert {key: value for key, value in seeds.items() if key != "seeds"} == {
-        key: value for key, value in default.items() if key != "seeds"
-    }
-    assert seeds["seeds"]["test"] == default["seeds"]["test"] and len(runs(seeds)) == 5 * len(runs(default))
-
-
 def test_seeds_run_overlay_changes_only_the_selection_unit():
-    pooled = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml")
-    by_run = load_config(CONFIG / "config.yaml", CONFIG / "seeds.yaml", CONFIG / "seeds_run.yaml")
+    pooled = load_config(CONFIG / "config.yaml")
+    by_run = load_config(CONFIG / "config.yaml", CONFIG / "seeds_run.yaml")
     assert (pooled["selection"]["unit"], by_run["selection"]["unit"]) == ("config", "run")
     assert by_run["selection"]["threshold"] == pooled["selection"]["threshold"]
     assert runs(by_run) == runs(pooled)

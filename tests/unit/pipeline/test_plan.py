@@ -48,18 +48,19 @@ def smoke() -> Plan:
 
 
 def test_the_default_plan_is_the_papers_experiment(default):
-    assert (default.envs, default.agents, default.train_seeds) == ([20, 30, 40], AGENTS, [1])
+    assert (default.envs, default.agents, default.train_seeds) == ([20, 30, 40], AGENTS, [1, 2, 3, 4, 5])
     assert default.reported_seed == 1
     assert default.validation_seeds == list(range(1000, 1100)) and default.test_seeds == list(range(2000, 2100))
-    assert default.runs_of(20, "qsnn") == [("fmax100-T10-dt0.1-tm0.04-ts0.01", 1)]
-    assert default.runs_of("30", "qtable", seed="1") == [("tabular", 1)]
-    assert default.runs_of(30, "qtable", seed=2) == []
-    assert sum(len(default.runs_of(env, agent)) for env, agent in default.pairs()) == 15
-    assert default.variants == {} and not default.ledger and not default.seed_study
+    assert default.runs_of(20, "qsnn") == [("fmax100-T10-dt0.1-tm0.04-ts0.01", seed) for seed in range(1, 6)]
+    assert default.runs_of("30", "qtable", seed="2") == [("tabular", 2)]
+    assert default.runs_of(30, "qtable", seed=6) == []
+    assert sum(len(default.runs_of(env, agent)) for env, agent in default.pairs()) == 15 * 5
+    assert len(default.seed_keys()) == 15 * 5
+    assert default.variants == {} and not default.ledger and default.seed_study
     assert (default.hardware_env, default.hardware_agent, default.backend) == (20, "qsnn", "fake_fez")
     assert default.hardware_configured and default.noisy_eval and not default.hardware_skipped_with_warning
-    # One training seed, no variants: no seed study, no ledger; fake_fez is local, so the noisy evaluation runs.
-    assert default.report_sections() == ["hyperparams", "hardware", "circuit", "noisy"]
+    # Five training seeds, no variants: the seed study, no ledger; fake_fez is local, so the noisy evaluation runs.
+    assert default.report_sections() == ["hyperparams", "seeds", "hardware", "circuit", "noisy"]
 
 
 def test_candidates_are_key_sorted_and_a_config_id_not_configured_is_refused(smoke):
@@ -103,15 +104,14 @@ def test_the_quick_ablation_flips_each_switch_on_three_seeds_without_hardware():
     assert plan.report_sections() == ["hyperparams", "seeds", "ledger"]
 
 
-def test_five_seeds_add_the_seed_study():
-    plan = plan_of("seeds.yaml")
-    assert plan.train_seeds == [1, 2, 3, 4, 5] and plan.reported_seed == 1
-    assert len(plan.seed_keys()) == 15 * 5
-    assert plan.report_sections() == ["hyperparams", "seeds", "hardware", "circuit", "noisy"]
+def test_one_training_seed_has_no_seed_study(tmp_path):
+    plan = plan_of(tmp_path=tmp_path, overlay={"seeds": {"train": [1]}})
+    assert plan.train_seeds == [1] and plan.reported_seed == 1 and not plan.seed_study
+    assert plan.report_sections() == ["hyperparams", "hardware", "circuit", "noisy"]
 
 
 def test_single_runs_competing_have_no_reported_seed_before_selection():
-    assert plan_of("seeds.yaml", "seeds_run.yaml").reported_seed is None
+    assert plan_of("seeds_run.yaml").reported_seed is None
 
 
 @pytest.mark.parametrize(
@@ -126,7 +126,7 @@ def test_single_runs_competing_have_no_reported_seed_before_selection():
 )
 def test_the_backend_decides_the_hardware_sections(tmp_path, hardware, sections, noisy):
     plan = plan_of(tmp_path=tmp_path, overlay={"hardware": hardware})
-    assert plan.report_sections() == sections
+    assert plan.report_sections() == [sections[0], "seeds", *sections[1:]]
     assert plan.noisy_eval_built == noisy
 
 
@@ -135,10 +135,10 @@ def test_the_hardware_run_is_the_configured_env_and_agent(tmp_path):
     assert (at_30.hardware_env, at_30.hardware_configured, at_30.hardware_built) == (30, True, True)
     untrained = plan_of(tmp_path=tmp_path, overlay={"envs": [30]})
     assert not untrained.hardware_configured and untrained.hardware_skipped_with_warning
-    assert untrained.report_sections() == ["hyperparams"] and not untrained.noisy_eval
+    assert untrained.report_sections() == ["hyperparams", "seeds"] and not untrained.noisy_eval
     no_qsnn = plan_of(tmp_path=tmp_path, overlay={"agents": ["qtable"], "figures": {"trajectory_agent": "qtable"}})
     assert not no_qsnn.hardware_configured and no_qsnn.hardware_skipped_with_warning
-    assert no_qsnn.report_sections() == []  # the Q-table is in no hyperparameter family
+    assert no_qsnn.report_sections() == ["seeds"]  # the Q-table is in no hyperparameter family
     skipped = plan_of(tmp_path=tmp_path, overlay={"envs": [30], "hardware": {"backend": "none"}})
     assert not skipped.hardware_skipped_with_warning  # backend none skips without a warning
 
@@ -181,10 +181,10 @@ def test_train_bundle_sizes_default_per_agent_or_one_for_all():
     assert bundle_sizes({"qsnn": 2}) == {**DEFAULT_BUNDLE, "qsnn": 2}
 
 
-def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_half_a_run_of_memory_each():
+def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_quarter_run_of_memory_each():
     assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 1) == {"mem_mb": 2000, "runtime": 60}
-    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 5000, "runtime": 240}
-    assert bundle_budget({"mem_mb": 1001, "runtime": 1}, 2) == {"mem_mb": 1502, "runtime": 2}
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 3500, "runtime": 240}
+    assert bundle_budget({"mem_mb": 1001, "runtime": 1}, 2) == {"mem_mb": 1252, "runtime": 2}  # rounded up
 
 
 def test_bundle_one_is_one_job_per_run(tmp_path):
