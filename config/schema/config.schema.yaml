@@ -223,11 +223,11 @@ $defs:
     required: [mem_mb, runtime]
     properties:
       mem_mb:
-        description: memory of one training job, MB
+        description: memory of one training run, MB (a bundle of K asks for more, docs/pipeline.md)
         type: integer
         minimum: 1
       runtime:
-        description: wall time of one training job, minutes
+        description: wall time of one training run, minutes (a bundle of K asks for K times it)
         type: integer
         minimum: 1
 
@@ -483,7 +483,7 @@ properties:
     required: [train]
     properties:
       train:
-        description: per agent, mem_mb and runtime (minutes) of one training job
+        description: per agent, mem_mb and runtime (minutes) of one training run
         type: object
         propertyNames:
           $ref: "#/$defs/agent"
