@@ -187,8 +187,9 @@ class Plan:
 
         The runs go seed by seed (every candidate of the first seed, then of the second, …),
         not in :meth:`runs_of`'s order, so a training seed added at the end of ``seeds.train`` changes
-        only the last, unfilled bundle of each group and adds new ones: every other bundle keeps its
-        runs and its outputs stay up to date (a bundle whose runs change reruns, as its params do).
+        only the last, unfilled bundle of each group (whose old runs then retrain with the new ones)
+        and adds new ones: every other bundle keeps its runs and its outputs stay up to date (a
+        bundle whose runs change reruns, as its params do; docs/pipeline.md).
         """
         runs = [(cid, seed) for seed in self.train_seeds for cid in self.candidates[(int(env), agent)]]
         by_dir = {self.run_dir(env, agent, cid, seed): (cid, seed) for cid, seed in runs}
