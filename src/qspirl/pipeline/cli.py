@@ -204,10 +204,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         raise UsageError(f"train needs an agent ({', '.join(AGENTS)})")
     runs, env_config, train_config = (_from_config if args.config else _hand_typed)(args, agent)
     todo = [run for run in runs if args.force or not (run.out_dir / "model.pt").exists()]
-    for run in runs:
-        if run not in todo:
-            print(f"{run.out_dir / 'model.pt'} exists: this run is finished and is kept; --force trains it again",
-                  file=sys.stderr)  # fmt: skip
+    for finished in (run.out_dir / "model.pt" for run in runs if run not in todo):
+        print(f"{finished} exists: this run is finished and is kept; --force trains it again", file=sys.stderr)
     if todo:
         _light_torch()
         from ..training.trainer import train_bundle
