@@ -1,13 +1,13 @@
 # The input, params and resources functions of the ablation rules (ablation.smk, which includes this file).
 
 from qspirl.pipeline.plan import owns_table, variant_draws
-from qspirl.training.bundles import RunSpec
 from qspirl.pipeline.variants import (
     subject,
     variant_env,
     variant_hparams,
     variant_train,
 )
+from qspirl.training.bundles import RunSpec
 
 
 def ablation_table(wildcards):

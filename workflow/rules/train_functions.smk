@@ -1,5 +1,7 @@
 # The output, params and resources functions of the train rules (train.smk, which includes this file).
 
+from qspirl.pipeline.plan import bundle_budget
+
 
 def bundle_outputs(bundle):
     """Output: the three files of every run of ``bundle``, where one run's job wrote them (RUN)."""
