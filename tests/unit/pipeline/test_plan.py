@@ -10,7 +10,10 @@ import yaml
 from qspirl.errors import ConfigError
 from qspirl.hardware.config import HardwareConfig
 from qspirl.pipeline.plan import (
+    DEFAULT_BUNDLE,
     Plan,
+    bundle_budget,
+    bundle_sizes,
     family_agents,
     family_search_space,
     hardware_settings,
@@ -45,18 +48,19 @@ def smoke() -> Plan:
 
 
 def test_the_default_plan_is_the_papers_experiment(default):
-    assert (default.envs, default.agents, default.train_seeds) == ([20, 30, 40], AGENTS, [1])
+    assert (default.envs, default.agents, default.train_seeds) == ([20, 30, 40], AGENTS, [1, 2, 3, 4, 5])
     assert default.reported_seed == 1
     assert default.validation_seeds == list(range(1000, 1100)) and default.test_seeds == list(range(2000, 2100))
-    assert default.runs_of(20, "qsnn") == [("fmax100-T10-dt0.1-tm0.04-ts0.01", 1)]
-    assert default.runs_of("30", "qtable", seed="1") == [("tabular", 1)]
-    assert default.runs_of(30, "qtable", seed=2) == []
-    assert sum(len(default.runs_of(env, agent)) for env, agent in default.pairs()) == 15
-    assert default.variants == {} and not default.ledger and not default.seed_study
+    assert default.runs_of(20, "qsnn") == [("fmax100-T10-dt0.1-tm0.04-ts0.01", seed) for seed in range(1, 6)]
+    assert default.runs_of("30", "qtable", seed="2") == [("tabular", 2)]
+    assert default.runs_of(30, "qtable", seed=6) == []
+    assert sum(len(default.runs_of(env, agent)) for env, agent in default.pairs()) == 15 * 5
+    assert len(default.seed_keys()) == 15 * 5
+    assert default.variants == {} and not default.ledger and default.seed_study
     assert (default.hardware_env, default.hardware_agent, default.backend) == (20, "qsnn", "fake_fez")
     assert default.hardware_configured and default.noisy_eval and not default.hardware_skipped_with_warning
-    # One training seed, no variants: no seed study, no ledger; fake_fez is local, so the noisy evaluation runs.
-    assert default.report_sections() == ["hyperparams", "hardware", "circuit", "noisy"]
+    # Five training seeds, no variants: the seed study, no ledger; fake_fez is local, so the noisy evaluation runs.
+    assert default.report_sections() == ["hyperparams", "seeds", "hardware", "circuit", "noisy"]
 
 
 def test_candidates_are_key_sorted_and_a_config_id_not_configured_is_refused(smoke):
@@ -100,15 +104,14 @@ def test_the_quick_ablation_flips_each_switch_on_three_seeds_without_hardware():
     assert plan.report_sections() == ["hyperparams", "seeds", "ledger"]
 
 
-def test_five_seeds_add_the_seed_study():
-    plan = plan_of("seeds.yaml")
-    assert plan.train_seeds == [1, 2, 3, 4, 5] and plan.reported_seed == 1
-    assert len(plan.seed_keys()) == 15 * 5
-    assert plan.report_sections() == ["hyperparams", "seeds", "hardware", "circuit", "noisy"]
+def test_one_training_seed_has_no_seed_study(tmp_path):
+    plan = plan_of(tmp_path=tmp_path, overlay={"seeds": {"train": [1]}})
+    assert plan.train_seeds == [1] and plan.reported_seed == 1 and not plan.seed_study
+    assert plan.report_sections() == ["hyperparams", "hardware", "circuit", "noisy"]
 
 
 def test_single_runs_competing_have_no_reported_seed_before_selection():
-    assert plan_of("seeds.yaml", "seeds_run.yaml").reported_seed is None
+    assert plan_of("seeds_run.yaml").reported_seed is None
 
 
 @pytest.mark.parametrize(
@@ -123,7 +126,7 @@ def test_single_runs_competing_have_no_reported_seed_before_selection():
 )
 def test_the_backend_decides_the_hardware_sections(tmp_path, hardware, sections, noisy):
     plan = plan_of(tmp_path=tmp_path, overlay={"hardware": hardware})
-    assert plan.report_sections() == sections
+    assert plan.report_sections() == [sections[0], "seeds", *sections[1:]]
     assert plan.noisy_eval_built == noisy
 
 
@@ -132,10 +135,10 @@ def test_the_hardware_run_is_the_configured_env_and_agent(tmp_path):
     assert (at_30.hardware_env, at_30.hardware_configured, at_30.hardware_built) == (30, True, True)
     untrained = plan_of(tmp_path=tmp_path, overlay={"envs": [30]})
     assert not untrained.hardware_configured and untrained.hardware_skipped_with_warning
-    assert untrained.report_sections() == ["hyperparams"] and not untrained.noisy_eval
+    assert untrained.report_sections() == ["hyperparams", "seeds"] and not untrained.noisy_eval
     no_qsnn = plan_of(tmp_path=tmp_path, overlay={"agents": ["qtable"], "figures": {"trajectory_agent": "qtable"}})
     assert not no_qsnn.hardware_configured and no_qsnn.hardware_skipped_with_warning
-    assert no_qsnn.report_sections() == []  # the Q-table is in no hyperparameter family
+    assert no_qsnn.report_sections() == ["seeds"]  # the Q-table is in no hyperparameter family
     skipped = plan_of(tmp_path=tmp_path, overlay={"envs": [30], "hardware": {"backend": "none"}})
     assert not skipped.hardware_skipped_with_warning  # backend none skips without a warning
 
@@ -165,3 +168,60 @@ def test_a_variants_table_and_encoding_draws(smoke):
     assert variant_draws(config, variants["env.layout-uniform"]) == config["qtable"]["encoding_draws"] == 1
     assert owns_table(variants["qtable.encoding_draws-10"]) and owns_table(variants["env.layout-uniform"])
     assert not owns_table(variants["evaluate.mask_invalid-true"]) and not owns_table(None)
+
+
+# ----------------------------------------------------------------------------------------------
+# Training bundles
+# ----------------------------------------------------------------------------------------------
+
+
+def test_train_bundle_sizes_default_per_agent_or_one_for_all():
+    assert bundle_sizes(None) == DEFAULT_BUNDLE
+    assert bundle_sizes(1) == dict.fromkeys(AGENTS, 1)
+    assert bundle_sizes({"qsnn": 2}) == {**DEFAULT_BUNDLE, "qsnn": 2}
+
+
+def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_quarter_run_of_memory_each():
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 1) == {"mem_mb": 2000, "runtime": 60}
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 3500, "runtime": 240}
+    assert bundle_budget({"mem_mb": 1001, "runtime": 1}, 2) == {"mem_mb": 1252, "runtime": 2}  # rounded up
+
+
+def test_bundle_one_is_one_job_per_run(tmp_path):
+    plan = plan_of("smoke.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": 1}})
+    bundles = plan.bundles()
+    runs = [(env, agent, *run) for env, agent in plan.pairs() for run in plan.runs_of(env, agent)]
+    assert [(b.env, b.agent, *b.members[0]) for b in bundles] == runs
+    assert all(len(b.members) == 1 for b in bundles)
+    assert [b.name for b in bundles][:3] == ["20_qtable_000", "20_mlp_000", "20_mlp_001"]
+
+
+def test_bundles_group_compatible_runs_and_cut_them_at_the_agents_size(smoke, tmp_path):
+    """The smoke SNN candidates differ in num_steps (a shape), so they train apart; the MLP's in the
+    activation only, so they share a bundle."""
+    assert [(b.name, b.members) for b in smoke.bundles_of(20, "mlp")] == [
+        ("20_mlp_000", (("act-relu", 1), ("act-tanh", 1)))
+    ]
+    assert [len(b.members) for b in smoke.bundles_of(20, "snn")] == [1, 1]
+    plan = plan_of("search.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": {"snn": 5}}})
+    for env, agent in plan.pairs():
+        bundles = plan.bundles_of(env, agent)
+        assert sorted(run for b in bundles for run in b.members) == sorted(plan.runs_of(env, agent))
+        assert all(1 <= len(b.members) <= plan.bundle_sizes[agent] for b in bundles)
+        assert [b.index for b in bundles] == list(range(len(bundles)))
+    assert len({b.name for b in plan.bundles()}) == len(plan.bundles())
+
+
+def test_a_seed_added_at_the_end_changes_only_the_last_bundle_of_each_group(tmp_path):
+    sizes = {"train": {"bundle": {"mlp": 3}}, "candidates": {"mlp": [{"activation": ["relu", "tanh"]}]}}
+    before = plan_of(tmp_path=tmp_path, overlay={**sizes, "seeds": {"train": [1, 2, 3]}}).bundles_of(20, "mlp")
+    after = plan_of(tmp_path=tmp_path, overlay={**sizes, "seeds": {"train": [1, 2, 3, 4]}}).bundles_of(20, "mlp")
+    assert [b.members for b in before] == [(("act-relu", 1), ("act-tanh", 1), ("act-relu", 2)),
+                                           (("act-tanh", 2), ("act-relu", 3), ("act-tanh", 3))]  # fmt: skip
+    assert after[:2] == before and after[2].members == (("act-relu", 4), ("act-tanh", 4))
+
+
+def test_a_run_spec_is_the_pipelines_run_directory_and_hyperparameters(smoke):
+    spec = smoke.run_spec(20, "mlp", "act-tanh", 1, Path("out"))
+    assert spec.out_dir == Path("out/runs/20/mlp/act-tanh/seed1") and spec.seed == 1
+    assert spec.hparams == smoke.hparams_of(20, "mlp", "act-tanh") and spec.agent == "mlp"
