@@ -193,7 +193,7 @@ def train_bundle(
     for spec in runs:
         train_config.check_seeds(spec.seed)
         Path(spec.out_dir).mkdir(parents=True, exist_ok=True)
-    device = resolve_device(getattr(train_config, "device", "cpu"))
+    device = resolve_device(train_config.device)
     bundle = [
         _Run(spec, run_config(spec, env_config, train_config), GridNavEnv(env_config, training=True),
              np.random.default_rng(run_streams(spec.seed)["explore"]))
