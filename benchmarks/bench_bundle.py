@@ -10,7 +10,6 @@ same process, and every other K is printed as a ratio against it. Numerics pinne
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 from qspirl import numerics
@@ -29,18 +28,19 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
 def throughput(agent: str, hparams: dict, size: int, env_size: int, steps: int) -> tuple[float, float]:
-    """(environment steps per second summed over the bundle, seconds) for K = ``size`` seeds."""
+    """(environment steps per second summed over the bundle, seconds of its training loop) for K =
+    ``size`` seeds. The loop's time is the last training log's ``wall_time``: writing the artefacts
+    (provenance reads every package's version) is left out."""
     config = read_yaml(CONFIG)
     env = env_config_of(config, env_size)
     # Episodes end by collision, goal or timeout (300 steps): enough of them for about ``steps`` each.
     train = TrainConfig(episodes=max(2, steps // 60), learning_starts=128, checkpoint_every=10_000)
     with tempfile.TemporaryDirectory() as tmp:
         runs = [RunSpec(agent, hparams, seed, Path(tmp) / f"seed{seed}") for seed in range(1, size + 1)]
-        started = time.perf_counter()
         train_bundle(runs, env, train)
-        seconds = time.perf_counter() - started
-        total = sum(int(pd.read_parquet(run.out_dir / "train_log.parquet")["total_steps"].iloc[-1]) for run in runs)
-    return total / seconds, seconds
+        logs = [pd.read_parquet(run.out_dir / "train_log.parquet").iloc[-1] for run in runs]
+    seconds = max(float(log["wall_time"]) for log in logs)
+    return sum(int(log["total_steps"]) for log in logs) / seconds, seconds
 
 
 def main() -> None:
@@ -56,6 +56,7 @@ def main() -> None:
     print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'× K=1':>7}")
     for agent in args.agents:
         hparams = next(iter(candidates(config, args.env, agent).values()))
+        throughput(agent, hparams, 1, args.env, 60)  # warm-up: torch's lazy imports and first calls
         baseline = None
         for size in sorted(set(args.sizes) | {1}):
             rate, seconds = throughput(agent, hparams, size, args.env, args.steps)

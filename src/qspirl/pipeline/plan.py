@@ -56,10 +56,10 @@ def bundle_sizes(setting: int | Mapping[str, int] | None) -> dict[str, int]:
 def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
     """``mem_mb`` and ``runtime`` of a job of ``size`` runs from one run's (``resources.train.<agent>``).
 
-    The runtime is ``size`` runs' (today's engine trains them one after the other); the memory grows
-    by a quarter of a run's for each further run (one process and one torch for all, each run's
-    networks and replay buffer on top). Estimates until measured from results/benchmarks/train/
-    (docs/slurm.md).
+    The runtime is ``size`` runs' one after the other, an upper bound: a bundle trains them 1.4–3×
+    faster than that (benchmarks/README.md). The memory grows by a quarter of a run's for each
+    further run (one process and one torch for all, each run's networks and replay buffer on top).
+    Estimates until measured from results/benchmarks/train/ (docs/slurm.md).
     """
     mem_mb, runtime = int(budget["mem_mb"]), int(budget["runtime"])
     return {"mem_mb": mem_mb + (size - 1) * -(-mem_mb // 4), "runtime": runtime * size}
