@@ -61,6 +61,8 @@ class RunResults:
     noisy: Mapping[str, pd.DataFrame] = field(default_factory=dict)
     ledger: pd.DataFrame | None = None
     ledger_meta: Mapping[str, Any] = field(default_factory=dict)
+    #: One row per env × agent × training seed (``seed_metrics.parquet``), when the run made it.
+    seeds: pd.DataFrame | None = None
 
 
 def load_run(results: Path) -> RunResults:
@@ -75,6 +77,7 @@ def load_run(results: Path) -> RunResults:
         for path in sorted(tables.glob("noisy_eval_*.parquet"))
     }
     ledger_path = tables / "ledger.parquet"
+    seeds_path = tables / "seed_metrics.parquet"
     return RunResults(
         main=read_parquet(main_path),
         versus=read_parquet(tables / "vs_paper.parquet"),
@@ -85,6 +88,7 @@ def load_run(results: Path) -> RunResults:
         noisy=noisy,
         ledger=read_parquet(ledger_path) if ledger_path.exists() else None,
         ledger_meta=parquet_meta(ledger_path) if ledger_path.exists() else {},
+        seeds=read_parquet(seeds_path) if seeds_path.exists() else None,
     )
 
 
@@ -177,6 +181,7 @@ def main_section(run: RunResults) -> list[str]:
     return [
         "## The main table",
         "",
+        *(["Each row is its configuration's reported run ([selection](selection.md))."] if several_seeds(run) else []),
         f"Test metrics, mean ± SE over the test layouts, {protocol} greedy policy; SR and SPL of the {other} "
         "policy beside; † = no candidate reached the validation threshold, the best was taken "
         "([selection](selection.md)). PL in metres. `results/tables/main_results.parquet`.",
@@ -282,36 +287,79 @@ def comparison_section(run: RunResults) -> list[str]:
     ]
 
 
-def seed_section(run: RunResults) -> list[str]:
-    """Means over training seeds, where the run trained more than one."""
-    main_table = run.main
-    if int(main_table["n_seeds"].max()) < 2:
-        return [
-            "## Training seeds",
-            "",
-            "One training seed per selected configuration: each row above is one "
-            "draw of training noise. `seeds.train` sets more ([training](training.md)).",
-            "",
-        ]
-    rows = [
-        [
-            row["env"],
-            agent_label(row["agent"]),
-            row["n_seeds"],
-            *(
-                f"{number(row[f'{m}_seed_mean'], FORMATS[m][1])} "
-                f"{interval(row[f'{m}_seed_low'], row[f'{m}_seed_high'], FORMATS[m][1])}"
-                for m in ("sr", "spl")
-            ),
-        ]
-        for row in main_table.to_dict("records")
+def several_seeds(run: RunResults) -> bool:
+    """Whether the run trained more than one seed of each selected configuration."""
+    return int(run.main["n_seeds"].max()) >= 2 and run.seeds is not None
+
+
+def seed_cell(row: Mapping[str, Any], metric: str) -> str:
+    """A metric's mean over seeds with its 95% interval."""
+    decimals = FORMATS[metric][1]
+    spread = interval(row[f"{metric}_seed_low"], row[f"{metric}_seed_high"], decimals)
+    return f"{number(row[f'{metric}_seed_mean'], decimals)} {spread}"
+
+
+def within(row: Mapping[str, Any], metric: str, paper_value: Any) -> str:
+    """✓ when the paper's value lies in our 95% interval over seeds, ✗ when not, – when undecidable."""
+    low, high = row[f"{metric}_seed_low"], row[f"{metric}_seed_high"]
+    if pd.isna(paper_value) or pd.isna(low) or pd.isna(high):
+        return "–"
+    return "✓" if low <= paper_value <= high else "✗"
+
+
+def headline_section(run: RunResults) -> list[str]:
+    """With several training seeds, the headline: each selected configuration's means over its seeds
+    with their 95% intervals beside the paper's numbers, and each seed's SR as a column."""
+    paper = load_paper_results().set_index(["env", "agent"])
+    seeds = run.seeds
+    seed_ids = sorted(int(seed) for seed in seeds["train_seed"].unique())
+    per_seed = seeds.set_index(["env", "agent", "train_seed"])["sr"]
+    rows, inside = [], {"sr": 0, "spl": 0}
+    for row in run.main.to_dict("records"):
+        key = (int(row["env"]), row["agent"])
+        theirs = {m: paper.at[key, m] if key in paper.index else float("nan") for m in ("sr", "spl")}
+        marks = {m: within(row, m, theirs[m]) for m in ("sr", "spl")}
+        inside = {m: inside[m] + (marks[m] == "✓") for m in inside}
+        runs = [number(per_seed.get((*key, seed)), 2) for seed in seed_ids]
+        rows.append([row["env"], agent_label(row["agent"]), row["n_seeds"], seed_cell(row, "sr"),
+                     number(theirs["sr"], 2), marks["sr"], seed_cell(row, "spl"), number(theirs["spl"], 3),
+                     marks["spl"], *runs])  # fmt: skip
+    protocol = str(run.main["protocol"].iloc[0])
+    head = [
+        "env",
+        "agent",
+        "seeds",
+        "SR",
+        "paper SR",
+        "in",
+        "SPL",
+        "paper SPL",
+        "in",
+        *(f"SR seed {s}" for s in seed_ids),
     ]
+    return [
+        "## The headline: means over training seeds",
+        "",
+        f"Each selected configuration's test SR and SPL ({protocol} greedy policy), mean over its "
+        f"{len(seed_ids)} training seeds with the 95% Student t-interval across seeds, beside the paper's "
+        "single-run numbers; *in*: ✓ where the paper's value lies in our interval. The paper's SR lies in "
+        f"{inside['sr']} of {len(rows)} intervals, its SPL in {inside['spl']} of {len(rows)}. The last columns are "
+        "each seed's SR (`results/tables/seed_metrics.parquet`, `seed_summary.parquet`).",
+        "",
+        *table(head, rows),
+        "",
+    ]
+
+
+def one_seed_note(run: RunResults) -> list[str]:
+    """With one training seed, what each row of the main table is."""
+    if several_seeds(run):
+        return []
     return [
         "## Training seeds",
         "",
-        "Mean over the training seeds of each selected configuration, with its 95% t-interval across seeds:",
-        "",
-        *table(["env", "agent", "seeds", "SR", "SPL"], rows),
+        "One training seed per selected configuration: each row above is one "
+        "draw of training noise. `seeds.train` sets more ([training](training.md)).",
         "",
     ]
 
@@ -437,11 +485,12 @@ def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = 
     """The page: header, main table, the paper's numbers and claims, comparisons, seeds, hardware, ledger."""
     sections = [
         header(run),
+        *([headline_section(run)] if several_seeds(run) else []),
         main_section(run),
         versus_section(run),
         claims_section(run),
         comparison_section(run),
-        seed_section(run),
+        one_seed_note(run),
         hardware_section(run),
         ledger_section(run),
         figures_section(figures, figure_dir),

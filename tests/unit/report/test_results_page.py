@@ -9,7 +9,17 @@ import pandas as pd
 import pytest
 
 from qspirl.errors import ArtefactError
-from qspirl.report.results_page import RunResults, figure_names, interval, load_run, mean_se, number, table
+from qspirl.report.paper_results import load_paper_results
+from qspirl.report.results_page import (
+    RunResults,
+    figure_names,
+    headline_section,
+    interval,
+    load_run,
+    mean_se,
+    number,
+    table,
+)
 
 
 def test_cells_are_rounded_and_missing_values_are_dashes():
@@ -36,3 +46,38 @@ def test_figures_are_named_per_env_and_backend():
 def test_a_run_that_is_not_there_names_the_command_that_makes_it(tmp_path):
     with pytest.raises(ArtefactError, match=r"main_results.parquet is missing: run `make paper` first"):
         load_run(tmp_path / "results")
+
+
+def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
+    paper = load_paper_results().set_index(["env", "agent"])
+    sr = paper.at[(20, "qtable"), "sr"]
+    main = pd.DataFrame(
+        {
+            "env": [20, 20],
+            "agent": ["qtable", "mlp"],
+            "protocol": ["unmasked"] * 2,
+            "n_seeds": [2, 2],
+            "sr_seed_mean": [sr, 0.1],
+            "sr_seed_low": [sr - 0.05, 0.05],
+            "sr_seed_high": [sr + 0.05, 0.15],
+            "spl_seed_mean": [0.5, 0.1],
+            "spl_seed_low": [float("nan"), 0.05],
+            "spl_seed_high": [float("nan"), 0.15],
+        }
+    )
+    seeds = pd.DataFrame(
+        {
+            "env": [20] * 4,
+            "agent": ["qtable", "qtable", "mlp", "mlp"],
+            "train_seed": [1, 2, 1, 2],
+            "sr": [0.9, 0.8, 0.1, 0.2],
+        }
+    )
+    run = RunResults(main=main, versus=None, claims=None, comparison=None, meta={}, seeds=seeds)
+    lines = headline_section(run)
+    assert lines[0] == "## The headline: means over training seeds"
+    assert "The paper's SR lies in 1 of 2 intervals, its SPL in 0 of 2" in lines[2]
+    rows = [line for line in lines if line.startswith("| 20 |")]
+    assert rows[0].count("✓") == 1 and rows[0].endswith("| 0.90 | 0.80 |")
+    assert "✗" in rows[1] and rows[1].endswith("| 0.10 | 0.20 |")
+    assert lines[4].endswith("| SR seed 1 | SR seed 2 |")
