@@ -371,7 +371,8 @@ def test_changing_one_agent_reruns_only_its_chain(smoke):
     # The MLP's candidates share one bundle (they differ in the activation only), whose runs changed: it reruns.
     trained = re.findall(r"results/runs/20/mlp/([^/]+)/seed1/model\.pt", result.stdout)
     assert set(trained) == {"act-relu", "act-sigmoid"}
-    assert {rule for rule, wildcards in jobs if "agent" not in wildcards} <= SHARED_RULES
+    # The ledger's selection switches read the MLP's default run, which retrains with its bundle.
+    assert {rule for rule, wildcards in jobs if "agent" not in wildcards} <= SHARED_RULES | {"ledger"}
 
 
 def edited_library(root: Path, module: str) -> dict[str, str]:
