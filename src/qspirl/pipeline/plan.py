@@ -53,16 +53,21 @@ def bundle_sizes(setting: int | Mapping[str, int] | None) -> dict[str, int]:
     return {**defaults, **{agent: int(size) for agent, size in (setting or {}).items()}}
 
 
+#: Memory (MB) a bundle asks for per run beyond its first: a run's own networks, optimiser state
+#: and replay buffer (at most ~25 MB with stored spike trains at T = 30). Measured: bundles of five
+#: runs peaked at 406–471 MB resident in all (results/benchmarks/train/, docs/slurm.md).
+MEM_PER_EXTRA_RUN_MB: int = 100
+
+
 def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
     """``mem_mb`` and ``runtime`` of a job of ``size`` runs from one run's (``resources.train.<agent>``).
 
     The runtime is ``size`` runs' one after the other, an upper bound: a bundle trains them 1.4–3×
-    faster than that (benchmarks/README.md). The memory grows by a quarter of a run's for each
-    further run (one process and one torch for all, each run's networks and replay buffer on top).
-    Estimates until measured from results/benchmarks/train/ (docs/slurm.md).
+    faster than that (benchmarks/README.md). The memory is one run's plus
+    :data:`MEM_PER_EXTRA_RUN_MB` for each further run (one process and one torch for all).
     """
     mem_mb, runtime = int(budget["mem_mb"]), int(budget["runtime"])
-    return {"mem_mb": mem_mb + (size - 1) * -(-mem_mb // 4), "runtime": runtime * size}
+    return {"mem_mb": mem_mb + (size - 1) * MEM_PER_EXTRA_RUN_MB, "runtime": runtime * size}
 
 
 @dataclass(frozen=True)

@@ -181,10 +181,9 @@ def test_train_bundle_sizes_default_per_agent_or_one_for_all():
     assert bundle_sizes({"qsnn": 2}) == {**DEFAULT_BUNDLE, "qsnn": 2}
 
 
-def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_quarter_run_of_memory_each():
+def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_little_memory_per_further_run():
     assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 1) == {"mem_mb": 2000, "runtime": 60}
-    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 3500, "runtime": 240}
-    assert bundle_budget({"mem_mb": 1001, "runtime": 1}, 2) == {"mem_mb": 1252, "runtime": 2}  # rounded up
+    assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 2300, "runtime": 240}
 
 
 def test_bundle_one_is_one_job_per_run(tmp_path):
