@@ -48,7 +48,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 16, 64])
     parser.add_argument("--agents", nargs="+", default=["mlp", "snn", "qmlp", "qsnn"])
     parser.add_argument("--env", type=int, default=20)
-    parser.add_argument("--steps", type=int, default=600, help="about this many environment steps per run")
+    parser.add_argument("--steps", type=int, default=1500, help="about this many environment steps per run")
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = read_yaml(CONFIG)

@@ -62,7 +62,7 @@ MEM_PER_EXTRA_RUN_MB: int = 100
 def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
     """``mem_mb`` and ``runtime`` of a job of ``size`` runs from one run's (``resources.train.<agent>``).
 
-    The runtime is ``size`` runs' one after the other, an upper bound: a bundle trains them 1.4–3×
+    The runtime is ``size`` runs' one after the other, an upper bound: a bundle trains them 1.6–4×
     faster than that (benchmarks/README.md). The memory is one run's plus
     :data:`MEM_PER_EXTRA_RUN_MB` for each further run (one process and one torch for all).
     """
