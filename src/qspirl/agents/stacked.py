@@ -160,11 +160,13 @@ class StackedNetwork:
 
     def encode(self, x: torch.Tensor, generators: Sequence[torch.Generator]) -> torch.Tensor:
         """Poisson input spikes (K, T, N, 29), each run's from its own generator and encoder settings."""
-        trains = [
-            poisson_encode(x[r].cpu(), hp.f_max, hp.dt, hp.num_steps, generator)
-            for r, (hp, generator) in enumerate(zip(self.hparams, generators, strict=True))
-        ]
+        trains = [self.encode_run(r, x[r], generator) for r, generator in enumerate(generators)]
         return torch.stack(trains).to(self.device)
+
+    def encode_run(self, run: int, x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """Poisson input spikes (T, N, 29) on the CPU of run ``run`` for its states x (N, 29), from ``generator``."""
+        hp = self.hparams[run]
+        return poisson_encode(x.cpu(), hp.f_max, hp.dt, hp.num_steps, generator)
 
     def forward_spikes(self, params: Sequence[torch.Tensor], spikes: torch.Tensor) -> torch.Tensor:
         """Q-values (K, N, 5) for input spikes (K, T, N, 29) of a spiking stack."""

@@ -20,7 +20,6 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..agents.encoding import poisson_encode
 from ..agents.networks import build_network
 from ..agents.replay import Observation, ReplayBuffer
 from ..agents.stacked import StackedNetwork
@@ -95,9 +94,7 @@ class DQNLearner:
             return [Observation(int(index)) for index in state_indices]
         observations = []
         for position, index in zip(positions, state_indices, strict=True):
-            hp = self.stack.hparams[position]
-            x = self.one_hot[[int(index)]]
-            spikes = poisson_encode(x, hp.f_max, hp.dt, hp.num_steps, self.spikes[position])[:, 0]
+            spikes = self.stack.encode_run(position, self.one_hot[[int(index)]], self.spikes[position])[:, 0]
             observations.append(Observation(int(index), spikes.numpy().astype(bool)))
         return observations
 

@@ -45,7 +45,7 @@ from ..constants import AGENTS
 from ..env.grid import EnvConfig, GridNavEnv
 from ..errors import ArtefactError, ConfigError
 from .bundles import RunSpec, check_bundle
-from .config import TrainConfig, run_streams
+from .config import DEVICES, TrainConfig, run_streams
 from .dqn import DQNLearner, Transition
 from .tabular import TabularLearner
 
@@ -124,8 +124,8 @@ def resolve_device(name: str) -> torch.device:
     available = torch.cuda.is_available()
     if name == "cuda" and not available:
         raise ConfigError("train.device is cuda but torch sees no CUDA device here; set train.device: cpu or auto")
-    if name not in ("auto", "cpu", "cuda"):
-        raise ConfigError(f"train.device={name!r} is unknown; choose one of auto, cpu, cuda")
+    if name not in DEVICES:
+        raise ConfigError(f"train.device={name!r} is unknown; choose one of {', '.join(DEVICES)}")
     return torch.device("cuda" if name == "cuda" or (name == "auto" and available) else "cpu")
 
 
@@ -200,14 +200,14 @@ def train_bundle(
         for spec in runs
     ]  # fmt: skip
     configs = [run.config["hparams"] for run in bundle]
-    learner = make_learner(runs[0].agent, configs, train_config, [spec.seed for spec in runs], device)
+    seeds = [spec.seed for spec in runs]
+    learner = make_learner(runs[0].agent, configs, train_config, seeds, device)
     checkpoint = Path(runs[0].out_dir) / CHECKPOINT_NAME
     elapsed = 0.0
     if checkpoint.exists():
         bundle, elapsed = _resume(checkpoint, bundle, learner)
         log.info("resumed %s at episodes %s", checkpoint, [run.episode for run in bundle])
     meta = {"device": str(device), "bundle": [str(spec.out_dir) for spec in runs]}
-    seeds = [spec.seed for spec in runs]
     size, episodes = env_config.size, train_config.episodes
     log.info("training %d %s run(s) on %d×%d, seeds %s, %d episodes each, on %s", len(runs), runs[0].agent, size, size,
              seeds, episodes, device)  # fmt: skip
