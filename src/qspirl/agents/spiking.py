@@ -113,13 +113,17 @@ def _norse_kernel(mem_rate: float, syn_rate: float, steps: int, dtype: torch.dty
 # ----------------------------------------------------------------------------------------------
 
 
+def norse_rates(tau_mem: float, tau_syn: float) -> tuple[float, float]:
+    """The per-step rates a = Δt/τ_mem and b = Δt/τ_syn of Norse's step at Δt = 1 ms."""
+    return NORSE_DT / tau_mem, NORSE_DT / tau_syn
+
+
 def norse_constants(
     tau_mem: float, tau_syn: float, steps: int, dtype: torch.dtype
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The (T, T) drive kernel a·D_{1−b} and the membrane's leak 1 − a of :class:`_NorseBPTT`."""
-    mem_rate = NORSE_DT / tau_mem
-    kernel = _norse_kernel(mem_rate, NORSE_DT / tau_syn, steps, dtype)
-    return kernel, torch.tensor(1.0 - mem_rate, dtype=dtype)
+    mem_rate, syn_rate = norse_rates(tau_mem, tau_syn)
+    return _norse_kernel(mem_rate, syn_rate, steps, dtype), torch.tensor(1.0 - mem_rate, dtype=dtype)
 
 
 def synaptic_constants(alpha: float, beta: float, steps: int, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
@@ -142,8 +146,7 @@ class NorseLIF(nn.Module):
         self.tau_mem = tau_mem
         self.tau_syn = tau_syn
         self.reset = reset
-        self.mem_rate = NORSE_DT / tau_mem
-        self.syn_rate = NORSE_DT / tau_syn
+        self.mem_rate, self.syn_rate = norse_rates(tau_mem, tau_syn)
 
     def forward(self, current: torch.Tensor) -> torch.Tensor:
         """Spikes (T, B, n) of 0.0/1.0 in ``current``'s dtype."""

@@ -151,15 +151,13 @@ def _from_config(args: argparse.Namespace, agent: str) -> tuple[list[Any], Any, 
         raise UsageError(f"agent {agent} is not in the config's agents {list(config['agents'])}")
     configured = [int(seed) for seed in config["seeds"]["train"]]
     seeds = args.seeds or [configured[0] if args.seed is None else args.seed]
-    unknown = ", ".join(str(seed) for seed in seeds if seed not in configured)
-    if unknown and not args.seeds:
-        raise UsageError(
-            f"--seed {unknown} is not in the config's seeds.train {configured}; add it with an overlay config"
-        )
+    unknown = [seed for seed in seeds if seed not in configured]
     if unknown:
+        listed = ", ".join(map(str, unknown))
+        flag = f"--seeds {args.seeds_text}: {listed}" if args.seeds else f"--seed {listed}"
         raise UsageError(
-            f"--seeds {args.seeds_text}: {unknown} not in the config's seeds.train {configured}; "
-            "add them with an overlay config"
+            f"{flag} not in the config's seeds.train {configured}; "
+            f"add {'them' if len(unknown) > 1 else 'it'} with an overlay config"
         )
     cid, _ = pick_candidate(config, args.env, agent, args.candidate)
     plan, results = Plan.of(config), args.out or Path("results")

@@ -104,7 +104,7 @@ def number(value: Any, decimals: int) -> str:
     return f"{float(value):.{decimals}f}"
 
 
-def mean_se(row: Mapping[str, Any], metric: str, suffix: str = "") -> str:
+def mean_se_cell(row: Mapping[str, Any], metric: str, suffix: str = "") -> str:
     """``mean ± SE`` of ``metric`` (columns ``{metric}{suffix}`` and ``{metric}{suffix}_se``)."""
     _, decimals, se_decimals = FORMATS[metric]
     mean, se = row[f"{metric}{suffix}"], row[f"{metric}{suffix}_se"]
@@ -118,6 +118,12 @@ def interval(low: Any, high: Any, decimals: int) -> str:
     if any(value is None or (isinstance(value, float) and math.isnan(value)) for value in (low, high)):
         return "–"
     return f"[{number(low, decimals)}, {number(high, decimals)}]"
+
+
+def mean_interval(mean: Any, low: Any, high: Any, decimals: int) -> str:
+    """``mean [low, high]``; the mean alone when the interval is undefined, an en dash without a mean."""
+    spread = interval(low, high, decimals)
+    return number(mean, decimals) if spread == "–" else f"{number(mean, decimals)} {spread}"
 
 
 def table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
@@ -169,8 +175,8 @@ def main_section(run: RunResults) -> list[str]:
     other = "masked" if protocol == "unmasked" else "unmasked"
     rows = []
     for row in run.main.to_dict("records"):
-        ours = [mean_se(row, metric) for metric in FORMATS]
-        side = [mean_se(row, metric, f"_{other}") for metric in ("sr", "spl")]
+        ours = [mean_se_cell(row, metric) for metric in FORMATS]
+        side = [mean_se_cell(row, metric, f"_{other}") for metric in ("sr", "spl")]
         key = (int(row["env"]), row["agent"])
         theirs = [number(paper.at[key, m], FORMATS[m][1]) if key in paper.index else "–" for m in FORMATS]
         rows.append(
@@ -294,9 +300,8 @@ def several_seeds(run: RunResults) -> bool:
 
 def seed_cell(row: Mapping[str, Any], metric: str) -> str:
     """A metric's mean over seeds with its 95% interval."""
-    decimals = FORMATS[metric][1]
-    spread = interval(row[f"{metric}_seed_low"], row[f"{metric}_seed_high"], decimals)
-    return f"{number(row[f'{metric}_seed_mean'], decimals)} {spread}"
+    prefix = f"{metric}_seed"
+    return mean_interval(row[f"{prefix}_mean"], row[f"{prefix}_low"], row[f"{prefix}_high"], FORMATS[metric][1])
 
 
 def within(row: Mapping[str, Any], metric: str, paper_value: Any) -> str:
@@ -413,8 +418,8 @@ def hardware_section(run: RunResults) -> list[str]:
             [
                 CONDITIONS.get(row["condition"], row["condition"]),
                 row["shots"] or "–",
-                mean_se(row, "sr"),
-                mean_se(row, "spl"),
+                mean_se_cell(row, "sr"),
+                mean_se_cell(row, "spl"),
                 number(row["changed_actions"], 3),
             ]
             for row in summary.to_dict("records")
@@ -437,13 +442,13 @@ def ledger_section(run: RunResults) -> list[str]:
     rows = [
         [
             f"`{row['switch']}`",
-            f"`{row['value']}`",
+            f"`{row['value']}`" if row["value"] else "–",
             row["env"],
             agent_label(row["agent"]),
             row["n_seeds"],
-            f"{number(row['sr_mean'], 3)} {interval(row['sr_low'], row['sr_high'], 3)}",
-            f"{number(row['delta_sr_mean'], 3)} {interval(row['delta_sr_low'], row['delta_sr_high'], 3)}",
-            f"{number(row['delta_spl_mean'], 3)} {interval(row['delta_spl_low'], row['delta_spl_high'], 3)}",
+            mean_interval(row["sr_mean"], row["sr_low"], row["sr_high"], 3),
+            mean_interval(row["delta_sr_mean"], row["delta_sr_low"], row["delta_sr_high"], 3),
+            mean_interval(row["delta_spl_mean"], row["delta_spl_low"], row["delta_spl_high"], 3),
         ]
         for row in run.ledger.to_dict("records")
     ]

@@ -92,7 +92,7 @@ def test_train_from_the_config_picks_the_only_candidate_and_the_first_seed(tmp_p
     [
         ([], "pick one with --candidate: act-relu, act-tanh"),
         (["--candidate", "act-gelu"], "act-gelu is not a candidate of mlp at env 20; configured: act-relu, act-tanh"),
-        (["--candidate", "act-relu", "--seed", "2"], "--seed 2 is not in the config's seeds.train [1]"),
+        (["--candidate", "act-relu", "--seed", "2"], "--seed 2 not in the config's seeds.train [1]"),
         (["--candidate", "act-relu", "--episodes", "5"], "--episodes cannot be combined with --config"),
     ],
 )

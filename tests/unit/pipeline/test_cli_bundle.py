@@ -91,7 +91,7 @@ def test_finished_runs_are_kept_unless_forced(tmp_path, seeds, bundles, capsys):
         (["--seeds", "3-6"], "--seeds 3-6: 5, 6 not in the config's seeds.train [1, 2, 3, 4]; add them"),
         (["--seeds", "1-2", "--seed", "1"], "give --seed or --seeds, not both"),
         (["--seeds", "x"], "argument --seeds: 'x' is not a seed list"),
-        (["--seed", "7"], "--seed 7 is not in the config's seeds.train [1, 2, 3, 4]; add it"),
+        (["--seed", "7"], "--seed 7 not in the config's seeds.train [1, 2, 3, 4]; add it"),
     ],
 )
 def test_seeds_not_configured_are_refused_before_any_training(tmp_path, seeds, bundles, capsys, extra, message):

@@ -15,8 +15,10 @@ from qspirl.report.results_page import (
     figure_names,
     headline_section,
     interval,
+    ledger_section,
     load_run,
-    mean_se,
+    mean_interval,
+    mean_se_cell,
     number,
     table,
 )
@@ -24,10 +26,25 @@ from qspirl.report.results_page import (
 
 def test_cells_are_rounded_and_missing_values_are_dashes():
     assert number(0.9449, 2) == "0.94" and number(math.nan, 2) == "–" and number(None, 3) == "–"
-    assert mean_se({"sr": 0.92, "sr_se": 0.0271}, "sr") == "0.92 ± 0.027"
-    assert mean_se({"pl": 19.344, "pl_se": math.nan}, "pl") == "19.34"
-    assert mean_se({"spl_masked": 0.8, "spl_masked_se": 0.01}, "spl", "_masked") == "0.800 ± 0.010"
+    assert mean_se_cell({"sr": 0.92, "sr_se": 0.0271}, "sr") == "0.92 ± 0.027"
+    assert mean_se_cell({"pl": 19.344, "pl_se": math.nan}, "pl") == "19.34"
+    assert mean_se_cell({"spl_masked": 0.8, "spl_masked_se": 0.01}, "spl", "_masked") == "0.800 ± 0.010"
     assert interval(0.7, 0.98, 2) == "[0.70, 0.98]" and interval(math.nan, 1.0, 2) == "–"
+
+
+def test_a_mean_without_an_interval_stands_alone():
+    assert mean_interval(0.8, 0.7, 0.9, 2) == "0.80 [0.70, 0.90]"
+    assert mean_interval(0.8, math.nan, math.nan, 2) == "0.80" and mean_interval(None, None, None, 2) == "–"
+
+
+def test_the_ledger_default_row_has_dashes_where_it_has_no_value_or_difference():
+    nan = math.nan
+    row = {"switch": "(default)", "value": "", "env": 20, "agent": "snn", "n_seeds": 3}
+    row |= {"sr_mean": 0.77, "sr_low": 0.632, "sr_high": 0.908}
+    row |= {f"delta_{m}_{k}": nan for m in ("sr", "spl") for k in ("mean", "low", "high")}
+    empty = pd.DataFrame()
+    run = RunResults(main=empty, versus=empty, claims=empty, comparison=empty, meta={}, ledger=pd.DataFrame([row]))
+    assert "| `(default)` | – | 20 | SNN | 3 | 0.770 [0.632, 0.908] | – | – |" in ledger_section(run)
 
 
 def test_a_table_has_a_header_rule_and_one_line_per_row():
