@@ -55,7 +55,7 @@ BACKEND = SMOKE["hardware"]["backend"]
 #: Rules whose jobs span every agent, so they rerun whenever any agent's results change.
 SHARED_RULES = {"aggregate", "render_main_table", "render_hyperparams", "render_training_curves", "all",
                 "seed_summary", "compare_agents", "versus_paper", "paper_claims", "numbers", "report_source",
-                "report_pdf", "render_fixed_hyperparams"}  # fmt: skip
+                "report_pdf", "render_fixed_hyperparams", "ranking"}  # fmt: skip
 #: The dry run's line of a bundle's training job: its env, agent and index (qspirl.pipeline.plan.Bundle.name).
 TRAIN_JOB = re.compile(r"^\s*rule train_(\d+)_([a-z]+)_(\d+):$")
 #: Whether the report is compiled here: as the workflow decides (report.engine: auto).
@@ -227,6 +227,19 @@ def test_selection_follows_the_rule(smoke):
         assert set(record["candidates"]) == set(scores)
         assert record["winner"] == f"{record['config']}/seed{record['seed']}"
         assert record["protocol"] == "unmasked" and record["split"] == "validation"
+
+
+@pytest.mark.workflow
+def test_the_ranking_puts_each_selection_first_and_marks_the_papers_configuration(smoke):
+    ranking = read_parquet(smoke / "results/tables/ranking.parquet")
+    for agent, record in selections(smoke).items():
+        rows = ranking[ranking["agent"] == agent]
+        assert rows["config"].iloc[0] == record["config"] and rows["selected"].sum() == 1 and rows["selected"].iloc[0]
+        assert sorted(rows["config"]) == sorted(record["configs"]) and list(rows["rank"]) == [*range(1, len(rows) + 1)]
+        assert rows["sr"].tolist() == [record["configs"][cid]["sr"] for cid in rows["config"]]
+    snn = ranking[ranking["agent"] == "snn"]
+    assert snn.loc[snn["paper_choice"], "config"].tolist() == ["fmax100-T10-dt0.2-tm0.02-ts0.01"]
+    assert set(snn["num_steps"]) == {5, 10}
 
 
 @pytest.mark.workflow
@@ -550,7 +563,12 @@ def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
     assert f"all five actions), {(versus['verdict'] == 'agrees').sum()} of {len(versus)} (SR " in page
     ledger = read_parquet(smoke / "results/tables/ledger.parquet")
     for row in ledger.to_dict("records"):
-        assert any(line.startswith(f"| `{row['switch']}` | `{row['value']}` | {row['env']} |") for line in lines), row
+        value = f"`{row['value']}`" if row["value"] else "–"
+        assert any(line.startswith(f"| `{row['switch']}` | {value} | {row['env']} |") for line in lines), row
+    ranking = read_parquet(smoke / "results/tables/ranking.parquet")
+    searched = ranking.groupby("agent")["config"].count()
+    assert "## The search" in page and sorted(searched[searched > 1].index) == ["mlp", "snn"]
+    assert any(line.startswith(f"| {ENV} | SNN | 2 | ") for line in lines)
     depth = read_json(smoke / f"results/hardware/{BACKEND}/metrics.json")["transpiled_depth"]
     assert f"| {depth} |" in page
     figures = sorted(path.name for path in (tmp_path / "docs" / "figures").iterdir())

@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from qspirl.constants import AGENTS, protocol_of
-from qspirl.pipeline.config import env_config_of, train_config_of
+from qspirl.pipeline.config import env_config_of, read_yaml, train_config_of
 from qspirl.pipeline.plan import RUN_DIR, Plan
 from qspirl.pipeline.provenance import script_digest
 from qspirl.pipeline.variants import BASELINE
@@ -26,6 +26,11 @@ TRAIN_SEEDS = PLAN.train_seeds
 REPORTED_SEED = PLAN.reported_seed
 # (env, agent) → config id → hyperparameters, key-sorted, so reordering keys in the YAML triggers no rerun.
 CANDIDATES = PLAN.candidates
+# The config id of the paper's selected hyperparameters per env × agent, where this run searches it:
+# the default config's candidate (the ranking table marks where it ranks).
+PAPER_CHOICES = PLAN.paper_choices(
+    read_yaml(Path(workflow.basedir) / "config" / "config.yaml")
+)
 ENV_CONFIGS = {env: env_config_of(config, env).to_dict() for env in ENVS}
 TRAIN_CONFIG = asdict(train_config_of(config))
 VALIDATION_SEEDS = PLAN.validation_seeds
@@ -161,4 +166,6 @@ def final_outputs(wildcards):
         outputs += [curves.pdf.format(env=env), curves.png.format(env=env)]
     if PLAN.ledger:
         outputs += [rules.ledger.output.table, rules.ledger.output.tex]
+    if PLAN.search:
+        outputs.append(rules.ranking.output.table)
     return outputs

@@ -1,5 +1,6 @@
 # Choose the run an env × agent reports (paper §III-C): SR ≥ threshold, then the smallest path length,
 # on the validation episodes (selection.split: test, on every candidate run's test episodes instead).
+# The ranking: every candidate config in the rule's order, where the paper's selected configuration ranks.
 
 
 include: "select_functions.smk"
@@ -28,3 +29,25 @@ rule select:
         code=library_code("select_run.py"),
     script:
         "../scripts/select_run.py"
+
+
+rule ranking:
+    """Every candidate config of each env × agent in the selection rule's order, the paper's choice marked."""
+    input:
+        selections=per_pair(rules.select.output.selection),
+    output:
+        table="results/tables/ranking.parquet",
+    log:
+        "results/logs/select/ranking.log",
+    benchmark:
+        "results/benchmarks/select/ranking.tsv"
+    localrule: True
+    conda:
+        "../envs/qspirl.yaml"
+    params:
+        pairs=pairs(),
+        hparams=[CANDIDATES[(env, agent)] for env, agent in pairs()],
+        paper=[PAPER_CHOICES[(env, agent)] for env, agent in pairs()],
+        code=library_code("ranking.py"),
+    script:
+        "../scripts/ranking.py"

@@ -53,24 +53,34 @@ def _spl(summary: Mapping[str, Any]) -> float:
     return -math.inf if value is None or math.isnan(value) else float(value)
 
 
+def _passing(summaries: Mapping[str, Mapping[str, Any]], threshold: float) -> list[str]:
+    """The candidates whose SR reaches the threshold, sorted by id."""
+    return sorted(cid for cid, s in summaries.items() if s["sr"] >= threshold - TOLERANCE)
+
+
+def rank(summaries: Mapping[str, Mapping[str, Any]], threshold: float) -> list[str]:
+    """Candidate ids in the selection rule's order, the winner first: those reaching the threshold by
+    (PL, −SPL, id), then the others by (−SR, PL, −SPL, id)."""
+    passing = set(_passing(summaries, threshold))
+
+    def key(cid: str) -> tuple[Any, ...]:
+        summary = summaries[cid]
+        return (cid not in passing, 0.0 if cid in passing else -summary["sr"], _pl(summary), -_spl(summary), cid)
+
+    return sorted(summaries, key=key)
+
+
 def select_candidate(summaries: Mapping[str, Mapping[str, Any]], threshold: float) -> dict[str, Any]:
     """Apply the selection rule (paper §III-C) to candidate id → validation summary (``metrics.summarize``)."""
     if not summaries:
         raise ValueError("select_candidate needs at least one candidate; train one and validate it first")
-    passing = [cid for cid, s in summaries.items() if s["sr"] >= threshold - TOLERANCE]
-    if passing:
-        winner = min(passing, key=lambda cid: (_pl(summaries[cid]), -_spl(summaries[cid]), cid))
-    else:
-        winner = min(
-            summaries,
-            key=lambda cid: (-summaries[cid]["sr"], _pl(summaries[cid]), -_spl(summaries[cid]), cid),
-        )
+    passing = _passing(summaries, threshold)
     return {
-        "winner": winner,
+        "winner": rank(summaries, threshold)[0],
         "threshold": threshold,
         "met_threshold": bool(passing),
         "below_threshold": not passing,
-        "passing": sorted(passing),
+        "passing": passing,
         "rule": RULE,
         "candidates": _recorded(summaries),
     }
@@ -163,3 +173,33 @@ def select_run(
         "configs": pooled["candidates"],
         "candidates": _recorded(runs),
     }
+
+
+def ranking(
+    selection: Mapping[str, Any], hparams: Mapping[str, Mapping[str, Any]], paper_choice: str | None = None
+) -> pd.DataFrame:
+    """Every candidate config of one env × agent in the selection rule's order (:func:`rank`) on its
+    validation summary (pooled over training seeds), one row each with its hyperparameters.
+
+    ``selected`` marks the config the selection reports, ``paper_choice`` the config of the paper's
+    selected hyperparameters (none when the search lacks it): where the paper's pick ranks among the
+    candidates, and how far from the threshold it is, is what a search shows about its rule.
+    """
+    configs, threshold = selection["configs"], selection["threshold"]
+    passing = set(_passing(configs, threshold))
+    rows = [
+        {
+            "env": int(selection["env"]),
+            "agent": selection["agent"],
+            "rank": position,
+            "config": cid,
+            "n_candidates": len(configs),
+            "passed": cid in passing,
+            "selected": cid == selection["config"],
+            "paper_choice": cid == paper_choice,
+            **{name: math.nan if configs[cid][name] is None else configs[cid][name] for name in CANDIDATE_FIELDS},
+            **hparams.get(cid, {}),
+        }
+        for position, cid in enumerate(rank(configs, threshold), start=1)
+    ]
+    return pd.DataFrame(rows)

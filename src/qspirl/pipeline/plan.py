@@ -175,6 +175,22 @@ class Plan:
             )
         return found[cfg]
 
+    def paper_choices(self, default: Mapping[str, Any]) -> dict[tuple[int, str], str | None]:
+        """The config id of the paper's selected hyperparameters of every env × agent: the default
+        config's (``config/config.yaml``, ``default``) one candidate there, if this run has it among its
+        own candidates; None otherwise."""
+        choices: dict[tuple[int, str], str | None] = {}
+        for env, agent in self.pairs():
+            found = list(candidates(default, env, agent)) if agent in default["candidates"] else []
+            choice = found[0] if len(found) == 1 else None
+            choices[(env, agent)] = choice if choice in self.candidates[(env, agent)] else None
+        return choices
+
+    @property
+    def search(self) -> bool:
+        """True when some env × agent has more than one candidate config (the ranking table)."""
+        return any(len(found) > 1 for found in self.candidates.values())
+
     def run_dir(self, env: int | str, agent: str, cfg: str, seed: int | str, results: Path = Path("results")) -> Path:
         """The directory of one run under ``results`` (:data:`RUN_DIR`)."""
         return results / RUN_DIR.format(env=env, agent=agent, cfg=cfg, seed=seed)

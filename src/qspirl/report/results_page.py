@@ -63,6 +63,8 @@ class RunResults:
     ledger_meta: Mapping[str, Any] = field(default_factory=dict)
     #: One row per env × agent × training seed (``seed_metrics.parquet``), when the run made it.
     seeds: pd.DataFrame | None = None
+    #: Every candidate config in the selection rule's order (``ranking.parquet``), when the run searched.
+    ranking: pd.DataFrame | None = None
 
 
 def load_run(results: Path) -> RunResults:
@@ -78,6 +80,7 @@ def load_run(results: Path) -> RunResults:
     }
     ledger_path = tables / "ledger.parquet"
     seeds_path = tables / "seed_metrics.parquet"
+    ranking_path = tables / "ranking.parquet"
     return RunResults(
         main=read_parquet(main_path),
         versus=read_parquet(tables / "vs_paper.parquet"),
@@ -89,6 +92,7 @@ def load_run(results: Path) -> RunResults:
         ledger=read_parquet(ledger_path) if ledger_path.exists() else None,
         ledger_meta=parquet_meta(ledger_path) if ledger_path.exists() else {},
         seeds=read_parquet(seeds_path) if seeds_path.exists() else None,
+        ranking=read_parquet(ranking_path) if ranking_path.exists() else None,
     )
 
 
@@ -476,6 +480,46 @@ def figure_names(run: RunResults) -> dict[str, str]:
     return names
 
 
+def search_section(run: RunResults) -> list[str]:
+    """Each searched env × agent: how many configs reached the threshold, the selected one with its
+    test SR and SPL beside the paper's winner's, and where the paper's selected configuration ranks."""
+    if run.ranking is None:
+        return []
+    paper = load_paper_results().set_index(["env", "agent"])
+    main = run.main.set_index(["env", "agent"])
+    rows = []
+    for (env, agent), group in run.ranking.groupby(["env", "agent"], sort=False):
+        if len(group) < 2:
+            continue
+        key, chosen, theirs = (int(env), agent), group[group["selected"]].iloc[0], group[group["paper_choice"]]
+        rows.append([
+            env,
+            agent_label(agent),
+            len(group),
+            int(group["passed"].sum()),
+            f"`{chosen['config']}`",
+            f"{number(chosen['sr'], 2)} / {number(chosen['pl'], 2)}",
+            f"{number(main.at[key, 'sr'], 2)} / {number(main.at[key, 'spl'], 3)}" if key in main.index else "–",
+            f"{number(paper.at[key, 'sr'], 2)} / {number(paper.at[key, 'spl'], 3)}" if key in paper.index else "–",
+            f"{int(theirs['rank'].iloc[0])} ({number(theirs['sr'].iloc[0], 2)} / {number(theirs['pl'].iloc[0], 2)})"
+            if len(theirs) else "not searched",
+        ])  # fmt: skip
+    if not rows:
+        return []
+    head = ["env", "agent", "configs", "SR ≥ threshold", "selected", "its validation SR / PL", "test SR / SPL",
+            "paper's test SR / SPL", "paper's configuration: rank (validation SR / PL)"]  # fmt: skip
+    return [
+        "## The search",
+        "",
+        "Every candidate configuration ranked by the selection rule on the validation layouts "
+        "([selection](selection.md)); the paper's configuration is the one it selected (`config/config.yaml`). "
+        "`results/tables/ranking.parquet`:",
+        "",
+        *table(head, rows),
+        "",
+    ]
+
+
 def figures_section(figures: Mapping[str, str], directory: str) -> list[str]:
     """The figures, as images under ``directory``."""
     if not figures:
@@ -497,6 +541,7 @@ def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = 
         comparison_section(run),
         one_seed_note(run),
         hardware_section(run),
+        search_section(run),
         ledger_section(run),
         figures_section(figures, figure_dir),
     ]

@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 from qspirl.errors import ArtefactError
 from qspirl.evaluation.selection import (
     pooled_by_config,
+    rank,
+    ranking,
     run_id,
     select_candidate,
     select_from_episodes,
@@ -153,6 +155,32 @@ def test_the_rule_holds_for_any_candidates(summaries):
         assert winner["sr"] == max(s["sr"] for s in summaries.values())
     reordered = dict(reversed(list(summaries.items())))
     assert select_candidate(reordered, 0.95)["winner"] == record["winner"]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(st.text("abc", min_size=1, max_size=3), candidate, min_size=1, max_size=6))
+def test_the_rank_starts_with_the_winner_and_each_candidate_beats_the_next(summaries):
+    order = rank(summaries, 0.95)
+    assert sorted(order) == sorted(summaries) and order[0] == select_candidate(summaries, 0.95)["winner"]
+    for better, worse in zip(order, order[1:], strict=False):
+        rest = {better: summaries[better], worse: summaries[worse]}
+        assert select_candidate(rest, 0.95)["winner"] == better  # the rule between any two neighbours
+
+
+def test_the_ranking_lists_every_config_in_the_rules_order_with_the_papers_choice_marked():
+    frames = {
+        ("f", 1): episodes([True] * 19 + [False], [15.0] * 20),  # SR 0.95, PL 15
+        ("g", 1): episodes([True] * 20, [18.0] * 20),  # SR 1.0, PL 18
+        ("h", 1): episodes([True] * 10 + [False] * 10, [12.0] * 20),  # SR 0.5: last despite its short paths
+    }
+    hparams = {"f": {"num_steps": 5, "dt": 0.1}, "g": {"num_steps": 10, "dt": 0.2}, "h": {"num_steps": 5, "dt": 0.2}}
+    table = ranking(select_run(20, "snn", frames, hparams, 0.95), hparams, paper_choice="g")
+    assert list(table["config"]) == ["f", "g", "h"] and list(table["rank"]) == [1, 2, 3]
+    assert list(table["passed"]) == [True, True, False] and list(table["selected"]) == [True, False, False]
+    assert list(table["paper_choice"]) == [False, True, False] and set(table["n_candidates"]) == {3}
+    assert list(table["num_steps"]) == [5, 10, 5] and list(table["sr"]) == [0.95, 1.0, 0.5]
+    assert (table["env"] == 20).all() and (table["agent"] == "snn").all() and table["pl"].iloc[2] == 12.0
+    assert not ranking(select_run(20, "snn", frames, hparams, 0.95), hparams)["paper_choice"].any()
 
 
 def test_winner_file_picks_the_reported_run_or_the_winning_config_of_another_seed():

@@ -224,3 +224,21 @@ def test_a_run_spec_is_the_pipelines_run_directory_and_hyperparameters(smoke):
     spec = smoke.run_spec(20, "mlp", "act-tanh", 1, Path("out"))
     assert spec.out_dir == Path("out/runs/20/mlp/act-tanh/seed1") and spec.seed == 1
     assert spec.hparams == smoke.hparams_of(20, "mlp", "act-tanh") and spec.agent == "mlp"
+
+
+def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_searches_it(default, smoke, tmp_path):
+    paper = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    search = plan_of("search.yaml")
+    assert search.search and smoke.search and not default.search
+    choices = search.paper_choices(paper)
+    assert len(choices) == 15 and None not in choices.values()
+    assert choices[(20, "snn")] == "fmax100-T10-dt0.2-tm0.02-ts0.01" and choices[(40, "mlp")] == "act-relu"
+    assert choices[(20, "snn")] in search.candidates[(20, "snn")] and len(search.candidates[(20, "snn")]) == 540
+    assert default.paper_choices(paper) == {key: next(iter(found)) for key, found in default.candidates.items()}
+    smoke_choices = smoke.paper_choices(paper)
+    assert smoke_choices[(20, "mlp")] == "act-relu" and smoke_choices[(20, "snn")] == choices[(20, "snn")]
+    snn20 = plan_of("search.yaml", "search_snn20.yaml")
+    assert (snn20.envs, snn20.agents, len(snn20.candidates[(20, "snn")])) == ([20], ["snn"], 540)
+    assert snn20.paper_choices(paper) == {(20, "snn"): choices[(20, "snn")]} and not snn20.hardware_built
+    elsewhere = {"envs": [20], "candidates": {"snn": [{"f_max": 100, "num_steps": [5, 20], "dt": 0.2}]}}
+    assert plan_of(tmp_path=tmp_path, overlay=elsewhere).paper_choices(paper)[(20, "snn")] is None

@@ -20,6 +20,7 @@ from qspirl.report.results_page import (
     mean_interval,
     mean_se_cell,
     number,
+    search_section,
     table,
 )
 
@@ -98,3 +99,22 @@ def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
     assert rows[0].count("✓") == 1 and rows[0].endswith("| 0.90 | 0.80 |")
     assert "✗" in rows[1] and rows[1].endswith("| 0.10 | 0.20 |")
     assert lines[4].endswith("| SR seed 1 | SR seed 2 |")
+
+
+def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_beside_the_papers():
+    paper = load_paper_results().set_index(["env", "agent"])
+    ranking = pd.DataFrame({
+        "env": [20, 20, 20, 20], "agent": ["snn", "snn", "snn", "mlp"], "rank": [1, 2, 3, 1],
+        "config": ["a", "b", "c", "act-relu"], "passed": [True, True, False, False],
+        "selected": [True, False, False, True], "paper_choice": [False, True, False, True],
+        "sr": [0.97, 0.96, 0.5, 0.9], "pl": [17.0, 18.25, 12.0, 20.0],
+    })  # fmt: skip
+    main = pd.DataFrame({"env": [20, 20], "agent": ["snn", "mlp"], "sr": [0.93, 0.9], "spl": [0.812, 0.7]})
+    empty = pd.DataFrame()
+    run = RunResults(main=main, versus=empty, claims=empty, comparison=empty, meta={}, ranking=ranking)
+    lines = search_section(run)
+    theirs = f"{paper.at[(20, 'snn'), 'sr']:.2f} / {paper.at[(20, 'snn'), 'spl']:.3f}"
+    assert f"| 20 | SNN | 3 | 2 | `a` | 0.97 / 17.00 | 0.93 / 0.812 | {theirs} | 2 (0.96 / 18.25) |" in lines
+    assert not any("| MLP |" in line for line in lines)  # one candidate: nothing was searched
+    single = RunResults(main=main, versus=empty, claims=empty, comparison=empty, meta={}, ranking=ranking.iloc[3:])
+    assert search_section(single) == [] and search_section(RunResults(main, empty, empty, empty, {})) == []
