@@ -70,8 +70,8 @@ test: $(STAMP) ## Run the test suite (fails when no tests are collected).
 	exit $$status
 
 # docs/results.md and its figures, written from a finished run's results/ (every number from its tables).
-results-page: $(STAMP) ## Write docs/results.md from the results of `make paper`.
-	$(IN_VENV) $(VENV_BIN)/python -m qspirl.report.results_page results docs/results.md
+results-page: $(STAMP) ## Write docs/results.md (and the README's headline table) from the results of `make paper`.
+	$(IN_VENV) $(VENV_BIN)/python -m qspirl.report.results_page results docs/results.md --readme README.md
 
 golden: $(STAMP) ## Run the golden tests: this machine trains the same bits as tests/golden/digests.json.
 	$(IN_VENV) $(VENV_BIN)/python -m pytest -m golden tests/test_golden.py

@@ -4,9 +4,11 @@ Every number on the page is read from the run's tables (``results/tables``), its
 (``results/hardware``) and the paper's reference data (:mod:`qspirl.report.paper_results`, shown beside ours and
 never mixed into them), so the page cannot drift from the artefacts it describes::
 
-    python -m qspirl.report.results_page results docs/results.md   # what `make results-page` runs
+    python -m qspirl.report.results_page results docs/results.md --readme README.md   # `make results-page`
 
-The figures the page shows are copied next to it (``figures/``) from ``results/paper``.
+The figures the page shows are copied next to it (``figures/``) from ``results/paper``. With
+``--readme`` the headline table (means over training seeds beside the paper's numbers) also replaces
+the block between :data:`README_MARKERS` in the README, so that its table is the run's too.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from ..errors import ArtefactError
 from .paper_comparison import versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
 
+#: The lines that enclose the README's headline table, which ``--readme`` rewrites.
+README_MARKERS: tuple[str, str] = ("<!-- headline:begin -->", "<!-- headline:end -->")
 #: Metric → (label, decimals of the mean, decimals of the SE).
 FORMATS: dict[str, tuple[str, int, int]] = {
     "sr": ("SR", 2, 3),
@@ -316,9 +320,10 @@ def within(row: Mapping[str, Any], metric: str, paper_value: Any) -> str:
     return "✓" if low <= paper_value <= high else "✗"
 
 
-def headline_section(run: RunResults) -> list[str]:
-    """With several training seeds, the headline: each selected configuration's means over its seeds
-    with their 95% intervals beside the paper's numbers, and each seed's SR as a column."""
+def headline_table(run: RunResults) -> tuple[list[str], str]:
+    """The headline table (each selected configuration's means over its training seeds with their 95%
+    intervals beside the paper's numbers, each seed's SR a column) and a sentence on how many of the
+    paper's numbers lie in our intervals."""
     paper = load_paper_results().set_index(["env", "agent"])
     seeds = run.seeds
     seed_ids = sorted(int(seed) for seed in seeds["train_seed"].unique())
@@ -333,7 +338,6 @@ def headline_section(run: RunResults) -> list[str]:
         rows.append([row["env"], agent_label(row["agent"]), row["n_seeds"], seed_cell(row, "sr"),
                      number(theirs["sr"], 2), marks["sr"], seed_cell(row, "spl"), number(theirs["spl"], 3),
                      marks["spl"], *runs])  # fmt: skip
-    protocol = str(run.main["protocol"].iloc[0])
     head = [
         "env",
         "agent",
@@ -346,18 +350,54 @@ def headline_section(run: RunResults) -> list[str]:
         "in",
         *(f"SR seed {s}" for s in seed_ids),
     ]
+    agreement = (
+        f"The paper's SR lies in {inside['sr']} of {len(rows)} intervals, its SPL in {inside['spl']} of {len(rows)}."
+    )
+    return table(head, rows), agreement
+
+
+def headline_section(run: RunResults) -> list[str]:
+    """With several training seeds, the headline: :func:`headline_table` and what it shows."""
+    rows, agreement = headline_table(run)
+    protocol = str(run.main["protocol"].iloc[0])
     return [
         "## The headline: means over training seeds",
         "",
         f"Each selected configuration's test SR and SPL ({protocol} greedy policy), mean over its "
-        f"{len(seed_ids)} training seeds with the 95% Student t-interval across seeds, beside the paper's "
-        "single-run numbers; *in*: ✓ where the paper's value lies in our interval. The paper's SR lies in "
-        f"{inside['sr']} of {len(rows)} intervals, its SPL in {inside['spl']} of {len(rows)}. The last columns are "
-        "each seed's SR (`results/tables/seed_metrics.parquet`, `seed_summary.parquet`).",
+        f"{int(run.main['n_seeds'].max())} training seeds with the 95% Student t-interval across seeds, beside the "
+        f"paper's single-run numbers; *in*: ✓ where the paper's value lies in our interval. {agreement} The last "
+        "columns are each seed's SR (`results/tables/seed_metrics.parquet`, `seed_summary.parquet`).",
         "",
-        *table(head, rows),
+        *rows,
         "",
     ]
+
+
+def readme_block(run: RunResults) -> list[str]:
+    """The README's headline: the table of :func:`headline_table` and the commit and CPU that made it."""
+    rows, agreement = headline_table(run)
+    commit = str(run.meta.get("git_commit") or "unknown")[:7]
+    cpu = run.meta.get("numerics", {}).get("cpu_model") or "an unrecorded CPU"
+    return [
+        f"Test SR and SPL, mean over {int(run.main['n_seeds'].max())} training seeds with the 95% t-interval, beside "
+        f"the paper's; ✓ where the paper's value lies in our interval. {agreement} From `make paper` at commit "
+        f"`{commit}` on {cpu} ([docs/results.md](docs/results.md) has the rest):",
+        "",
+        *rows,
+    ]
+
+
+def update_readme(readme: Path, run: RunResults) -> Path:
+    """Replace the lines between the README's :data:`README_MARKERS` by :func:`readme_block`."""
+    begin, end = README_MARKERS
+    lines = readme.read_text(encoding="utf-8").splitlines()
+    if begin not in lines or end not in lines or lines.index(begin) > lines.index(end):
+        raise ArtefactError(f"{readme} has no headline block: put the lines {begin} and {end} where the table goes")
+    if not several_seeds(run):
+        raise ArtefactError("the README's headline is the means over training seeds; this run trained one seed")
+    text = [*lines[: lines.index(begin) + 1], *readme_block(run), *lines[lines.index(end) :]]
+    write_atomic(readme, lambda tmp: tmp.write_text("\n".join(text) + "\n", encoding="utf-8"))
+    return readme
 
 
 def one_seed_note(run: RunResults) -> list[str]:
@@ -565,8 +605,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m qspirl.report.results_page", description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="a finished run's results/ directory")
     parser.add_argument("out", type=Path, help="the page to write, e.g. docs/results.md")
+    parser.add_argument("--readme", type=Path, help="also rewrite this README's headline block, e.g. README.md")
     args = parser.parse_args(argv)
     write_results_page(args.results, args.out)
+    if args.readme is not None:
+        update_readme(args.readme, load_run(args.results))
     return 0
 
 

@@ -11,6 +11,7 @@ import pytest
 from qspirl.errors import ArtefactError
 from qspirl.report.paper_results import load_paper_results
 from qspirl.report.results_page import (
+    README_MARKERS,
     RunResults,
     figure_names,
     headline_section,
@@ -20,8 +21,10 @@ from qspirl.report.results_page import (
     mean_interval,
     mean_se_cell,
     number,
+    readme_block,
     search_section,
     table,
+    update_readme,
 )
 
 
@@ -66,7 +69,8 @@ def test_a_run_that_is_not_there_names_the_command_that_makes_it(tmp_path):
         load_run(tmp_path / "results")
 
 
-def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
+def two_seed_run(meta: dict | None = None) -> RunResults:
+    """Two agents of 20×20, two training seeds each, the Q-table's SR interval holding the paper's."""
     paper = load_paper_results().set_index(["env", "agent"])
     sr = paper.at[(20, "qtable"), "sr"]
     main = pd.DataFrame(
@@ -91,8 +95,11 @@ def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
             "sr": [0.9, 0.8, 0.1, 0.2],
         }
     )
-    run = RunResults(main=main, versus=None, claims=None, comparison=None, meta={}, seeds=seeds)
-    lines = headline_section(run)
+    return RunResults(main=main, versus=None, claims=None, comparison=None, meta=meta or {}, seeds=seeds)
+
+
+def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
+    lines = headline_section(two_seed_run())
     assert lines[0] == "## The headline: means over training seeds"
     assert "The paper's SR lies in 1 of 2 intervals, its SPL in 0 of 2" in lines[2]
     rows = [line for line in lines if line.startswith("| 20 |")]
@@ -118,3 +125,31 @@ def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_b
     assert not any("| MLP |" in line for line in lines)  # one candidate: nothing was searched
     single = RunResults(main=main, versus=empty, claims=empty, comparison=empty, meta={}, ranking=ranking.iloc[3:])
     assert search_section(single) == [] and search_section(RunResults(main, empty, empty, empty, {})) == []
+
+
+def test_the_readme_block_is_the_headline_table_and_only_it_is_rewritten(tmp_path):
+    run = two_seed_run({"git_commit": "0123456789", "numerics": {"cpu_model": "a test CPU"}})
+    readme = tmp_path / "README.md"
+    begin, end = README_MARKERS
+    readme.write_text(f"# title\n\n{begin}\nold table\n{end}\n\nafter\n")
+    update_readme(readme, run)
+    text = readme.read_text()
+    assert text.startswith(f"# title\n\n{begin}\n") and text.endswith(f"\n{end}\n\nafter\n") and "old" not in text
+    block = readme_block(run)
+    assert "at commit `0123456`" in block[0] and "a test CPU" in block[0] and "SR lies in 1 of 2" in block[0]
+    assert "\n".join(block) in text and block[2:] == headline_section(run)[4:-1]
+    update_readme(readme, run)
+    assert readme.read_text() == text  # rewriting is idempotent
+
+
+def test_a_readme_without_the_block_or_a_one_seed_run_is_refused(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("# title\n")
+    with pytest.raises(ArtefactError, match="has no headline block: put the lines <!-- headline:begin -->"):
+        update_readme(readme, two_seed_run())
+    readme.write_text("\n".join(README_MARKERS) + "\n")
+    one = two_seed_run()
+    one.main["n_seeds"] = 1
+    with pytest.raises(ArtefactError, match="this run trained one seed"):
+        update_readme(readme, one)
+    assert readme.read_text() == "\n".join(README_MARKERS) + "\n"
