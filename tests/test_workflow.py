@@ -318,7 +318,7 @@ def test_latex_tables_compile(smoke, tmp_path):
     document = "\n".join([
         r"\documentclass{article}", r"\usepackage{booktabs,multirow,amsmath}", r"\begin{document}",
         *(f"\\begin{{table}}\\centering\\input{{{smoke / 'results/paper' / name}}}\\end{{table}}"
-          for name in ("main_results.tex", "hyperparams.tex")),
+          for name in ("main_results.tex", "hyperparams.tex", "ranking.tex")),
         r"\end{document}",
     ])  # fmt: skip
     (tmp_path / "tables.tex").write_text(document)
@@ -580,7 +580,8 @@ def test_the_report_source_its_numbers_and_its_pdf(smoke):
     paper = smoke / "results/paper"
     assert (paper / "report.tex").read_text() == (ROOT / "workflow/report/reproduction.tex").read_text()
     noisy = ["noisy"] if (paper / f"noisy_eval_{BACKEND}.tex").exists() else []
-    sections = ["hyperparams", "hardware", "circuit", *noisy] + (["ledger"] if SMOKE["ablation"]["variants"] else [])
+    ledger = ["ledger"] if SMOKE["ablation"]["variants"] else []
+    sections = ["hyperparams", "search", "hardware", "circuit", *noisy, *ledger]
     generated = (paper / "report_sections.tex").read_text().splitlines()
     assert generated[1:-1] == [f"\\qs{name}true" for name in sections]
     assert all(f"\\curveFigure{{{env}}}" in generated[-1] for env in SMOKE["envs"])
@@ -658,7 +659,8 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     assert len(read_parquet(two_seeds / "results/tables/vs_paper.parquet")) == 4 * len(agents)
     paper = two_seeds / "results/paper"
     assert "\\newcommand{\\nTrainSeeds}{2}" in (paper / "numbers.tex").read_text()
-    # No hardware (the QSNN is not configured); the ledger keeps the variants that name MLP or QMLP.
-    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams", "seeds", "ledger"]
+    # No hardware (the QSNN is not configured); the MLP's two configs searched; the ledger keeps the
+    # variants that name MLP or QMLP.
+    assert read_json(paper / "report_status.json")["sections"] == ["hyperparams", "seeds", "search", "ledger"]
     if TEX_ENGINE is not None:
         assert (paper / "report.pdf").stat().st_mtime >= (paper / "numbers.tex").stat().st_mtime

@@ -167,5 +167,5 @@ def final_outputs(wildcards):
     if PLAN.ledger:
         outputs += [rules.ledger.output.table, rules.ledger.output.tex]
     if PLAN.search:
-        outputs.append(rules.ranking.output.table)
+        outputs += [rules.ranking.output.table, rules.ranking.output.tex]
     return outputs

@@ -27,6 +27,7 @@ def report_optional():
     return {
         "hyperparams": [rules.render_hyperparams.output.tex],
         "seeds": [rules.render_seed_study.output.pdf],
+        "search": [rules.ranking.output.tex],
         "hardware": [
             EPISODE_OUTPUTS["tex"].format(**backend),
             EPISODE_OUTPUTS["pdf"].format(**backend),

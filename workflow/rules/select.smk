@@ -37,6 +37,7 @@ rule ranking:
         selections=per_pair(rules.select.output.selection),
     output:
         table="results/tables/ranking.parquet",
+        tex="results/paper/ranking.tex",
     log:
         "results/logs/select/ranking.log",
     benchmark:

@@ -297,6 +297,7 @@ class Plan:
         on = {
             "hyperparams": self.hyperparams_table,
             "seeds": self.seed_study,
+            "search": self.search,
             "hardware": self.hardware_built,
             "circuit": self.hardware_built,
             "noisy": self.noisy_eval_built,

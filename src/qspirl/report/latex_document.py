@@ -24,7 +24,7 @@ ENGINES: tuple[str, ...] = ("latexmk", "tectonic")
 #: Choices of the config key ``report.engine``.
 ENGINE_CHOICES: tuple[str, ...] = ("auto", *ENGINES, "none")
 #: Sections the report has only when the config produces their inputs (LaTeX switch ``\\ifqs<name>``).
-OPTIONAL_SECTIONS: tuple[str, ...] = ("hyperparams", "seeds", "hardware", "circuit", "noisy", "ledger")
+OPTIONAL_SECTIONS: tuple[str, ...] = ("hyperparams", "seeds", "search", "hardware", "circuit", "noisy", "ledger")
 #: Lines of the engine's output an error quotes.
 LOG_TAIL: int = 40
 

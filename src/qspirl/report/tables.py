@@ -404,3 +404,33 @@ def hyperparams_latex(
     if marked:
         lines += [r"\par\smallskip", f"{{\\footnotesize {_note(threshold)}\\par}}"]
     return "\n".join(lines) + "\n"
+
+
+def ranking_latex(ranking: pd.DataFrame) -> str:
+    """The search's outcome per searched env × agent (``ranking.parquet``, more than one candidate): how
+    many configs reached the threshold, the selected config's validation SR and PL, and the rank and
+    validation SR and PL of the paper's selected configuration."""
+    lines = [
+        r"\begin{tabular}{llrrlccc}",
+        r"\toprule",
+        r"\textbf{Environment} & \textbf{Model} & \textbf{Configs} & \textbf{Passed} & \textbf{Selected} & "
+        r"\textbf{SR / PL} & \textbf{Paper's rank} & \textbf{Its SR / PL} \\",
+        r"\midrule",
+    ]
+    for (env, agent), group in ranking.groupby(["env", "agent"], sort=False):
+        if len(group) < 2:
+            continue
+        chosen, theirs = group[group["selected"]].iloc[0], group[group["paper_choice"]]
+        paper_cells = (
+            [str(int(theirs["rank"].iloc[0])), _sr_pl(theirs.iloc[0])] if len(theirs) else ["not searched", MISSING]
+        )
+        cells = [env_label(env), AGENT_LABELS.get(agent, agent), str(len(group)), str(int(group["passed"].sum())),
+                 f"\\texttt{{{latex_escape(chosen['config'])}}}", _sr_pl(chosen), *paper_cells]  # fmt: skip
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+def _sr_pl(row: Mapping[str, Any]) -> str:
+    """A candidate's validation SR and PL, '0.97 / 17.03'."""
+    return f"{format_number(row['sr'], 2)} / {format_number(row['pl'], 2)}"

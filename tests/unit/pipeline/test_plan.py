@@ -91,7 +91,7 @@ def test_the_smoke_plan_runs_two_candidates_of_mlp_and_snn_and_every_ledger_vari
     assert [key for key in keys["test"] if key[0] == BASELINE] == [[BASELINE, 20, agent, 1] for agent in AGENTS]
     assert sorted(key[0] for key in keys["test"] if key[0] != BASELINE) == sorted(tested)
     assert ["env.layout-uniform", 20, "qtable", 1] in keys["test"]
-    assert smoke.report_sections() == ["hyperparams", "hardware", "circuit", "noisy", "ledger"]
+    assert smoke.report_sections() == ["hyperparams", "search", "hardware", "circuit", "noisy", "ledger"]
 
 
 def test_the_quick_ablation_flips_each_switch_on_three_seeds_without_hardware():

@@ -22,6 +22,7 @@ from qspirl.report.tables import (
     format_mean_se,
     hyperparams_latex,
     main_results_latex,
+    ranking_latex,
     results_table,
     seed_summary_latex,
 )
@@ -289,3 +290,20 @@ def test_a_family_without_agents_is_left_out():
         [20], {"SNN": {}, "MLP": {"activation": ["relu"]}}, {(20, "mlp"): paper_selections()[(20, "mlp")]}
     )
     assert "SNN" not in tex and r"\textbf{MLP}" in tex and "llc|c|c" in tex
+
+
+def test_the_search_table_names_the_selected_config_and_the_papers_rank():
+    ranking = pd.DataFrame({
+        "env": [20, 20, 20, 20, 30, 30], "agent": ["snn", "snn", "snn", "mlp", "snn", "snn"],
+        "rank": [1, 2, 3, 1, 1, 2], "config": ["fmax100-T5", "fmax100-T10", "f_c", "act-relu", "a", "b"],
+        "passed": [True, True, False, False, False, False], "selected": [True, False, False, True, True, False],
+        "paper_choice": [False, True, False, True, False, False],
+        "sr": [0.97, 0.96, 0.5, 0.9, 0.6, 0.4], "pl": [17.0, 18.25, 12.0, 20.0, math.nan, 30.0],
+    })  # fmt: skip
+    tex = ranking_latex(ranking)
+    assert_balanced(tex)
+    rows = [line for line in tex.splitlines() if re.match(r"\d+\$", line)]
+    assert len(rows) == 2  # the MLP had one candidate: nothing was searched
+    assert rows[0].endswith(r"& SNN & 3 & 2 & \texttt{fmax100-T5} & 0.97 / 17.00 & 2 & 0.96 / 18.25 \\")
+    assert rows[1].endswith(r"& SNN & 2 & 0 & \texttt{a} & 0.60 / -- & not searched & -- \\")
+    assert r"\texttt{f\_c}" not in tex and "f_c" not in tex  # only the selected config is named
