@@ -104,6 +104,14 @@ def test_the_quick_ablation_flips_each_switch_on_three_seeds_without_hardware():
     assert plan.report_sections() == ["hyperparams", "seeds", "ledger"]
 
 
+def test_the_draws_ledger_converts_the_default_runs_at_30_and_40_again_and_trains_nothing_new(default):
+    plan = plan_of("ablation_draws.yaml")
+    assert (plan.envs, plan.agents, plan.train_seeds) == ([30, 40], ["snn", "qsnn"], [1, 2, 3, 4, 5])
+    assert list(plan.variants) == ["qtable.encoding_draws-10"]
+    assert len(plan.ledger_keys()["test"]) == 2 * 2 * 5 * 2  # env × agent × seed × (default, 10 draws)
+    assert all(bundle in default.bundles() for bundle in plan.bundles())  # the default pipeline's bundles
+
+
 def test_one_training_seed_has_no_seed_study(tmp_path):
     plan = plan_of(tmp_path=tmp_path, overlay={"seeds": {"train": [1]}})
     assert plan.train_seeds == [1] and plan.reported_seed == 1 and not plan.seed_study
