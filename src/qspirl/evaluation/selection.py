@@ -203,3 +203,23 @@ def ranking(
         for position, cid in enumerate(rank(configs, threshold), start=1)
     ]
     return pd.DataFrame(rows)
+
+
+def search_outcomes(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """Of a :func:`ranking` table, each env × agent that searched (more than one candidate): its
+    ``env``, ``agent``, number of ``configs`` and of those that ``passed``, the ``selected`` config's
+    row and the ``paper`` configuration's (None when the search lacks it)."""
+    outcomes = []
+    for (env, agent), group in table.groupby(["env", "agent"], sort=False):
+        if len(group) < 2:
+            continue
+        paper = group[group["paper_choice"]]
+        outcomes.append({
+            "env": int(env),
+            "agent": agent,
+            "configs": len(group),
+            "passed": int(group["passed"].sum()),
+            "selected": group[group["selected"]].iloc[0],
+            "paper": paper.iloc[0] if len(paper) else None,
+        })  # fmt: skip
+    return outcomes

@@ -181,7 +181,7 @@ class Plan:
         own candidates; None otherwise."""
         choices: dict[tuple[int, str], str | None] = {}
         for env, agent in self.pairs():
-            found = list(candidates(default, env, agent)) if agent in default["candidates"] else []
+            found = list(candidates(default, env, agent))
             choice = found[0] if len(found) == 1 else None
             choices[(env, agent)] = choice if choice in self.candidates[(env, agent)] else None
         return choices

@@ -26,6 +26,7 @@ import pandas as pd
 from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
 from ..constants import AGENT_LABELS
 from ..errors import ArtefactError
+from ..evaluation.selection import search_outcomes
 from .paper_comparison import versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
 
@@ -528,21 +529,19 @@ def search_section(run: RunResults) -> list[str]:
     paper = load_paper_results().set_index(["env", "agent"])
     main = run.main.set_index(["env", "agent"])
     rows = []
-    for (env, agent), group in run.ranking.groupby(["env", "agent"], sort=False):
-        if len(group) < 2:
-            continue
-        key, chosen, theirs = (int(env), agent), group[group["selected"]].iloc[0], group[group["paper_choice"]]
+    for outcome in search_outcomes(run.ranking):
+        key, chosen, theirs = (outcome["env"], outcome["agent"]), outcome["selected"], outcome["paper"]
         rows.append([
-            env,
-            agent_label(agent),
-            len(group),
-            int(group["passed"].sum()),
+            outcome["env"],
+            agent_label(outcome["agent"]),
+            outcome["configs"],
+            outcome["passed"],
             f"`{chosen['config']}`",
             f"{number(chosen['sr'], 2)} / {number(chosen['pl'], 2)}",
             f"{number(main.at[key, 'sr'], 2)} / {number(main.at[key, 'spl'], 3)}" if key in main.index else "–",
             f"{number(paper.at[key, 'sr'], 2)} / {number(paper.at[key, 'spl'], 3)}" if key in paper.index else "–",
-            f"{int(theirs['rank'].iloc[0])} ({number(theirs['sr'].iloc[0], 2)} / {number(theirs['pl'].iloc[0], 2)})"
-            if len(theirs) else "not searched",
+            "not searched" if theirs is None
+            else f"{int(theirs['rank'])} ({number(theirs['sr'], 2)} / {number(theirs['pl'], 2)})",
         ])  # fmt: skip
     if not rows:
         return []
@@ -588,9 +587,12 @@ def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = 
     return "\n".join(line for section in sections for line in section).rstrip("\n") + "\n"
 
 
-def write_results_page(results: Path, out: Path) -> Path:
-    """Write ``out`` from the run under ``results`` and copy its figures to ``out``'s ``figures/``."""
+def write_results_page(results: Path, out: Path, readme: Path | None = None) -> Path:
+    """Write ``out`` from the run under ``results`` and copy its figures to ``out``'s ``figures/``; with
+    ``readme``, first its headline block (:func:`update_readme`, which refuses before anything is written)."""
     run = load_run(results)
+    if readme is not None:
+        update_readme(readme, run)
     figures = {name: caption for name, caption in figure_names(run).items() if (results / "paper" / name).exists()}
     (out.parent / "figures").mkdir(parents=True, exist_ok=True)
     for name in figures:
@@ -601,15 +603,13 @@ def write_results_page(results: Path, out: Path) -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m qspirl.report.results_page RESULTS OUT``."""
+    """``python -m qspirl.report.results_page RESULTS OUT [--readme README]``."""
     parser = argparse.ArgumentParser(prog="python -m qspirl.report.results_page", description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="a finished run's results/ directory")
     parser.add_argument("out", type=Path, help="the page to write, e.g. docs/results.md")
     parser.add_argument("--readme", type=Path, help="also rewrite this README's headline block, e.g. README.md")
     args = parser.parse_args(argv)
-    write_results_page(args.results, args.out)
-    if args.readme is not None:
-        update_readme(args.readme, load_run(args.results))
+    write_results_page(args.results, args.out, args.readme)
     return 0
 
 

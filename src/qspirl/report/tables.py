@@ -25,6 +25,7 @@ from ..constants import AGENT_LABELS, AGENTS, PROTOCOLS
 from ..errors import ArtefactError
 from ..evaluation import metrics
 from ..evaluation.metrics import of_protocol
+from ..evaluation.selection import search_outcomes
 from .latex import latex_escape
 
 #: Columns from the seed summary: training seeds, and per metric the mean over them and its interval.
@@ -417,15 +418,13 @@ def ranking_latex(ranking: pd.DataFrame) -> str:
         r"\textbf{SR / PL} & \textbf{Paper's rank} & \textbf{Its SR / PL} \\",
         r"\midrule",
     ]
-    for (env, agent), group in ranking.groupby(["env", "agent"], sort=False):
-        if len(group) < 2:
-            continue
-        chosen, theirs = group[group["selected"]].iloc[0], group[group["paper_choice"]]
-        paper_cells = (
-            [str(int(theirs["rank"].iloc[0])), _sr_pl(theirs.iloc[0])] if len(theirs) else ["not searched", MISSING]
-        )
-        cells = [env_label(env), AGENT_LABELS.get(agent, agent), str(len(group)), str(int(group["passed"].sum())),
-                 f"\\texttt{{{latex_escape(chosen['config'])}}}", _sr_pl(chosen), *paper_cells]  # fmt: skip
+    for outcome in search_outcomes(ranking):
+        paper = outcome["paper"]
+        paper_cells = ["not searched", MISSING] if paper is None else [str(int(paper["rank"])), _sr_pl(paper)]
+        cells = [env_label(outcome["env"]), AGENT_LABELS.get(outcome["agent"], outcome["agent"]),
+                 str(outcome["configs"]), str(outcome["passed"]),
+                 f"\\texttt{{{latex_escape(outcome['selected']['config'])}}}", _sr_pl(outcome["selected"]),
+                 *paper_cells]  # fmt: skip
         lines.append(" & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(lines) + "\n"

@@ -15,6 +15,7 @@ from qspirl.evaluation.selection import (
     rank,
     ranking,
     run_id,
+    search_outcomes,
     select_candidate,
     select_from_episodes,
     select_run,
@@ -181,6 +182,11 @@ def test_the_ranking_lists_every_config_in_the_rules_order_with_the_papers_choic
     assert list(table["num_steps"]) == [5, 10, 5] and list(table["sr"]) == [0.95, 1.0, 0.5]
     assert (table["env"] == 20).all() and (table["agent"] == "snn").all() and table["pl"].iloc[2] == 12.0
     assert not ranking(select_run(20, "snn", frames, hparams, 0.95), hparams)["paper_choice"].any()
+    single = ranking(select_run(20, "qtable", {("tabular", 1): frames[("g", 1)]}, {"tabular": {}}, 0.95), {})
+    (outcome,) = search_outcomes(pd.concat([table, single]))  # one candidate is no search
+    assert (outcome["env"], outcome["agent"], outcome["configs"], outcome["passed"]) == (20, "snn", 3, 2)
+    assert outcome["selected"]["config"] == "f" and outcome["paper"]["config"] == "g" and outcome["paper"]["rank"] == 2
+    assert search_outcomes(ranking(select_run(20, "snn", frames, hparams, 0.95), hparams))[0]["paper"] is None
 
 
 def test_winner_file_picks_the_reported_run_or_the_winning_config_of_another_seed():
