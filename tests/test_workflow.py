@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import itertools
 import json
 import math
 import os
@@ -32,7 +33,7 @@ import yaml
 from pipeline_runs import ROOT, SmokeRun, copy_workflow, snakemake
 
 from qspirl.artefacts import parquet_meta, read_json, read_parquet
-from qspirl.constants import AGENT_LABELS
+from qspirl.constants import AGENT_LABELS, PROTOCOLS
 from qspirl.evaluation.evaluate import EPISODE_COLUMNS
 from qspirl.evaluation.metrics import of_protocol, summarize
 from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METRICS_COLUMNS
@@ -640,15 +641,16 @@ def test_two_seeds_select_a_config_and_evaluate_both_of_its_seeds(two_seeds):
 def test_two_seeds_summary_comparison_and_report(two_seeds):
     agents = TWO_SEEDS["agents"]
     per_seed = read_parquet(two_seeds / "results/tables/seed_metrics.parquet")
-    assert list(per_seed.columns) == list(SEED_METRICS_COLUMNS) and len(per_seed) == 2 * len(agents)
-    summary = read_parquet(two_seeds / "results/tables/seed_summary.parquet").set_index("agent")
+    assert list(per_seed.columns) == list(SEED_METRICS_COLUMNS) and len(per_seed) == 2 * len(agents) * len(PROTOCOLS)
+    summary = read_parquet(two_seeds / "results/tables/seed_summary.parquet").set_index(["agent", "protocol"])
     main = read_parquet(two_seeds / "results/tables/main_results.parquet").set_index("agent")
-    for agent in agents:
+    for agent, protocol in itertools.product(agents, PROTOCOLS):
         paths = (f"results/eval/{ENV}/{agent}.parquet", f"results/eval/{ENV}/{agent}/seed2.parquet")
-        rates = [summarize(of_protocol(read_parquet(two_seeds / path), "unmasked"))["sr"] for path in paths]
-        assert summary.at[agent, "n_seeds"] == main.at[agent, "n_seeds"] == 2
-        assert summary.at[agent, "sr_mean"] == pytest.approx(np.mean(rates)) == main.at[agent, "sr_seed_mean"]
-        assert summary.at[agent, "sr_low"] <= np.mean(rates) <= summary.at[agent, "sr_high"]
+        rates = [summarize(of_protocol(read_parquet(two_seeds / path), protocol))["sr"] for path in paths]
+        row = summary.loc[(agent, protocol)]
+        assert row["n_seeds"] == main.at[agent, "n_seeds"] == 2 and row["sr_mean"] == pytest.approx(np.mean(rates))
+        assert row["sr_low"] <= np.mean(rates) <= row["sr_high"]
+        assert protocol != "unmasked" or row["sr_mean"] == main.at[agent, "sr_seed_mean"]
     assert "over 2 seeds" in (two_seeds / "results/paper/main_results.tex").read_text()
     assert_figure(two_seeds / "results/paper", "seed_study")
     comparison = read_parquet(two_seeds / "results/tables/agent_comparison.parquet")

@@ -165,6 +165,7 @@ rule render_seed_study:
     conda:
         "../envs/qspirl.yaml"
     params:
+        protocol=PROTOCOL,
         code=library_code("render_seed_study.py"),
     script:
         "../scripts/render_seed_study.py"

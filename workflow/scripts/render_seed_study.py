@@ -9,5 +9,5 @@ from qspirl.report.seed_figure import seed_study_figure
 log = start(snakemake)
 per_seed = read_parquet(snakemake.input.metrics)
 summary = read_parquet(snakemake.input.summary)
-save_figure(seed_study_figure(per_seed, summary), snakemake.output.pdf, snakemake.output.png)
-log.info("%d models over %d env x agent slots", len(per_seed), len(summary))
+save_figure(seed_study_figure(per_seed, summary, snakemake.params.protocol), snakemake.output.pdf, snakemake.output.png)
+log.info("%d model x protocol rows over %d env x agent x protocol slots", len(per_seed), len(summary))

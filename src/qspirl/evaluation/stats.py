@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as scipy_stats
 
+from ..constants import PROTOCOLS
 from ..errors import ArtefactError, ConfigError
 from . import metrics
 
@@ -26,8 +27,11 @@ from . import metrics
 CONFIDENCE: float = 0.95
 #: Metrics of a per-seed metrics frame that :func:`seed_summary` summarizes.
 SEED_METRICS: tuple[str, ...] = ("sr", "spl", "pl", "tr")
-#: Columns of :func:`seed_metrics`: a model's test summary (as ``metrics.summarize``) per training seed.
-SEED_METRICS_COLUMNS: tuple[str, ...] = ("env", "agent", "train_seed", *metrics.SUMMARY_KEYS)
+#: Columns of :func:`seed_metrics`: a model's test summary (as ``metrics.summarize``) per training seed
+#: and greedy protocol.
+SEED_METRICS_COLUMNS: tuple[str, ...] = ("env", "agent", "protocol", "train_seed", *metrics.SUMMARY_KEYS)
+#: What identifies one row of :func:`seed_summary` (and, with ``train_seed``, of :func:`seed_metrics`).
+SEED_KEYS: tuple[str, ...] = ("env", "agent", "protocol")
 #: Agent pairs (a, b) compared by default, each as a - b: the QSNN against every other agent, then
 #: the QMLP against the MLP (the QSNN against the SNN is among the first).
 DEFAULT_PAIRS: tuple[tuple[str, str], ...] = (
@@ -313,35 +317,52 @@ def compare_agents(
 
 
 def seed_metrics(eval_frames: Mapping[tuple[int, str, int], pd.DataFrame]) -> pd.DataFrame:
-    """One row per env x agent x training seed: the :func:`qspirl.evaluation.metrics.summarize` of its test episodes.
+    """One row per env x agent x greedy protocol x training seed: the
+    :func:`qspirl.evaluation.metrics.summarize` of its test episodes under that protocol.
 
-    The input of :func:`seed_summary`; rows come sorted by env, then in the order of ``eval_frames``.
+    Each frame holds both protocols' episodes (as the evaluate rules write them). The input of
+    :func:`seed_summary`; rows come sorted by env, then in the order of ``eval_frames``, each model's
+    protocols in :data:`qspirl.constants.PROTOCOLS` order.
     """
     rows = [
-        {"env": int(env), "agent": str(agent), "train_seed": int(seed), **metrics.summarize(frame)}
+        {
+            "env": int(env),
+            "agent": str(agent),
+            "protocol": protocol,
+            "train_seed": int(seed),
+            **metrics.summarize(metrics.of_protocol(frame, protocol)),
+        }
         for (env, agent, seed), frame in eval_frames.items()
+        for protocol in PROTOCOLS
     ]
     table = pd.DataFrame(rows, columns=list(SEED_METRICS_COLUMNS))
     return table.sort_values("env", kind="stable", ignore_index=True)
 
 
 def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE) -> pd.DataFrame:
-    """Per env x agent: n_seeds, and for SR, SPL, PL, TR the mean over seeds with its t-interval.
+    """Per env x agent x protocol: n_seeds, and for SR, SPL, PL, TR the mean over seeds with its t-interval.
 
-    Rows come by env ascending, agents in the order they first appear in the input.
+    Rows come by env ascending, then in the order their env x agent x protocol first appears in the input.
 
     Columns ``{m}_mean``, ``{m}_low``, ``{m}_high`` and ``{m}_n`` (seeds where m is defined: PL and
     TR are NaN for a seed without a successful episode and are left out of that interval).
     """
-    required = ["env", "agent", "train_seed", *SEED_METRICS]
+    required = [*SEED_KEYS, "train_seed", *SEED_METRICS]
     missing = [column for column in required if column not in per_seed_metrics.columns]
     if missing:
-        raise ArtefactError(f"per-seed metrics lack column(s) {missing}; they need {required}")
-    if per_seed_metrics.duplicated(["env", "agent", "train_seed"]).any():
-        raise ArtefactError("per-seed metrics list an env x agent x train_seed twice; keep one row per trained model")
+        raise ArtefactError(f"per-seed metrics lack column(s) {missing}; they need {required} (rerun seed_summary)")
+    if per_seed_metrics.duplicated([*SEED_KEYS, "train_seed"]).any():
+        raise ArtefactError(
+            "per-seed metrics list an env x agent x protocol x train_seed twice; keep one row per model and protocol"
+        )
     rows = []
-    for (env, agent), group in per_seed_metrics.groupby(["env", "agent"], sort=False):
-        row: dict[str, object] = {"env": int(env), "agent": agent, "n_seeds": int(group["train_seed"].nunique())}
+    for (env, agent, protocol), group in per_seed_metrics.groupby(list(SEED_KEYS), sort=False):
+        row: dict[str, object] = {
+            "env": int(env),
+            "agent": agent,
+            "protocol": protocol,
+            "n_seeds": int(group["train_seed"].nunique()),
+        }
         for metric in SEED_METRICS:
             values = group[metric].to_numpy(dtype=float)
             mean, low, high = seed_interval(values, confidence)
@@ -350,5 +371,16 @@ def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE)
         rows.append(row)
     rows.sort(key=lambda row: row["env"])
     parts = ("mean", "low", "high", "n")
-    columns = ["env", "agent", "n_seeds"] + [f"{metric}_{part}" for metric in SEED_METRICS for part in parts]
+    columns = [*SEED_KEYS, "n_seeds"] + [f"{metric}_{part}" for metric in SEED_METRICS for part in parts]
     return pd.DataFrame(rows, columns=columns)
+
+
+def of_seed_protocol(table: pd.DataFrame, protocol: str, what: str) -> pd.DataFrame:
+    """The rows of one protocol of a :func:`seed_metrics` or :func:`seed_summary` table (``what`` names it)."""
+    metrics.check_protocol(protocol)
+    if "protocol" not in table.columns:
+        raise ArtefactError(f"the {what} has no protocol column (an older run's); rerun the seed_summary rule")
+    chosen = table[table["protocol"] == protocol].reset_index(drop=True)
+    if chosen.empty and len(table):
+        raise ArtefactError(f"the {what} holds no {protocol} rows; rerun the seed_summary rule")
+    return chosen

@@ -24,9 +24,10 @@ from typing import Any
 import pandas as pd
 
 from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
-from ..constants import AGENT_LABELS
+from ..constants import AGENT_LABELS, PROTOCOLS
 from ..errors import ArtefactError
 from ..evaluation.selection import search_outcomes
+from ..evaluation.stats import of_seed_protocol
 from .paper_comparison import versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
 
@@ -66,8 +67,10 @@ class RunResults:
     noisy: Mapping[str, pd.DataFrame] = field(default_factory=dict)
     ledger: pd.DataFrame | None = None
     ledger_meta: Mapping[str, Any] = field(default_factory=dict)
-    #: One row per env × agent × training seed (``seed_metrics.parquet``), when the run made it.
+    #: One row per env × agent × protocol × training seed (``seed_metrics.parquet``), when the run made it.
     seeds: pd.DataFrame | None = None
+    #: One row per env × agent × protocol: means over seeds and intervals (``seed_summary.parquet``).
+    seed_summary: pd.DataFrame | None = None
     #: Every candidate config in the selection rule's order (``ranking.parquet``), when the run searched.
     ranking: pd.DataFrame | None = None
 
@@ -85,6 +88,7 @@ def load_run(results: Path) -> RunResults:
     }
     ledger_path = tables / "ledger.parquet"
     seeds_path = tables / "seed_metrics.parquet"
+    summary_path = tables / "seed_summary.parquet"
     ranking_path = tables / "ranking.parquet"
     return RunResults(
         main=read_parquet(main_path),
@@ -97,6 +101,7 @@ def load_run(results: Path) -> RunResults:
         ledger=read_parquet(ledger_path) if ledger_path.exists() else None,
         ledger_meta=parquet_meta(ledger_path) if ledger_path.exists() else {},
         seeds=read_parquet(seeds_path) if seeds_path.exists() else None,
+        seed_summary=read_parquet(summary_path) if summary_path.exists() else None,
         ranking=read_parquet(ranking_path) if ranking_path.exists() else None,
     )
 
@@ -180,8 +185,8 @@ def header(run: RunResults) -> list[str]:
 def main_section(run: RunResults) -> list[str]:
     """The main table: ours under both protocols, the paper's beside."""
     paper = load_paper_results().set_index(["env", "agent"])
-    protocol = str(run.main["protocol"].iloc[0])
-    other = "masked" if protocol == "unmasked" else "unmasked"
+    protocol = headline_protocol(run)
+    other = other_protocol(protocol)
     rows = []
     for row in run.main.to_dict("records"):
         ours = [mean_se_cell(row, metric) for metric in FORMATS]
@@ -304,41 +309,52 @@ def comparison_section(run: RunResults) -> list[str]:
 
 def several_seeds(run: RunResults) -> bool:
     """Whether the run trained more than one seed of each selected configuration."""
-    return int(run.main["n_seeds"].max()) >= 2 and run.seeds is not None
+    return int(run.main["n_seeds"].max()) >= 2 and run.seeds is not None and run.seed_summary is not None
 
 
 def seed_cell(row: Mapping[str, Any], metric: str) -> str:
-    """A metric's mean over seeds with its 95% interval."""
-    prefix = f"{metric}_seed"
-    return mean_interval(row[f"{prefix}_mean"], row[f"{prefix}_low"], row[f"{prefix}_high"], FORMATS[metric][1])
+    """A metric's mean over seeds with its 95% interval (a seed-summary row)."""
+    return mean_interval(row[f"{metric}_mean"], row[f"{metric}_low"], row[f"{metric}_high"], FORMATS[metric][1])
 
 
 def within(row: Mapping[str, Any], metric: str, paper_value: Any) -> str:
     """✓ when the paper's value lies in our 95% interval over seeds, ✗ when not, – when undecidable."""
-    low, high = row[f"{metric}_seed_low"], row[f"{metric}_seed_high"]
+    low, high = row[f"{metric}_low"], row[f"{metric}_high"]
     if pd.isna(paper_value) or pd.isna(low) or pd.isna(high):
         return "–"
     return "✓" if low <= paper_value <= high else "✗"
 
 
+def summary_rows(run: RunResults, protocol: str) -> dict[tuple[int, str], Mapping[str, Any]]:
+    """The seed summary's rows of one protocol, by (env, agent)."""
+    chosen = of_seed_protocol(run.seed_summary, protocol, "seed summary")
+    return {(int(row["env"]), str(row["agent"])): row for row in chosen.to_dict("records")}
+
+
 def headline_table(run: RunResults) -> tuple[list[str], str]:
     """The headline table (each selected configuration's means over its training seeds with their 95%
-    intervals beside the paper's numbers, each seed's SR a column) and a sentence on how many of the
-    paper's numbers lie in our intervals."""
+    intervals beside the paper's numbers, under the headline protocol and the other, each seed's SR
+    under the headline protocol a column) and a sentence on how many of the paper's numbers lie in our
+    intervals."""
     paper = load_paper_results().set_index(["env", "agent"])
-    seeds = run.seeds
+    protocol = headline_protocol(run)
+    other = other_protocol(protocol)
+    summaries = {name: summary_rows(run, name) for name in (protocol, other)}
+    seeds = of_seed_protocol(run.seeds, protocol, "per-seed metrics table")
     seed_ids = sorted(int(seed) for seed in seeds["train_seed"].unique())
     per_seed = seeds.set_index(["env", "agent", "train_seed"])["sr"]
-    rows, inside = [], {"sr": 0, "spl": 0}
+    rows, inside = [], {(name, m): 0 for name in (protocol, other) for m in ("sr", "spl")}
     for row in run.main.to_dict("records"):
         key = (int(row["env"]), row["agent"])
         theirs = {m: paper.at[key, m] if key in paper.index else float("nan") for m in ("sr", "spl")}
-        marks = {m: within(row, m, theirs[m]) for m in ("sr", "spl")}
-        inside = {m: inside[m] + (marks[m] == "✓") for m in inside}
+        cells = []
+        for name, m in inside:
+            ours = summaries[name][key]
+            mark = within(ours, m, theirs[m])
+            inside[name, m] += mark == "✓"
+            cells += [seed_cell(ours, m), *([number(theirs[m], FORMATS[m][1])] if name == protocol else []), mark]
         runs = [number(per_seed.get((*key, seed)), 2) for seed in seed_ids]
-        rows.append([row["env"], agent_label(row["agent"]), row["n_seeds"], seed_cell(row, "sr"),
-                     number(theirs["sr"], 2), marks["sr"], seed_cell(row, "spl"), number(theirs["spl"], 3),
-                     marks["spl"], *runs])  # fmt: skip
+        rows.append([row["env"], agent_label(row["agent"]), row["n_seeds"], *cells, *runs])
     head = [
         "env",
         "agent",
@@ -349,25 +365,43 @@ def headline_table(run: RunResults) -> tuple[list[str], str]:
         "SPL",
         "paper SPL",
         "in",
+        f"SR {other}",
+        "in",
+        f"SPL {other}",
+        "in",
         *(f"SR seed {s}" for s in seed_ids),
     ]
+    count = len(rows)
     agreement = (
-        f"The paper's SR lies in {inside['sr']} of {len(rows)} intervals, its SPL in {inside['spl']} of {len(rows)}."
+        f"Under the {protocol} policy the paper's SR lies in {inside[protocol, 'sr']} of {count} intervals, its SPL "
+        f"in {inside[protocol, 'spl']} of {count}; the same Q-tables under the {other} policy: SR in "
+        f"{inside[other, 'sr']}, SPL in {inside[other, 'spl']}."
     )
     return table(head, rows), agreement
+
+
+def headline_protocol(run: RunResults) -> str:
+    """The protocol of the main table's metric columns."""
+    return str(run.main["protocol"].iloc[0])
+
+
+def other_protocol(protocol: str) -> str:
+    """The greedy protocol that is not ``protocol``."""
+    return next(name for name in PROTOCOLS if name != protocol)
 
 
 def headline_section(run: RunResults) -> list[str]:
     """With several training seeds, the headline: :func:`headline_table` and what it shows."""
     rows, agreement = headline_table(run)
-    protocol = str(run.main["protocol"].iloc[0])
+    protocol = headline_protocol(run)
     return [
         "## The headline: means over training seeds",
         "",
         f"Each selected configuration's test SR and SPL ({protocol} greedy policy), mean over its "
         f"{int(run.main['n_seeds'].max())} training seeds with the 95% Student t-interval across seeds, beside the "
-        f"paper's single-run numbers; *in*: ✓ where the paper's value lies in our interval. {agreement} The last "
-        "columns are each seed's SR (`results/tables/seed_metrics.parquet`, `seed_summary.parquet`).",
+        f"paper's single-run numbers, then the same Q-tables played by the {other_protocol(protocol)} policy; *in*: "
+        f"✓ where the paper's value lies in our interval. {agreement} The last columns are each seed's SR "
+        "(`results/tables/seed_metrics.parquet`, `seed_summary.parquet`).",
         "",
         *rows,
         "",
@@ -381,7 +415,9 @@ def readme_block(run: RunResults) -> list[str]:
     cpu = run.meta.get("numerics", {}).get("cpu_model") or "an unrecorded CPU"
     return [
         f"Test SR and SPL, mean over {int(run.main['n_seeds'].max())} training seeds with the 95% t-interval, beside "
-        f"the paper's; ✓ where the paper's value lies in our interval. {agreement} From `make paper` at commit "
+        f"the paper's, under the {headline_protocol(run)} policy (the paper's) and the "
+        f"{other_protocol(headline_protocol(run))} one; ✓ where the paper's value lies in our interval. {agreement} "
+        f"From `make paper` at commit "
         f"`{commit}` on {cpu} ([docs/results.md](docs/results.md) has the rest):",
         "",
         *rows,

@@ -4,8 +4,8 @@ One panel per metric; along x, one slot per env × agent (environments left to r
 paper's order within each). Each training seed of the selected configuration is a dot (spread
 sideways in seed order, so equal values stay visible), the mean over seeds a bar across the slot
 and its 95% Student t-interval (``qspirl.evaluation.stats.seed_summary``) a vertical line; one seed has no
-interval. The figure reads the seed_summary rule's two tables as they are: the per-seed metrics
-(``seed_metrics.parquet``) and the summary (``seed_summary.parquet``).
+interval. The figure reads the seed_summary rule's two tables as they are (the per-seed metrics,
+``seed_metrics.parquet``, and the summary, ``seed_summary.parquet``), the rows of one greedy protocol.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 
 from ..constants import AGENT_LABELS, AGENTS
 from ..errors import ArtefactError
+from ..evaluation.stats import of_seed_protocol
 from .figures import AGENT_COLOURS
 
 #: Metric column → axis label, in panel order.
@@ -58,8 +59,9 @@ def _check(frame: pd.DataFrame, columns: Sequence[str], what: str) -> None:
         raise ArtefactError(f"the {what} lacks column(s) {missing}; rerun the seed_summary rule")
 
 
-def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame) -> Figure:
-    """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL (see the module)."""
+def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame, protocol: str = "unmasked") -> Figure:
+    """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL under ``protocol``
+    (see the module)."""
     metrics = list(SEED_STUDY_METRICS)
     _check(per_seed, ["env", "agent", "train_seed", *metrics], "per-seed metrics table")
     _check(
@@ -67,6 +69,8 @@ def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame) -> Figure:
         ["env", "agent", "n_seeds", *(f"{m}_{part}" for m in metrics for part in ("mean", "low", "high"))],
         "seed summary",
     )
+    per_seed = of_seed_protocol(per_seed, protocol, "per-seed metrics table")
+    summary = of_seed_protocol(summary, protocol, "seed summary")
     placed = slots(summary)
     figure = Figure(figsize=(max(4.5, 1.2 + 0.55 * len(placed)) * 2, 3.8), layout="constrained")
     axes = figure.subplots(1, len(metrics), squeeze=False)[0]
@@ -118,5 +122,7 @@ def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame) -> Figure:
     axes[0].legend(fontsize=8, loc="lower left")
     n_seeds = sorted({int(n) for n in summary["n_seeds"]})
     seeds_text = ", ".join(str(n) for n in n_seeds)
-    figure.suptitle(f"Test SR and SPL over training seeds ({seeds_text} seeds per model)", fontsize=10)
+    figure.suptitle(
+        f"Test SR and SPL over training seeds ({seeds_text} seeds per model, {protocol} greedy policy)", fontsize=10
+    )
     return figure

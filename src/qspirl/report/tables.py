@@ -92,6 +92,11 @@ SEED_NOTE: str = (
     "its 95\\% t-interval across seeds; first row: the reported run (the first seed), mean $\\pm$ SE "
     "over the test episodes."
 )
+#: What each greedy protocol plays, for the tables' notes.
+PROTOCOL_WORDS: dict[str, str] = {
+    "unmasked": "the argmax over all five actions, the paper's policy",
+    "masked": "the argmax over the valid actions only",
+}
 SUMMARY_NOTE: str = (
     "Mean over the training seeds of each selected configuration and its 95\\% t-interval across seeds "
     "(none for one seed); PL and TR average over the seeds with a successful episode ($n$ when fewer)."
@@ -142,6 +147,11 @@ def seed_columns(row: Mapping[str, Any], seeds: pd.DataFrame | None) -> dict[str
         raise ArtefactError(
             f"the seed summary has no row for env {row['env']}, agent {row['agent']}; rerun the seed_summary rule"
         )
+    if len(match) > 1:
+        raise ArtefactError(
+            f"the seed summary has {len(match)} rows for env {row['env']}, agent {row['agent']}; pass one protocol's "
+            "rows (qspirl.evaluation.stats.of_seed_protocol)"
+        )
     found = match.iloc[0]
     return {
         "n_seeds": int(found["n_seeds"]),
@@ -157,8 +167,8 @@ def results_table(
 ) -> pd.DataFrame:
     """The main results: one row per env × agent, envs ascending, agents in the paper's order.
 
-    ``seeds`` is the seed summary (``qspirl.evaluation.stats.seed_summary``) the seed columns come from;
-    ``protocol`` the headline protocol of the metric columns (the seed summary's too).
+    ``seeds`` is the seed summary (``qspirl.evaluation.stats.seed_summary``) the seed columns come from, its
+    rows of ``protocol`` (``stats.of_seed_protocol``); ``protocol`` the headline protocol of the metric columns.
     """
     keys = sorted(episodes, key=lambda key: (int(key[0]), AGENTS.index(key[1])))
     rows = [results_row(env, agent, episodes[(env, agent)], selections[(env, agent)], protocol) for env, agent in keys]
@@ -224,13 +234,9 @@ def _note(threshold: float | None) -> str:
 def protocol_note(other: str) -> str:
     """What the main table's two last columns are."""
     headline = next(name for name in PROTOCOLS if name != other)
-    words = {
-        "unmasked": "the argmax over all five actions, the paper's policy",
-        "masked": "the argmax over the valid actions only",
-    }
     return (
-        f"Metrics under the {headline} greedy protocol ({words[headline]}); the last two columns: the same "
-        f"Q-tables under the {other} protocol ({words[other]})."
+        f"Metrics under the {headline} greedy protocol ({PROTOCOL_WORDS[headline]}); the last two columns: the "
+        f"same Q-tables under the {other} protocol ({PROTOCOL_WORDS[other]})."
     )
 
 
@@ -304,8 +310,9 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
     return "\n".join(lines) + "\n"
 
 
-def seed_summary_latex(summary: pd.DataFrame) -> str:
-    """The seed summary (:func:`qspirl.evaluation.stats.seed_summary`) as booktabs: mean [95% interval] over seeds."""
+def seed_summary_latex(summary: pd.DataFrame, protocol: str = "unmasked") -> str:
+    """The seed summary (:func:`qspirl.evaluation.stats.seed_summary`) of one protocol's rows
+    (``stats.of_seed_protocol``) as booktabs: mean [95% interval] over seeds; the note names ``protocol``."""
     header = " & ".join(
         [r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}", *(spec[0] for spec in METRICS.values())]
     )
@@ -320,7 +327,8 @@ def seed_summary_latex(summary: pd.DataFrame) -> str:
             lines.append(f"& {label} & {int(row['n_seeds'])} & " + " & ".join(cells) + r" \\")
         if index < len(envs) - 1:
             lines.append(r"\midrule")
-    lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip", f"{{\\footnotesize {SUMMARY_NOTE}\\par}}"]
+    note = f"{SUMMARY_NOTE} The {protocol} greedy protocol ({PROTOCOL_WORDS[protocol]})."
+    lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip", f"{{\\footnotesize {note}\\par}}"]
     return "\n".join(lines) + "\n"
 
 

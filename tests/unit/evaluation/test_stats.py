@@ -18,6 +18,7 @@ from qspirl.evaluation.stats import (
     SEED_METRICS_COLUMNS,
     compare_agents,
     mcnemar,
+    of_seed_protocol,
     paired_bootstrap,
     seed_interval,
     seed_metrics,
@@ -244,18 +245,27 @@ def test_compare_agents_errors_name_the_problem():
 
 
 def per_seed() -> pd.DataFrame:
+    """Five unmasked QSNN seeds, one SNN and one MLP seed, and two masked QSNN seeds (last)."""
+    unmasked = {"protocol": "unmasked"}
     rows = [
-        {"env": 20, "agent": "qsnn", "train_seed": s, "sr": sr, "spl": 0.8, "pl": pl, "tr": 0.2}
+        {"env": 20, "agent": "qsnn", **unmasked, "train_seed": s, "sr": sr, "spl": 0.8, "pl": pl, "tr": 0.2}
         for s, sr, pl in zip(range(5), FIVE, [10.0, 12.0, math.nan, 14.0, 16.0], strict=True)
     ]
-    rows.append({"env": 20, "agent": "snn", "train_seed": 0, "sr": 0.5, "spl": 0.4, "pl": 11.0, "tr": 0.3})
-    rows.append({"env": 10, "agent": "mlp", "train_seed": 0, "sr": 0.1, "spl": 0.1, "pl": 9.0, "tr": 0.1})
+    rows.append({"env": 20, "agent": "snn", **unmasked, "train_seed": 0, "sr": 0.5, "spl": 0.4, "pl": 11.0, "tr": 0.3})
+    rows.append({"env": 10, "agent": "mlp", **unmasked, "train_seed": 0, "sr": 0.1, "spl": 0.1, "pl": 9.0, "tr": 0.1})
+    rows += [
+        {"env": 20, "agent": "qsnn", "protocol": "masked", "train_seed": s, "sr": 1.0, "spl": 0.9, "pl": 9.0, "tr": 0.1}
+        for s in (3, 4)
+    ]
     return pd.DataFrame(rows)
 
 
 def test_seed_summary_by_hand():
     table = seed_summary(per_seed())
-    assert list(zip(table["env"], table["agent"], strict=True)) == [(10, "mlp"), (20, "qsnn"), (20, "snn")]
+    keys = list(zip(table["env"], table["agent"], table["protocol"], strict=True))
+    assert keys == [(10, "mlp", "unmasked"), (20, "qsnn", "unmasked"), (20, "snn", "unmasked"), (20, "qsnn", "masked")]
+    masked = table.iloc[3]
+    assert masked["n_seeds"] == 2 and masked["sr_mean"] == 1.0 and masked["sr_low"] == masked["sr_high"] == 1.0
     qsnn = table.iloc[1]
     assert qsnn["n_seeds"] == 5 and qsnn["sr_n"] == 5 and qsnn["pl_n"] == 4
     assert (qsnn["sr_mean"], qsnn["sr_low"], qsnn["sr_high"]) == pytest.approx((0.94, 0.900736, 0.979264), abs=1e-6)
@@ -273,18 +283,40 @@ def test_seed_summary_checks_its_input():
     doubled = pd.concat([per_seed(), per_seed().iloc[:1]])
     with pytest.raises(ArtefactError, match="twice"):
         seed_summary(doubled)
+    with pytest.raises(ArtefactError, match="protocol"):
+        seed_summary(per_seed().drop(columns="protocol"))
 
 
-def test_seed_metrics_summarise_each_model_and_feed_the_summary():
-    frames = {(40, "snn", 1): frame([1, 0], 0.5), (20, "qsnn", 2): frame([1, 1, 0, 0], 0.8),
-              (20, "qsnn", 1): frame([1] * 4, 0.8)}  # fmt: skip
+def test_of_seed_protocol_picks_one_protocol_and_names_an_older_table():
+    table = per_seed()
+    assert of_seed_protocol(table, "masked", "per-seed table")["train_seed"].tolist() == [3, 4]
+    assert len(of_seed_protocol(table, "unmasked", "per-seed table")) == 7
+    with pytest.raises(ArtefactError, match="seed summary has no protocol column.*rerun the seed_summary rule"):
+        of_seed_protocol(table.drop(columns="protocol"), "masked", "seed summary")
+    with pytest.raises(ArtefactError, match="holds no masked rows"):
+        of_seed_protocol(table[table["protocol"] == "unmasked"], "masked", "seed summary")
+
+
+def both_protocols(unmasked: pd.DataFrame, masked: pd.DataFrame) -> pd.DataFrame:
+    """An evaluation frame as the evaluate rules write it: each protocol's episodes, a protocol column."""
+    return pd.concat([unmasked.assign(protocol="unmasked"), masked.assign(protocol="masked")], ignore_index=True)
+
+
+def test_seed_metrics_summarise_each_model_under_each_protocol_and_feed_the_summary():
+    frames = {(40, "snn", 1): both_protocols(frame([1, 0], 0.5), frame([1, 1], 0.5)),
+              (20, "qsnn", 2): both_protocols(frame([1, 1, 0, 0], 0.8), frame([1, 1, 1, 0], 0.8)),
+              (20, "qsnn", 1): both_protocols(frame([1] * 4, 0.8), frame([1] * 4, 0.8))}  # fmt: skip
     for episodes in frames.values():
         episodes["shortest_path_length"] = 8.0
     table = seed_metrics(frames)
     assert list(table.columns) == list(SEED_METRICS_COLUMNS)
-    keys = list(zip(table["env"], table["agent"], table["train_seed"], strict=False))
-    assert keys == [(20, "qsnn", 2), (20, "qsnn", 1), (40, "snn", 1)]
-    assert table.iloc[0]["sr"] == 0.5 and table.iloc[0]["n_episodes"] == 4
-    assert table.iloc[2]["spl"] == pytest.approx(summarize(frames[(40, "snn", 1)])["spl"])
+    keys = list(zip(table["env"], table["agent"], table["protocol"], table["train_seed"], strict=False))
+    assert keys == [(20, "qsnn", "unmasked", 2), (20, "qsnn", "masked", 2), (20, "qsnn", "unmasked", 1),
+                    (20, "qsnn", "masked", 1), (40, "snn", "unmasked", 1), (40, "snn", "masked", 1)]  # fmt: skip
+    assert table.iloc[0]["sr"] == 0.5 and table.iloc[1]["sr"] == 0.75 and table.iloc[0]["n_episodes"] == 4
+    masked_snn = frames[(40, "snn", 1)].query("protocol == 'masked'")
+    assert table.iloc[5]["spl"] == pytest.approx(summarize(masked_snn)["spl"]) and table.iloc[5]["sr"] == 1.0
     summary = seed_summary(table)
+    assert summary["protocol"].tolist() == ["unmasked", "masked", "unmasked", "masked"]
     assert summary.iloc[0]["n_seeds"] == 2 and summary.iloc[0]["sr_mean"] == pytest.approx(0.75)
+    assert summary.iloc[1]["sr_mean"] == pytest.approx(0.875)

@@ -143,9 +143,10 @@ def seed_frames(seeds=(1, 2, 3)) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per-seed metrics of two agents at two sizes, and their seed summary (qspirl.evaluation.stats)."""
     from qspirl.evaluation.stats import seed_summary
 
-    rows = [{"env": env, "agent": agent, "train_seed": seed, "sr": 0.5 + 0.1 * k + 0.01 * seed, "spl": 0.4 + 0.05 * k,
-             "pl": 10.0, "tr": 0.3}
-            for env in (30, 20) for k, agent in enumerate(("qsnn", "mlp")) for seed in seeds]  # fmt: skip
+    rows = [{"env": env, "agent": agent, "protocol": protocol, "train_seed": seed,
+             "sr": 0.5 + 0.1 * k + 0.01 * seed + shift, "spl": 0.4 + 0.05 * k, "pl": 10.0, "tr": 0.3}
+            for env in (30, 20) for k, agent in enumerate(("qsnn", "mlp")) for seed in seeds
+            for protocol, shift in (("unmasked", 0.0), ("masked", 0.2))]  # fmt: skip
     per_seed = pd.DataFrame(rows)
     return per_seed, seed_summary(per_seed)
 
@@ -159,7 +160,7 @@ def test_the_seed_study_draws_every_seed_its_mean_and_interval():
     sr_ax, spl_ax = figure.axes
     dots = [line for line in sr_ax.get_lines() if line.get_marker() == "o"]
     assert len(dots) == 4 and all(len(line.get_ydata()) == 3 for line in dots)
-    first = summary[(summary["env"] == 20) & (summary["agent"] == "mlp")].iloc[0]
+    first = summary.query("env == 20 and agent == 'mlp' and protocol == 'unmasked'").iloc[0]
     assert np.allclose(sorted(dots[0].get_ydata()), [0.61, 0.62, 0.63])  # mlp at 20, seeds in order
     means, intervals = sr_ax.collections[0::2], sr_ax.collections[1::2]
     assert len(means) == len(intervals) == 4
@@ -168,7 +169,10 @@ def test_the_seed_study_draws_every_seed_its_mean_and_interval():
     assert (low, high) == pytest.approx((first["sr_low"], first["sr_high"])) and low < first["sr_mean"] < high
     assert [tick.get_text() for tick in sr_ax.get_xticklabels()] == ["MLP", "QSNN", "MLP", "QSNN"]
     assert {text.get_text() for text in sr_ax.texts} == {"20×20", "30×30"}
-    assert "3 seeds" in figure.get_suptitle() and "SPL" in spl_ax.get_ylabel()
+    assert "3 seeds" in figure.get_suptitle() and "unmasked" in figure.get_suptitle() and "SPL" in spl_ax.get_ylabel()
+    masked = seed_study_figure(per_seed, summary, "masked")
+    masked_dots = [line for line in masked.axes[0].get_lines() if line.get_marker() == "o"]
+    assert np.allclose(sorted(masked_dots[0].get_ydata()), [0.81, 0.82, 0.83]) and "masked" in masked.get_suptitle()
 
 
 def test_one_seed_has_a_dot_and_a_mean_but_no_interval():
@@ -186,6 +190,8 @@ def test_the_seed_study_names_a_missing_column():
     per_seed, summary = seed_frames()
     with pytest.raises(ArtefactError, match=r"lacks column\(s\) \['spl_low'\]"):
         seed_study_figure(per_seed, summary.drop(columns="spl_low"))
+    with pytest.raises(ArtefactError, match="seed summary has no protocol column.*rerun the seed_summary rule"):
+        seed_study_figure(per_seed, summary.drop(columns="protocol"))
 
 
 def noisy_summary() -> pd.DataFrame:

@@ -4,6 +4,7 @@ smoke run's artefacts in test_workflow.py)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pandas as pd
 import pytest
@@ -23,6 +24,7 @@ from qspirl.report.results_page import (
     number,
     readme_block,
     search_section,
+    several_seeds,
     table,
     update_readme,
 )
@@ -70,42 +72,52 @@ def test_a_run_that_is_not_there_names_the_command_that_makes_it(tmp_path):
 
 
 def two_seed_run(meta: dict | None = None) -> RunResults:
-    """Two agents of 20×20, two training seeds each, the Q-table's SR interval holding the paper's."""
+    """Two agents of 20×20, two training seeds each; unmasked, the Q-table's SR interval holds the paper's,
+    masked, both agents' SR intervals and the MLP's SPL interval do."""
     paper = load_paper_results().set_index(["env", "agent"])
-    sr = paper.at[(20, "qtable"), "sr"]
-    main = pd.DataFrame(
+    sr, mlp_sr, mlp_spl = paper.at[(20, "qtable"), "sr"], paper.at[(20, "mlp"), "sr"], paper.at[(20, "mlp"), "spl"]
+    main = pd.DataFrame({"env": [20, 20], "agent": ["qtable", "mlp"], "protocol": ["unmasked"] * 2, "n_seeds": [2, 2]})
+    nan = float("nan")
+    summary = pd.DataFrame(
         {
-            "env": [20, 20],
-            "agent": ["qtable", "mlp"],
-            "protocol": ["unmasked"] * 2,
-            "n_seeds": [2, 2],
-            "sr_seed_mean": [sr, 0.1],
-            "sr_seed_low": [sr - 0.05, 0.05],
-            "sr_seed_high": [sr + 0.05, 0.15],
-            "spl_seed_mean": [0.5, 0.1],
-            "spl_seed_low": [float("nan"), 0.05],
-            "spl_seed_high": [float("nan"), 0.15],
+            "env": [20] * 4,
+            "agent": ["qtable", "mlp"] * 2,
+            "protocol": ["unmasked", "unmasked", "masked", "masked"],
+            "n_seeds": [2] * 4,
+            "sr_mean": [sr, 0.1, sr, mlp_sr],
+            "sr_low": [sr - 0.05, 0.05, sr - 0.01, mlp_sr - 0.02],
+            "sr_high": [sr + 0.05, 0.15, sr + 0.01, mlp_sr + 0.02],
+            "spl_mean": [0.5, 0.1, 0.5, mlp_spl],
+            "spl_low": [nan, 0.05, nan, mlp_spl - 0.1],
+            "spl_high": [nan, 0.15, nan, mlp_spl + 0.1],
         }
     )
     seeds = pd.DataFrame(
         {
-            "env": [20] * 4,
-            "agent": ["qtable", "qtable", "mlp", "mlp"],
-            "train_seed": [1, 2, 1, 2],
-            "sr": [0.9, 0.8, 0.1, 0.2],
+            "env": [20] * 8,
+            "agent": ["qtable", "qtable", "mlp", "mlp"] * 2,
+            "protocol": ["unmasked"] * 4 + ["masked"] * 4,
+            "train_seed": [1, 2, 1, 2] * 2,
+            "sr": [0.9, 0.8, 0.1, 0.2, 0.95, 0.85, 0.9, 0.9],
         }
     )
-    return RunResults(main=main, versus=None, claims=None, comparison=None, meta=meta or {}, seeds=seeds)
+    return RunResults(
+        main=main, versus=None, claims=None, comparison=None, meta=meta or {}, seeds=seeds, seed_summary=summary
+    )
 
 
 def test_with_several_seeds_the_headline_is_the_seed_means_beside_the_paper():
     lines = headline_section(two_seed_run())
     assert lines[0] == "## The headline: means over training seeds"
-    assert "The paper's SR lies in 1 of 2 intervals, its SPL in 0 of 2" in lines[2]
+    assert "Under the unmasked policy the paper's SR lies in 1 of 2 intervals, its SPL in 0 of 2" in lines[2]
+    assert "under the masked policy: SR in 2, SPL in 1." in lines[2]
     rows = [line for line in lines if line.startswith("| 20 |")]
-    assert rows[0].count("✓") == 1 and rows[0].endswith("| 0.90 | 0.80 |")
-    assert "✗" in rows[1] and rows[1].endswith("| 0.10 | 0.20 |")
-    assert lines[4].endswith("| SR seed 1 | SR seed 2 |")
+    assert rows[0].count("✓") == 2 and rows[0].endswith("| 0.90 | 0.80 |")  # the unmasked seeds' SR
+    cells = [cell.strip() for cell in rows[1].split("|")[1:-1]]
+    assert [cells[i] for i in (5, 8, 10, 12)] == ["✗", "✗", "✓", "✓"]  # the MLP: out unmasked, in masked
+    assert rows[1].endswith("| 0.10 | 0.20 |")
+    assert lines[4].startswith("| env | agent | seeds | SR | paper SR | in | SPL | paper SPL | in | SR masked | in |")
+    assert lines[4].endswith("| SPL masked | in | SR seed 1 | SR seed 2 |")
 
 
 def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_beside_the_papers():
@@ -137,6 +149,7 @@ def test_the_readme_block_is_the_headline_table_and_only_it_is_rewritten(tmp_pat
     assert text.startswith(f"# title\n\n{begin}\n") and text.endswith(f"\n{end}\n\nafter\n") and "old" not in text
     block = readme_block(run)
     assert "at commit `0123456`" in block[0] and "a test CPU" in block[0] and "SR lies in 1 of 2" in block[0]
+    assert "under the unmasked policy (the paper's) and the masked one" in block[0]
     assert "\n".join(block) in text and block[2:] == headline_section(run)[4:-1]
     update_readme(readme, run)
     assert readme.read_text() == text  # rewriting is idempotent
@@ -150,6 +163,7 @@ def test_a_readme_without_the_block_or_a_one_seed_run_is_refused(tmp_path):
     readme.write_text("\n".join(README_MARKERS) + "\n")
     one = two_seed_run()
     one.main["n_seeds"] = 1
+    assert not several_seeds(replace(two_seed_run(), seed_summary=None))
     with pytest.raises(ArtefactError, match="this run trained one seed"):
         update_readme(readme, one)
     assert readme.read_text() == "\n".join(README_MARKERS) + "\n"

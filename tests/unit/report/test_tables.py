@@ -12,7 +12,7 @@ import pytest
 from qspirl.constants import PROTOCOLS
 from qspirl.errors import ArtefactError
 from qspirl.evaluation.metrics import mean_se, summarize
-from qspirl.evaluation.stats import seed_summary
+from qspirl.evaluation.stats import of_seed_protocol, seed_summary
 from qspirl.report.paper_results import load_paper_results
 from qspirl.report.tables import (
     MAIN_COLUMNS,
@@ -121,11 +121,18 @@ def test_results_table_summarises_each_env_and_agent():
 
 
 def seed_rows(n_seeds: int = 3) -> pd.DataFrame:
-    """A seed summary of QSNN and SNN at 20x20 over ``n_seeds`` seeds (SR 0.90, 0.95, 1.0, ...)."""
-    rows = [{"env": 20, "agent": agent, "train_seed": s, "sr": 0.9 + 0.05 * s, "spl": 0.8,
-             "pl": math.nan if s else 17.0, "tr": 0.2}
-            for agent in ("qsnn", "snn") for s in range(n_seeds)]  # fmt: skip
+    """A seed summary of QSNN and SNN at 20x20 over ``n_seeds`` seeds: unmasked SR 0.90, 0.95, 1.0, ...;
+    masked SR 1.0 throughout."""
+    rows = [{"env": 20, "agent": agent, "protocol": protocol, "train_seed": s,
+             "sr": 1.0 if protocol == "masked" else 0.9 + 0.05 * s, "spl": 0.8, "pl": math.nan if s else 17.0,
+             "tr": 0.2}
+            for agent in ("qsnn", "snn") for s in range(n_seeds) for protocol in ("unmasked", "masked")]  # fmt: skip
     return seed_summary(pd.DataFrame(rows))
+
+
+def unmasked_rows(n_seeds: int = 3) -> pd.DataFrame:
+    """The unmasked rows of :func:`seed_rows`."""
+    return of_seed_protocol(seed_rows(n_seeds), "unmasked", "seed summary")
 
 
 def test_results_table_takes_its_seed_columns_from_the_seed_summary():
@@ -134,7 +141,7 @@ def test_results_table_takes_its_seed_columns_from_the_seed_summary():
     frame = both_protocols(frame, frame)
     keys = [(20, "snn"), (20, "qsnn")]
     selections = {key: {"config": "c", "seed": 1, "below_threshold": False} for key in keys}
-    table = results_table({key: frame for key in keys}, selections, seed_rows())
+    table = results_table({key: frame for key in keys}, selections, unmasked_rows())
     assert list(table.columns) == list(MAIN_COLUMNS) and MAIN_COLUMNS[-len(SEED_COLUMNS) :] == SEED_COLUMNS
     row = table.iloc[1]
     assert row["agent"] == "qsnn" and row["n_seeds"] == 3 and row["sr"] == 0.5
@@ -142,7 +149,12 @@ def test_results_table_takes_its_seed_columns_from_the_seed_summary():
     alone = results_table({key: frame for key in keys}, selections).iloc[0]
     assert alone["n_seeds"] == 1 and alone["sr_seed_mean"] == 0.5 and math.isnan(alone["sr_seed_low"])
     with pytest.raises(ArtefactError, match="no row for env 20, agent snn"):
-        results_table({key: frame for key in keys}, selections, seed_rows().iloc[:1])
+        results_table({key: frame for key in keys}, selections, unmasked_rows().iloc[:1])
+    with pytest.raises(ArtefactError, match="2 rows for env 20, agent snn; pass one protocol's rows"):
+        results_table({key: frame for key in keys}, selections, seed_rows())
+    masked_seeds = of_seed_protocol(seed_rows(), "masked", "seed summary")
+    masked = results_table({key: frame for key in keys}, selections, masked_seeds, protocol="masked").iloc[1]
+    assert masked["protocol"] == "masked" and masked["sr_seed_mean"] == 1.0
 
 
 def test_interval_format():
@@ -170,15 +182,18 @@ def test_a_multi_seed_main_table_gives_each_agent_a_row_of_seed_means():
 
 
 def test_seed_summary_table():
-    tex = seed_summary_latex(seed_rows())
+    tex = seed_summary_latex(unmasked_rows())
     assert_balanced(tex)
     assert tex.startswith("\\begin{tabular}{llrcccc}\n\\toprule\n")
     assert row_of(tex, "QSNN") == (
         r"& QSNN & 3 & 0.950 [0.826, 1.074] & 0.8000 [0.8000, 0.8000] & 17.0000 ($n=1$) & 0.2000 [0.2000, 0.2000] \\"
     )
     assert "95\\% t-interval across seeds" in tex
-    one = seed_summary_latex(seed_rows(1))
+    assert "The unmasked greedy protocol (the argmax over all five actions" in tex
+    one = seed_summary_latex(unmasked_rows(1))
     assert row_of(one, "SNN") == r"& SNN & 1 & 0.900 & 0.8000 & 17.0000 & 0.2000 \\"
+    masked = seed_summary_latex(of_seed_protocol(seed_rows(), "masked", "seed summary"), "masked")
+    assert row_of(masked, "QSNN").startswith(r"& QSNN & 3 & 1.000 [1.000, 1.000] &") and "The masked greedy" in masked
 
 
 def test_main_table_shows_the_other_protocols_sr_and_spl_beside_the_headline():
