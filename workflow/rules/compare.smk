@@ -55,9 +55,10 @@ rule versus_paper:
 
 
 rule paper_claims:
-    """The paper's claims checked against our main table, claim by claim."""
+    """The paper's claims checked claim by claim, on the seed means (one seed: the main table)."""
     input:
         table=rules.aggregate.output.table,
+        seeds=rules.seed_summary.output.summary,
     output:
         table="results/tables/paper_claims.parquet",
         tex=report(

@@ -344,8 +344,9 @@ def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE)
 
     Rows come by env ascending, then in the order their env x agent x protocol first appears in the input.
 
-    Columns ``{m}_mean``, ``{m}_low``, ``{m}_high`` and ``{m}_n`` (seeds where m is defined: PL and
-    TR are NaN for a seed without a successful episode and are left out of that interval).
+    Columns ``{m}_mean``, ``{m}_se`` (the standard error over seeds, s / sqrt(n); NaN for one seed),
+    ``{m}_low``, ``{m}_high`` and ``{m}_n`` (seeds where m is defined: PL and TR are NaN for a seed
+    without a successful episode and are left out of that interval).
     """
     required = [*SEED_KEYS, "train_seed", *SEED_METRICS]
     missing = [column for column in required if column not in per_seed_metrics.columns]
@@ -366,11 +367,12 @@ def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE)
         for metric in SEED_METRICS:
             values = group[metric].to_numpy(dtype=float)
             mean, low, high = seed_interval(values, confidence)
-            row |= {f"{metric}_mean": mean, f"{metric}_low": low, f"{metric}_high": high}
+            _, se = metrics.mean_se(values[~np.isnan(values)])
+            row |= {f"{metric}_mean": mean, f"{metric}_se": se, f"{metric}_low": low, f"{metric}_high": high}
             row[f"{metric}_n"] = int(np.count_nonzero(~np.isnan(values)))
         rows.append(row)
     rows.sort(key=lambda row: row["env"])
-    parts = ("mean", "low", "high", "n")
+    parts = ("mean", "se", "low", "high", "n")
     columns = [*SEED_KEYS, "n_seeds"] + [f"{metric}_{part}" for metric in SEED_METRICS for part in parts]
     return pd.DataFrame(rows, columns=columns)
 

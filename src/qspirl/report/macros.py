@@ -188,6 +188,7 @@ def paper_macros(versus: pd.DataFrame, claims: pd.DataFrame) -> dict[str, str]:
         "claimsHold": str(held),
         "claimsFail": str(checked - held),
         "claimsUncheckable": str(int(holds.isna().sum())),
+        "claimsBasis": latex_escape(str(claims["basis"].iloc[0])),
     }
 
 

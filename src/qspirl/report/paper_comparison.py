@@ -20,7 +20,10 @@ The claims (``paper_claims``) are the paper's sentences of §IV-B made precise:
   (PL above the median PL of the other agents) and more oscillatory (TR above every other agent's)
   paths.
 
-``holds`` is True or False, or NA where the table lacks the agents or sizes a claim needs.
+``holds`` is True or False, or NA where the table lacks the agents or sizes a claim needs. With
+several training seeds the claims are judged on the means over seeds of the selected configurations
+(``basis``; their SE is the SE over seeds, so claim (c)'s tolerance is training noise), since a
+single run is one draw of it; with one seed, on the reported run and its SEs over test episodes.
 """
 
 from __future__ import annotations
@@ -58,7 +61,9 @@ VERSUS_COLUMNS: tuple[str, ...] = (
     "verdict",
 )
 #: Columns of :func:`paper_claims`, in order.
-CLAIM_COLUMNS: tuple[str, ...] = ("claim", "statement", "env", "holds", "detail")
+CLAIM_COLUMNS: tuple[str, ...] = ("claim", "statement", "env", "holds", "detail", "basis")
+#: The ``basis`` of a claims table judged on the reported run.
+REPORTED_RUN: str = "the reported run"
 #: The claims, as checked.
 STATEMENTS: dict[str, str] = {
     "a": "QSNN has the best overall trade-off (best mean rank over SR, SPL, PL and TR)",
@@ -280,17 +285,35 @@ def _qtable(env: int, block: pd.DataFrame) -> dict[str, object]:
     )
 
 
-def paper_claims(ours: pd.DataFrame) -> pd.DataFrame:
-    """The paper's qualitative claims (a)-(d) checked one by one against a main-results table, under the
-    paper's greedy protocol (:func:`under_papers_protocol`)."""
-    ours = under_papers_protocol(ours)
+def seed_means(seeds: pd.DataFrame) -> pd.DataFrame:
+    """A seed summary's rows (``qspirl.evaluation.stats.seed_summary``, one protocol) in the main table's
+    metric columns: each metric its mean over seeds, its SE the SE over seeds."""
+    _require(seeds, ["env", "agent", *(f"{m}_{part}" for m in COMPARED_METRICS for part in ("mean", "se"))],
+             "the seed summary")  # fmt: skip
+    columns = {"env": "env", "agent": "agent"} | {f"{m}_mean": m for m in COMPARED_METRICS}
+    columns |= {f"{m}_se": f"{m}_se" for m in COMPARED_METRICS}
+    return seeds[list(columns)].rename(columns=columns)
+
+
+def claims_basis(ours: pd.DataFrame, seeds: pd.DataFrame | None) -> tuple[pd.DataFrame, str]:
+    """What the claims are judged on: the seed means where ``seeds`` (the seed summary's rows under the
+    paper's protocol) averages several seeds, else the main table under the paper's protocol."""
+    if seeds is not None and len(seeds) and int(seeds["n_seeds"].max()) >= 2:
+        return seed_means(seeds), f"the means over {int(seeds['n_seeds'].max())} training seeds"
+    return under_papers_protocol(ours), REPORTED_RUN
+
+
+def paper_claims(ours: pd.DataFrame, seeds: pd.DataFrame | None = None) -> pd.DataFrame:
+    """The paper's qualitative claims (a)-(d) checked one by one under the paper's greedy protocol, on
+    :func:`claims_basis`: the seed means with several training seeds, else the main-results table."""
+    ours, basis = claims_basis(ours, seeds)
     _require(ours, ["env", "agent", *COMPARED_METRICS, "sr_se", "spl_se"], "the results table")
     blocks = _blocks(ours)
     rows = [_trade_off(env, block) for env, block in blocks.items()]
     rows.append(_robustness(blocks))
     rows += [_quantum_spiking(env, block) for env, block in blocks.items()]
     rows += [_qtable(env, block) for env, block in blocks.items()]
-    table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
+    table = pd.DataFrame([row | {"basis": basis} for row in rows], columns=list(CLAIM_COLUMNS))
     return table.astype({"env": "Int64", "holds": "boolean"})
 
 

@@ -272,10 +272,11 @@ def claims_section(run: RunResults) -> list[str]:
         ]
         for row in run.claims.to_dict("records")
     ]
+    basis = str(run.claims["basis"].iloc[0])
     return [
         "## The paper's claims",
         "",
-        "`results/tables/paper_claims.parquet`:",
+        f"Judged on {basis} under the paper's greedy policy (`results/tables/paper_claims.parquet`):",
         "",
         *table(["claim", "statement", "env", "verdict", "detail"], rows),
         "",

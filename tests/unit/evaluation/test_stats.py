@@ -269,12 +269,13 @@ def test_seed_summary_by_hand():
     qsnn = table.iloc[1]
     assert qsnn["n_seeds"] == 5 and qsnn["sr_n"] == 5 and qsnn["pl_n"] == 4
     assert (qsnn["sr_mean"], qsnn["sr_low"], qsnn["sr_high"]) == pytest.approx((0.94, 0.900736, 0.979264), abs=1e-6)
+    assert qsnn["sr_se"] == pytest.approx(math.sqrt(0.001 / 5)) and qsnn["pl_se"] == pytest.approx(math.sqrt(20 / 3) / 2)
     assert (qsnn["spl_low"], qsnn["spl_high"]) == pytest.approx((0.8, 0.8))
     # PL over [10, 12, 14, 16]: mean 13, s = sqrt(20 / 3), t_{0.975,3} = 3.182446.
     half = 3.182446305284263 * math.sqrt(20 / 3) / 2
     assert (qsnn["pl_mean"], qsnn["pl_low"], qsnn["pl_high"]) == pytest.approx((13.0, 13 - half, 13 + half))
     snn = table.iloc[2]
-    assert snn["sr_mean"] == 0.5 and math.isnan(snn["sr_low"]) and snn["n_seeds"] == 1
+    assert snn["sr_mean"] == 0.5 and math.isnan(snn["sr_low"]) and math.isnan(snn["sr_se"]) and snn["n_seeds"] == 1
 
 
 def test_seed_summary_checks_its_input():

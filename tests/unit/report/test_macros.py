@@ -58,7 +58,7 @@ def comparison_table() -> pd.DataFrame:
 
 def claims_table() -> pd.DataFrame:
     holds = pd.array([True, False, True, pd.NA], dtype="boolean")
-    return pd.DataFrame({"claim": ["a", "b", "c", "d"], "holds": holds})
+    return pd.DataFrame({"claim": ["a", "b", "c", "d"], "holds": holds, "basis": "the means over 5 training seeds"})
 
 
 # ----------------------------------------------------------------------------------------------
@@ -126,6 +126,7 @@ def test_paper_macros_count_verdicts_and_claims():
     assert macros == {
         "vsPaperRows": "5", "vsPaperAgree": "3", "vsPaperDiffer": "1", "vsPaperUndetermined": "1",
         "claimsChecked": "3", "claimsHold": "2", "claimsFail": "1", "claimsUncheckable": "1",
+        "claimsBasis": "the means over 5 training seeds",
     }  # fmt: skip
 
 

@@ -14,6 +14,7 @@ from qspirl.evaluation.stats import compare_agents
 from qspirl.report.latex import latex_escape
 from qspirl.report.paper_comparison import (
     CLAIM_COLUMNS,
+    REPORTED_RUN,
     VERSUS_COLUMNS,
     agent_comparison_latex,
     claims_latex,
@@ -169,6 +170,26 @@ def test_the_papers_own_numbers_satisfy_every_claim():
     assert claims["claim"].tolist() == ["a"] * 3 + ["b"] + ["c"] * 3 + ["d"] * 3
     assert claims["holds"].all()
     assert "mean rank is 1.25" in claims["detail"].iloc[0]
+
+
+def seeds_from(table: pd.DataFrame, n_seeds: int = 5) -> pd.DataFrame:
+    """A seed summary (one protocol's rows) whose seed means and SEs over seeds are ``table``'s metrics."""
+    columns = {"env": "env", "agent": "agent"} | {m: f"{m}_mean" for m in ("sr", "spl", "pl", "tr")}
+    columns |= {f"{m}_se": f"{m}_se" for m in ("sr", "spl", "pl", "tr")}
+    return table[list(columns)].rename(columns=columns).assign(n_seeds=n_seeds, protocol="unmasked")
+
+
+def test_with_several_seeds_the_claims_rest_on_the_seed_means():
+    run = ours_from_paper()  # the reported run: every claim holds
+    means = set_values(ours_from_paper(), 20, "snn", sr=0.99, spl=0.95, pl=16.0, tr=0.1)
+    claims = paper_claims(run, seeds_from(means))
+    assert not holds(claims, "a", 20) and (claims["basis"] == "the means over 5 training seeds").all()
+    assert "behind SNN" in claims["detail"].iloc[0]
+    one_seed = paper_claims(run, seeds_from(means, n_seeds=1))
+    assert one_seed["holds"].all() and (one_seed["basis"] == REPORTED_RUN).all()
+    assert paper_claims(run)["holds"].equals(one_seed["holds"])
+    with pytest.raises(ArtefactError, match=r"seed summary lacks column\(s\) \['sr_se'\]"):
+        paper_claims(run, seeds_from(means).drop(columns="sr_se"))
 
 
 def test_claim_a_fails_when_snn_leads_everywhere():
