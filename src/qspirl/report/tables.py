@@ -264,15 +264,17 @@ def other_protocol(table: pd.DataFrame) -> str | None:
     return next(name for name in PROTOCOLS if name != headline)
 
 
+def side_headers(other: str) -> list[str]:
+    """The headers of the other protocol's SR and SPL columns: 'SR (masked) $\\uparrow$'."""
+    return [METRICS[key][0].replace(r"$\uparrow$", f"({other}) $\\uparrow$") for key in SIDE_METRICS]
+
+
 def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> str:
     """The main results table in the paper's layout (booktabs, one multirow block per environment), with
     the other greedy protocol's SR and SPL in two more columns when the table holds them."""
     other = other_protocol(table)
     side = [] if other is None else [(f"{key}_{other}", key) for key in SIDE_METRICS]
-    headers = [spec[0] for spec in METRICS.values()]
-    headers += (
-        [METRICS[key][0].replace(r"$\uparrow$", f"({other}) $\\uparrow$") for key in SIDE_METRICS] if side else []
-    )
+    headers = [spec[0] for spec in METRICS.values()] + (side_headers(other) if side else [])
     header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", *headers])
     lines = [rf"\begin{{tabular}}{{ll{'c' * len(headers)}}}", r"\toprule", header + r" \\", r"\midrule"]
     multi = _multi_seed(table)
@@ -310,24 +312,35 @@ def main_results_latex(table: pd.DataFrame, threshold: float | None = None) -> s
     return "\n".join(lines) + "\n"
 
 
-def seed_summary_latex(summary: pd.DataFrame, protocol: str = "unmasked") -> str:
+def seed_summary_latex(summary: pd.DataFrame, protocol: str = "unmasked", other: pd.DataFrame | None = None) -> str:
     """The seed summary (:func:`qspirl.evaluation.stats.seed_summary`) of one protocol's rows
-    (``stats.of_seed_protocol``) as booktabs: mean [95% interval] over seeds; the note names ``protocol``."""
-    header = " & ".join(
-        [r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}", *(spec[0] for spec in METRICS.values())]
-    )
-    lines = [r"\begin{tabular}{llrcccc}", r"\toprule", header + r" \\", r"\midrule"]
+    (``stats.of_seed_protocol``) as booktabs: mean [95% interval] over seeds; the note names ``protocol``.
+    With ``other``, the other protocol's rows, its SR and SPL stand in two more columns."""
+    other_name = next(name for name in PROTOCOLS if name != protocol)
+    side = {} if other is None else {(int(row["env"]), row["agent"]): row for row in other.to_dict("records")}
+    headers = [spec[0] for spec in METRICS.values()] + (side_headers(other_name) if side else [])
+    header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}", *headers])
+    lines = [rf"\begin{{tabular}}{{llr{'c' * len(headers)}}}", r"\toprule", header + r" \\", r"\midrule"]
     envs = sorted(summary["env"].unique())
     for index, env in enumerate(envs):
         block = summary[summary["env"] == env]
         lines.append(f"\\multirow{{{len(block)}}}{{*}}{{{env_label(env)}}}")
         for _, row in block.iterrows():
             cells = [_summary_cell(row, metric, spec[1]) for metric, spec in METRICS.items()]
+            if side:
+                beside = side.get((int(row["env"]), row["agent"]))
+                if beside is None:
+                    raise ArtefactError(
+                        f"the seed summary has no {other_name} row for env {row['env']}, agent {row['agent']}; "
+                        "rerun the seed_summary rule"
+                    )
+                cells += [_summary_cell(beside, key, METRICS[key][1]) for key in SIDE_METRICS]
             label = AGENT_LABELS.get(row["agent"], row["agent"])
             lines.append(f"& {label} & {int(row['n_seeds'])} & " + " & ".join(cells) + r" \\")
         if index < len(envs) - 1:
             lines.append(r"\midrule")
-    note = f"{SUMMARY_NOTE} The {protocol} greedy protocol ({PROTOCOL_WORDS[protocol]})."
+    note = f"{SUMMARY_NOTE} The {protocol} greedy protocol ({PROTOCOL_WORDS[protocol]})"
+    note += f"; the last two columns: the same Q-tables under the {other_name} one." if side else "."
     lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip", f"{{\\footnotesize {note}\\par}}"]
     return "\n".join(lines) + "\n"
 

@@ -269,7 +269,9 @@ def test_seed_summary_by_hand():
     qsnn = table.iloc[1]
     assert qsnn["n_seeds"] == 5 and qsnn["sr_n"] == 5 and qsnn["pl_n"] == 4
     assert (qsnn["sr_mean"], qsnn["sr_low"], qsnn["sr_high"]) == pytest.approx((0.94, 0.900736, 0.979264), abs=1e-6)
-    assert qsnn["sr_se"] == pytest.approx(math.sqrt(0.001 / 5)) and qsnn["pl_se"] == pytest.approx(math.sqrt(20 / 3) / 2)
+    assert qsnn["sr_se"] == pytest.approx(math.sqrt(0.001 / 5)) and qsnn["pl_se"] == pytest.approx(
+        math.sqrt(20 / 3) / 2
+    )
     assert (qsnn["spl_low"], qsnn["spl_high"]) == pytest.approx((0.8, 0.8))
     # PL over [10, 12, 14, 16]: mean 13, s = sqrt(20 / 3), t_{0.975,3} = 3.182446.
     half = 3.182446305284263 * math.sqrt(20 / 3) / 2

@@ -192,6 +192,15 @@ def test_seed_summary_table():
     assert "The unmasked greedy protocol (the argmax over all five actions" in tex
     one = seed_summary_latex(unmasked_rows(1))
     assert row_of(one, "SNN") == r"& SNN & 1 & 0.900 & 0.8000 & 17.0000 & 0.2000 \\"
+    both = seed_summary_latex(unmasked_rows(), "unmasked", of_seed_protocol(seed_rows(), "masked", "seed summary"))
+    assert_balanced(both)
+    assert both.startswith("\\begin{tabular}{llrcccccc}\n\\toprule\n") and "SR (masked) $\\uparrow$" in both
+    assert row_of(both, "QSNN").endswith(
+        r"& 0.2000 [0.2000, 0.2000] & 1.000 [1.000, 1.000] & 0.8000 [0.8000, 0.8000] \\"
+    )
+    assert "the last two columns: the same Q-tables under the masked one." in both
+    with pytest.raises(ArtefactError, match="no masked row for env 20, agent snn"):
+        seed_summary_latex(unmasked_rows(), "unmasked", of_seed_protocol(seed_rows(), "masked", "s").iloc[:1])
     masked = seed_summary_latex(of_seed_protocol(seed_rows(), "masked", "seed summary"), "masked")
     assert row_of(masked, "QSNN").startswith(r"& QSNN & 3 & 1.000 [1.000, 1.000] &") and "The masked greedy" in masked
 
