@@ -386,6 +386,11 @@ def headline_protocol(run: RunResults) -> str:
     return str(run.main["protocol"].iloc[0])
 
 
+def policy_name(protocol: str) -> str:
+    """'unmasked policy (the paper's)' or 'masked policy': the paper's greedy policy is the first protocol."""
+    return f"{protocol} policy" + (" (the paper's)" if protocol == PROTOCOLS[0] else "")
+
+
 def other_protocol(protocol: str) -> str:
     """The greedy protocol that is not ``protocol``."""
     return next(name for name in PROTOCOLS if name != protocol)
@@ -414,12 +419,12 @@ def readme_block(run: RunResults) -> list[str]:
     rows, agreement = headline_table(run)
     commit = str(run.meta.get("git_commit") or "unknown")[:7]
     cpu = run.meta.get("numerics", {}).get("cpu_model") or "an unrecorded CPU"
+    protocol = headline_protocol(run)
     return [
         f"Test SR and SPL, mean over {int(run.main['n_seeds'].max())} training seeds with the 95% t-interval, beside "
-        f"the paper's, under the {headline_protocol(run)} policy (the paper's) and the "
-        f"{other_protocol(headline_protocol(run))} one; ✓ where the paper's value lies in our interval. {agreement} "
-        f"From `make paper` at commit "
-        f"`{commit}` on {cpu} ([docs/results.md](docs/results.md) has the rest):",
+        f"the paper's, under the {policy_name(protocol)} and the {policy_name(other_protocol(protocol))}; ✓ where "
+        f"the paper's value lies in our interval. {agreement} From `make paper` at commit `{commit}` on {cpu} "
+        "([docs/results.md](docs/results.md) has the rest):",
         "",
         *rows,
     ]

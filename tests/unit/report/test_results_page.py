@@ -149,7 +149,10 @@ def test_the_readme_block_is_the_headline_table_and_only_it_is_rewritten(tmp_pat
     assert text.startswith(f"# title\n\n{begin}\n") and text.endswith(f"\n{end}\n\nafter\n") and "old" not in text
     block = readme_block(run)
     assert "at commit `0123456`" in block[0] and "a test CPU" in block[0] and "SR lies in 1 of 2" in block[0]
-    assert "under the unmasked policy (the paper's) and the masked one" in block[0]
+    assert "under the unmasked policy (the paper's) and the masked policy;" in block[0]
+    masked = two_seed_run()
+    masked.main["protocol"] = "masked"
+    assert "under the masked policy and the unmasked policy (the paper's);" in readme_block(masked)[0]
     assert "\n".join(block) in text and block[2:] == headline_section(run)[4:-1]
     update_readme(readme, run)
     assert readme.read_text() == text  # rewriting is idempotent
