@@ -40,7 +40,7 @@ from qspirl.evaluation.stats import COMPARISON_COLUMNS, DEFAULT_PAIRS, SEED_METR
 from qspirl.pipeline.ledger import LEDGER_COLUMNS
 from qspirl.pipeline.plan import Plan
 from qspirl.pipeline.validation import load_config
-from qspirl.report.paper_comparison import CLAIM_COLUMNS, VERSUS_COLUMNS
+from qspirl.report.paper_comparison import CLAIM_COLUMNS, REPORTED_RUN, VERSUS_COLUMNS
 from qspirl.report.paper_results import load_paper_results
 from qspirl.report.results_page import write_results_page
 from qspirl.report.tables import MAIN_COLUMNS, format_hparam, format_mean_se
@@ -510,6 +510,7 @@ def test_paper_claims_are_checked_where_one_env_allows(smoke):
     claims = read_parquet(smoke / "results/tables/paper_claims.parquet")
     assert list(claims.columns) == list(CLAIM_COLUMNS) and list(claims["claim"]) == ["a", "b", "c", "d"]
     assert claims.set_index("claim")["holds"].isna().to_dict() == {"a": False, "b": True, "c": False, "d": False}
+    assert (claims["basis"] == REPORTED_RUN).all()  # one training seed
     assert_latex_fragment((smoke / "results/paper/paper_claims.tex").read_text())
 
 
@@ -659,6 +660,8 @@ def test_two_seeds_summary_comparison_and_report(two_seeds):
     ]  # fmt: skip
     assert (comparison["n_seeds"] == 2).all() and (comparison["n_pairs"] == 2 * len(TEST)).all()
     assert len(read_parquet(two_seeds / "results/tables/vs_paper.parquet")) == 4 * len(agents)
+    claims = read_parquet(two_seeds / "results/tables/paper_claims.parquet")
+    assert (claims["basis"] == "the means over 2 training seeds").all()
     paper = two_seeds / "results/paper"
     assert "\\newcommand{\\nTrainSeeds}{2}" in (paper / "numbers.tex").read_text()
     # No hardware (the QSNN is not configured); the MLP's two configs searched; the ledger keeps the
