@@ -47,7 +47,8 @@ FIGURES: dict[str, str] = {
     "training_curves_{env}.png": "{env}×{env} training curves: rolling success rate with each agent's temperature "
     "(dashed, right axis), and the return",
     "trajectories.png": "Test trajectories of the trajectory agent",
-    "seed_study.png": "The seed study: each selected configuration's test SR and SPL over its training seeds",
+    "seed_study.png": "The seed study: each selected configuration's test SR and SPL over its training seeds, "
+    "under both greedy protocols",
     "hardware_trajectory_{backend}.png": "The hardware episode on {backend}",
     "noisy_eval_{backend}.png": "The {env0}×{env0} QSNN's Q-table on {backend}: exact, shot noise, device noise",
     "circuit_{backend}.png": "The QSNN's variational circuit as Qiskit draws it",

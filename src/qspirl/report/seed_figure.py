@@ -4,8 +4,9 @@ One panel per metric; along x, one slot per env × agent (environments left to r
 paper's order within each). Each training seed of the selected configuration is a dot (spread
 sideways in seed order, so equal values stay visible), the mean over seeds a bar across the slot
 and its 95% Student t-interval (``qspirl.evaluation.stats.seed_summary``) a vertical line; one seed has no
-interval. The figure reads the seed_summary rule's two tables as they are (the per-seed metrics,
-``seed_metrics.parquet``, and the summary, ``seed_summary.parquet``), the rows of one greedy protocol.
+interval; one row of panels per greedy protocol, the headline's first. The figure reads the
+seed_summary rule's two tables as they are (the per-seed metrics, ``seed_metrics.parquet``, and the
+summary, ``seed_summary.parquet``).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..constants import AGENT_LABELS, AGENTS
@@ -59,9 +61,11 @@ def _check(frame: pd.DataFrame, columns: Sequence[str], what: str) -> None:
         raise ArtefactError(f"the {what} lacks column(s) {missing}; rerun the seed_summary rule")
 
 
-def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame, protocol: str = "unmasked") -> Figure:
-    """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL under ``protocol``
-    (see the module)."""
+def seed_study_figure(
+    per_seed: pd.DataFrame, summary: pd.DataFrame, protocols: Sequence[str] = ("unmasked",)
+) -> Figure:
+    """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL: one row of
+    panels per greedy protocol in ``protocols`` (see the module)."""
     metrics = list(SEED_STUDY_METRICS)
     _check(per_seed, ["env", "agent", "train_seed", *metrics], "per-seed metrics table")
     _check(
@@ -69,60 +73,73 @@ def seed_study_figure(per_seed: pd.DataFrame, summary: pd.DataFrame, protocol: s
         ["env", "agent", "n_seeds", *(f"{m}_{part}" for m in metrics for part in ("mean", "low", "high"))],
         "seed summary",
     )
-    per_seed = of_seed_protocol(per_seed, protocol, "per-seed metrics table")
-    summary = of_seed_protocol(summary, protocol, "seed summary")
+    rows = {
+        protocol: (
+            of_seed_protocol(per_seed, protocol, "per-seed metrics table"),
+            of_seed_protocol(summary, protocol, "seed summary"),
+        )
+        for protocol in protocols
+    }
     placed = slots(summary)
-    figure = Figure(figsize=(max(4.5, 1.2 + 0.55 * len(placed)) * 2, 3.8), layout="constrained")
-    axes = figure.subplots(1, len(metrics), squeeze=False)[0]
-    indexed = summary.set_index(["env", "agent"])
-    for ax, metric in zip(axes, metrics, strict=True):
-        for env, agent, x in placed:
-            colour = AGENT_COLOURS.get(agent, "#444444")
-            seeds = per_seed[(per_seed["env"] == env) & (per_seed["agent"] == agent)].sort_values("train_seed")
-            values = seeds[metric].to_numpy(dtype=float)
-            if values.size:
-                ax.plot(
-                    x + seed_offsets(values.size),
-                    values,
-                    linestyle="none",
-                    marker="o",
-                    markersize=4.5,
-                    color=colour,
-                    alpha=0.75,
-                    label="training seed" if x == placed[0][2] else None,
-                )
-            row = indexed.loc[(env, agent)]
-            mean, low, high = (float(row[f"{metric}_{part}"]) for part in ("mean", "low", "high"))
-            ax.hlines(
-                mean,
-                x - MEAN_HALF_WIDTH,
-                x + MEAN_HALF_WIDTH,
-                color="#111111",
-                linewidth=1.6,
-                label="mean over seeds" if x == placed[0][2] else None,
-            )
-            if np.isfinite(low) and np.isfinite(high):
-                ax.vlines(
-                    x, low, high, color="#111111", linewidth=1.0, label="95% t-interval" if x == placed[0][2] else None
-                )
-        ax.set_xticks([x for _, _, x in placed], [AGENT_LABELS.get(agent, agent) for _, agent, _ in placed], fontsize=8)
-        for env in dict.fromkeys(env for env, _, _ in placed):
-            xs = [x for e, _, x in placed if e == env]
-            ax.text(
-                (xs[0] + xs[-1]) / 2,
-                -0.16,
-                f"{env}×{env}",
-                transform=ax.get_xaxis_transform(),
-                ha="center",
-                va="top",
-                fontsize=9,
-            )
-        ax.set(ylabel=SEED_STUDY_METRICS[metric], ylim=(-0.03, 1.03), xlim=(-0.7, placed[-1][2] + 0.7))
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="lower left")
-    n_seeds = sorted({int(n) for n in summary["n_seeds"]})
-    seeds_text = ", ".join(str(n) for n in n_seeds)
+    width = max(4.5, 1.2 + 0.55 * len(placed)) * 2
+    figure = Figure(figsize=(width, 3.8 * len(protocols)), layout="constrained")
+    axes = figure.subplots(len(protocols), len(metrics), squeeze=False)
+    for panels, (protocol, (seeds, means)) in zip(axes, rows.items(), strict=True):
+        for ax, metric in zip(panels, metrics, strict=True):
+            _draw_panel(ax, seeds, means.set_index(["env", "agent"]), placed, metric)
+            ax.set_ylabel(f"{SEED_STUDY_METRICS[metric]}\n{protocol} greedy policy")
+    axes[0][0].legend(fontsize=8, loc="lower left")
+    seeds_text = ", ".join(str(n) for n in sorted({int(n) for n in summary["n_seeds"]}))
     figure.suptitle(
-        f"Test SR and SPL over training seeds ({seeds_text} seeds per model, {protocol} greedy policy)", fontsize=10
+        f"Test SR and SPL over training seeds ({seeds_text} seeds per model; {', '.join(protocols)} greedy policy)",
+        fontsize=10,
     )
     return figure
+
+
+def _draw_panel(
+    ax: Axes, per_seed: pd.DataFrame, indexed: pd.DataFrame, placed: list[tuple[int, str, float]], metric: str
+) -> None:
+    """One metric of one protocol: each slot's seed dots, its mean bar and its interval line."""
+    for env, agent, x in placed:
+        colour = AGENT_COLOURS.get(agent, "#444444")
+        seeds = per_seed[(per_seed["env"] == env) & (per_seed["agent"] == agent)].sort_values("train_seed")
+        values = seeds[metric].to_numpy(dtype=float)
+        first = x == placed[0][2]
+        if values.size:
+            ax.plot(
+                x + seed_offsets(values.size),
+                values,
+                linestyle="none",
+                marker="o",
+                markersize=4.5,
+                color=colour,
+                alpha=0.75,
+                label="training seed" if first else None,
+            )
+        row = indexed.loc[(env, agent)]
+        mean, low, high = (float(row[f"{metric}_{part}"]) for part in ("mean", "low", "high"))
+        ax.hlines(
+            mean,
+            x - MEAN_HALF_WIDTH,
+            x + MEAN_HALF_WIDTH,
+            color="#111111",
+            linewidth=1.6,
+            label="mean over seeds" if first else None,
+        )
+        if np.isfinite(low) and np.isfinite(high):
+            ax.vlines(x, low, high, color="#111111", linewidth=1.0, label="95% t-interval" if first else None)
+    ax.set_xticks([x for _, _, x in placed], [AGENT_LABELS.get(agent, agent) for _, agent, _ in placed], fontsize=8)
+    for env in dict.fromkeys(env for env, _, _ in placed):
+        xs = [x for e, _, x in placed if e == env]
+        ax.text(
+            (xs[0] + xs[-1]) / 2,
+            -0.16,
+            f"{env}×{env}",
+            transform=ax.get_xaxis_transform(),
+            ha="center",
+            va="top",
+            fontsize=9,
+        )
+    ax.set(ylim=(-0.03, 1.03), xlim=(-0.7, placed[-1][2] + 0.7))
+    ax.grid(axis="y", alpha=0.3)

@@ -170,9 +170,14 @@ def test_the_seed_study_draws_every_seed_its_mean_and_interval():
     assert [tick.get_text() for tick in sr_ax.get_xticklabels()] == ["MLP", "QSNN", "MLP", "QSNN"]
     assert {text.get_text() for text in sr_ax.texts} == {"20×20", "30×30"}
     assert "3 seeds" in figure.get_suptitle() and "unmasked" in figure.get_suptitle() and "SPL" in spl_ax.get_ylabel()
-    masked = seed_study_figure(per_seed, summary, "masked")
-    masked_dots = [line for line in masked.axes[0].get_lines() if line.get_marker() == "o"]
-    assert np.allclose(sorted(masked_dots[0].get_ydata()), [0.81, 0.82, 0.83]) and "masked" in masked.get_suptitle()
+    both = seed_study_figure(per_seed, summary, ("unmasked", "masked"))
+    assert len(both.axes) == 4 and "unmasked, masked greedy policy" in both.get_suptitle()
+    masked_sr = both.axes[2]  # the second row: the masked protocol
+    masked_dots = [line for line in masked_sr.get_lines() if line.get_marker() == "o"]
+    assert np.allclose(sorted(masked_dots[0].get_ydata()), [0.81, 0.82, 0.83])
+    assert masked_sr.get_ylabel().endswith("masked greedy policy") and "unmasked" in both.axes[0].get_ylabel()
+    first_row = [line.get_ydata() for line in both.axes[0].get_lines() if line.get_marker() == "o"]
+    assert all(np.array_equal(a, line.get_ydata()) for a, line in zip(first_row, dots, strict=True))
 
 
 def test_one_seed_has_a_dot_and_a_mean_but_no_interval():
