@@ -4,7 +4,8 @@ One panel per metric; along x, one slot per env × agent (environments left to r
 paper's order within each). Each training seed of the selected configuration is a dot (spread
 sideways in seed order, so equal values stay visible), the mean over seeds a bar across the slot
 and its 95% Student t-interval (``qspirl.evaluation.stats.seed_summary``) a vertical line; one seed has no
-interval; one row of panels per greedy protocol, the headline's first. The figure reads the
+interval; one row of panels per greedy protocol, the headline's first; the paper's single-run value
+a cross where it reports the slot. The figure reads the
 seed_summary rule's two tables as they are (the per-seed metrics, ``seed_metrics.parquet``, and the
 summary, ``seed_summary.parquet``).
 """
@@ -62,10 +63,14 @@ def _check(frame: pd.DataFrame, columns: Sequence[str], what: str) -> None:
 
 
 def seed_study_figure(
-    per_seed: pd.DataFrame, summary: pd.DataFrame, protocols: Sequence[str] = ("unmasked",)
+    per_seed: pd.DataFrame,
+    summary: pd.DataFrame,
+    protocols: Sequence[str] = ("unmasked",),
+    paper: pd.DataFrame | None = None,
 ) -> Figure:
     """Dots per training seed, mean and 95% interval per env × agent, for SR and SPL: one row of
-    panels per greedy protocol in ``protocols`` (see the module)."""
+    panels per greedy protocol in ``protocols`` (see the module); with ``paper`` (the paper's table,
+    ``paper_results.load_paper_results``), its value of each slot as a cross."""
     metrics = list(SEED_STUDY_METRICS)
     _check(per_seed, ["env", "agent", "train_seed", *metrics], "per-seed metrics table")
     _check(
@@ -87,6 +92,8 @@ def seed_study_figure(
     for panels, (protocol, (seeds, means)) in zip(axes, rows.items(), strict=True):
         for ax, metric in zip(panels, metrics, strict=True):
             _draw_panel(ax, seeds, means.set_index(["env", "agent"]), placed, metric)
+            if paper is not None:
+                _draw_paper(ax, paper, placed, metric)
             ax.set_ylabel(f"{SEED_STUDY_METRICS[metric]}\n{protocol} greedy policy")
     axes[0][0].legend(fontsize=8, loc="lower left")
     seeds_text = ", ".join(str(n) for n in sorted({int(n) for n in summary["n_seeds"]}))
@@ -143,3 +150,12 @@ def _draw_panel(
         )
     ax.set(ylim=(-0.03, 1.03), xlim=(-0.7, placed[-1][2] + 0.7))
     ax.grid(axis="y", alpha=0.3)
+
+
+def _draw_paper(ax: Axes, paper: pd.DataFrame, placed: list[tuple[int, str, float]], metric: str) -> None:
+    """The paper's value of each slot it reports, as a black cross (reference data, not ours)."""
+    values = paper.set_index(["env", "agent"])[metric]
+    points = [(x, float(values[(env, agent)])) for env, agent, x in placed if (env, agent) in values.index]
+    if points:
+        xs, ys = zip(*points, strict=True)
+        ax.plot(xs, ys, linestyle="none", marker="x", markersize=6, color="#000000", label="the paper")

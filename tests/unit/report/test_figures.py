@@ -176,6 +176,11 @@ def test_the_seed_study_draws_every_seed_its_mean_and_interval():
     masked_dots = [line for line in masked_sr.get_lines() if line.get_marker() == "o"]
     assert np.allclose(sorted(masked_dots[0].get_ydata()), [0.81, 0.82, 0.83])
     assert masked_sr.get_ylabel().endswith("masked greedy policy") and "unmasked" in both.axes[0].get_ylabel()
+    paper = pd.DataFrame({"env": [20, 30], "agent": ["mlp", "qsnn"], "sr": [0.94, 0.97], "spl": [0.85, 0.9]})
+    crosses = [line for line in seed_study_figure(per_seed, summary, paper=paper).axes[0].get_lines()
+               if line.get_marker() == "x"]  # fmt: skip
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [slots(summary)[0][2], slots(summary)[3][2]]
+    assert list(crosses[0].get_ydata()) == [0.94, 0.97] and crosses[0].get_label() == "the paper"
     first_row = [line.get_ydata() for line in both.axes[0].get_lines() if line.get_marker() == "o"]
     assert all(np.array_equal(a, line.get_ydata()) for a, line in zip(first_row, dots, strict=True))
 
