@@ -26,7 +26,7 @@ from qspirl.env.grid import EnvConfig  # noqa: E402
 from qspirl.pipeline.config import candidates, train_config_of  # noqa: E402
 from qspirl.pipeline.validation import load_config  # noqa: E402
 from qspirl.training.config import TrainConfig  # noqa: E402
-from qspirl.training.qtable import build_qtable, load_model  # noqa: E402
+from qspirl.training.conversion import build_qtable, load_model  # noqa: E402
 from qspirl.training.trainer import train  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]

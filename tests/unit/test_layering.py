@@ -7,6 +7,8 @@ artefacts, numerics), ``env``, ``agents``, ``training``, ``evaluation``, ``repor
 ``pipeline``.
 """
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -127,3 +129,12 @@ def test_every_rule_script_is_covered():
         closure = script_closure(path.name)
         top = max(layer_of(name) for name in closure)
         assert path.name in FORBIDDEN or top >= LAYERS["qspirl.report"], path.name
+
+
+@pytest.mark.parametrize("script", ["play.py", "export_qtable.py", "select_run.py"])
+def test_the_rules_that_play_copy_or_select_tables_start_without_torch(script):
+    """Importing torch costs a job about two seconds; these rules (three of every run's jobs) need numpy only."""
+    names = sorted(script_closure(script))
+    probe = f"import sys\nfor name in {names!r}:\n    __import__(name)\nprint('torch' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False", f"{script} imports torch through {names}"

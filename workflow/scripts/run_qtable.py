@@ -3,7 +3,8 @@
 from rule_setup import start
 
 from qspirl.artefacts import provenance
-from qspirl.training.qtable import build_qtable, save_qtable
+from qspirl.training.conversion import build_qtable
+from qspirl.training.qtable import save_qtable
 
 log = start(snakemake, torch_threads=True)
 seed, draws = snakemake.params.encoding_seed, snakemake.params.encoding_draws

@@ -1,7 +1,7 @@
 """The classical parts of the QSNN and its exact branch: what the hardware run computes on the CPU.
 
 The spiking part is not re-sampled: the circuit inputs of all 2560 states are drawn once, from the
-Q-table's encoding seed and in its order (by :func:`qspirl.training.qtable.on_every_state`, as the Q-table
+Q-table's encoding seed and in its order (by :func:`qspirl.training.conversion.on_every_state`, as the Q-table
 conversion of paper §III-D draws them), so the exact branch recorded beside the backend's reproduces
 the Q-table's rows and every difference between the two branches is the backend's.
 """
@@ -19,7 +19,8 @@ from ..agents.networks import QSNN, QNetwork
 from ..artefacts import read_json
 from ..errors import ArtefactError
 from ..evaluation.selection import winner_file
-from ..training.qtable import load_model, load_qtable, network_from_payload, on_every_state
+from ..training.conversion import load_model, network_from_payload, on_every_state
+from ..training.qtable import load_qtable
 
 
 def check_qsnn(network: QNetwork) -> QSNN:

@@ -221,7 +221,8 @@ def cmd_train(args: argparse.Namespace) -> None:
 def cmd_qtable(args: argparse.Namespace) -> None:
     _light_torch()
     from ..artefacts import provenance
-    from ..training.qtable import build_qtable, load_model, save_qtable
+    from ..training.conversion import build_qtable, load_model
+    from ..training.qtable import save_qtable
 
     size = load_model(args.model)["env"]["size"]
     table = build_qtable(args.model, args.encoding_seed, encoding_draws=args.encoding_draws)

@@ -50,7 +50,8 @@ from qspirl.hardware.noisy import (
 from qspirl.hardware.outputs import hardware_latex, noisy_latex, write_noisy_outputs, write_outputs
 from qspirl.hardware.runner import CircuitRunner, precision_for, shot_seed
 from qspirl.training.config import TrainConfig
-from qspirl.training.qtable import build_qtable, greedy_policy, load_model, network_from_payload
+from qspirl.training.conversion import build_qtable, load_model, network_from_payload
+from qspirl.training.qtable import greedy_policy
 from qspirl.training.trainer import train
 
 ENV20 = EnvConfig.for_size(20)

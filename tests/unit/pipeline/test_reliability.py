@@ -29,7 +29,8 @@ from qspirl.hardware.backend_names import (
 )
 from qspirl.pipeline.provenance import code_digest, imported_modules, module_closure, package_dir, script_digest
 from qspirl.training.config import TrainConfig
-from qspirl.training.qtable import TABLE_SHAPE, build_qtable, load_model, load_qtable
+from qspirl.training.conversion import build_qtable, load_model
+from qspirl.training.qtable import TABLE_SHAPE, load_qtable
 from qspirl.training.trainer import train
 
 ROOT = Path(__file__).resolve().parents[3]

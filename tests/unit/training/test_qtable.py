@@ -7,7 +7,8 @@ import torch
 from qspirl.agents.networks import build_network
 from qspirl.env import state as state_codec
 from qspirl.errors import ArtefactError
-from qspirl.training.qtable import build_qtable, greedy_policy, load_qtable, save_qtable, table_from_network
+from qspirl.training.conversion import build_qtable, table_from_network
+from qspirl.training.qtable import greedy_policy, load_qtable, save_qtable
 
 SNN = {"f_max": 100, "num_steps": 5, "dt": 0.2, "tau_mem": 0.02, "tau_syn": 0.01}
 MLP = {"activation": "relu"}

@@ -15,7 +15,8 @@ from qspirl.evaluation.evaluate import EPISODE_COLUMNS, evaluate_policy, evaluat
 from qspirl.evaluation.metrics import summarize
 from qspirl.training import trainer as train_module
 from qspirl.training.config import TrainConfig
-from qspirl.training.qtable import build_qtable, load_qtable, save_qtable
+from qspirl.training.conversion import build_qtable
+from qspirl.training.qtable import load_qtable, save_qtable
 from qspirl.training.trainer import train
 
 ENV20 = EnvConfig.for_size(20)
