@@ -4,7 +4,7 @@ over seeds with its interval; the LaTeX table is the headline protocol's, with t
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.constants import PROTOCOLS
+from qspirl.evaluation.metrics import other_protocol
 from qspirl.evaluation.stats import of_seed_protocol, seed_metrics, seed_summary
 from qspirl.report.tables import seed_summary_latex
 
@@ -16,7 +16,7 @@ meta = provenance({"inputs": list(snakemake.input.episodes), "interval": "95% St
 write_parquet(snakemake.output.metrics, per_seed, meta)
 write_parquet(snakemake.output.summary, summary, meta)
 protocol = snakemake.params.protocol
-(other,) = (name for name in PROTOCOLS if name != protocol)
+other = other_protocol(protocol)
 text = seed_summary_latex(
     of_seed_protocol(summary, protocol, "seed summary"), protocol, of_seed_protocol(summary, other, "seed summary")
 )

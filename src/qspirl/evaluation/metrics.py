@@ -230,6 +230,12 @@ def check_protocol(protocol: str) -> None:
         raise ValueError(f"protocol {protocol!r} is unknown; choose one of {', '.join(PROTOCOLS)}")
 
 
+def other_protocol(protocol: str) -> str:
+    """The greedy protocol that is not ``protocol`` (the tables set the two side by side)."""
+    check_protocol(protocol)
+    return next(name for name in PROTOCOLS if name != protocol)
+
+
 def of_protocol(episodes: pd.DataFrame, protocol: str) -> pd.DataFrame:
     """The rows of one protocol of an evaluation frame, with a fresh index."""
     check_protocol(protocol)

@@ -26,6 +26,7 @@ import pandas as pd
 from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
 from ..constants import AGENT_LABELS, PROTOCOLS
 from ..errors import ArtefactError
+from ..evaluation.metrics import other_protocol
 from ..evaluation.selection import search_outcomes
 from ..evaluation.stats import of_seed_protocol
 from .paper_comparison import versus_paper
@@ -390,11 +391,6 @@ def headline_protocol(run: RunResults) -> str:
 def policy_name(protocol: str) -> str:
     """'unmasked policy (the paper's)' or 'masked policy': the paper's greedy policy is the first protocol."""
     return f"{protocol} policy" + (" (the paper's)" if protocol == PROTOCOLS[0] else "")
-
-
-def other_protocol(protocol: str) -> str:
-    """The greedy protocol that is not ``protocol``."""
-    return next(name for name in PROTOCOLS if name != protocol)
 
 
 def headline_section(run: RunResults) -> list[str]:

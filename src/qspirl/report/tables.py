@@ -233,7 +233,7 @@ def _note(threshold: float | None) -> str:
 
 def protocol_note(other: str) -> str:
     """What the main table's two last columns are."""
-    headline = next(name for name in PROTOCOLS if name != other)
+    headline = metrics.other_protocol(other)
     return (
         f"Metrics under the {headline} greedy protocol ({PROTOCOL_WORDS[headline]}); the last two columns: the "
         f"same Q-tables under the {other} protocol ({PROTOCOL_WORDS[other]})."
@@ -261,7 +261,7 @@ def other_protocol(table: pd.DataFrame) -> str | None:
     if "protocol" not in table.columns or table["protocol"].isna().all():
         return None
     (headline,) = set(table["protocol"])
-    return next(name for name in PROTOCOLS if name != headline)
+    return metrics.other_protocol(headline)
 
 
 def side_headers(other: str) -> list[str]:
@@ -316,7 +316,7 @@ def seed_summary_latex(summary: pd.DataFrame, protocol: str = "unmasked", other:
     """The seed summary (:func:`qspirl.evaluation.stats.seed_summary`) of one protocol's rows
     (``stats.of_seed_protocol``) as booktabs: mean [95% interval] over seeds; the note names ``protocol``.
     With ``other``, the other protocol's rows, its SR and SPL stand in two more columns."""
-    other_name = next(name for name in PROTOCOLS if name != protocol)
+    other_name = metrics.other_protocol(protocol)
     side = {} if other is None else {(int(row["env"]), row["agent"]): row for row in other.to_dict("records")}
     headers = [spec[0] for spec in METRICS.values()] + (side_headers(other_name) if side else [])
     header = " & ".join([r"\textbf{Environment}", r"\textbf{Model}", r"\textbf{Seeds}", *headers])

@@ -19,6 +19,7 @@ from qspirl.evaluation.metrics import (
     episode_spl,
     mean_se,
     octile_distance,
+    other_protocol,
     path_length,
     shortest_path_length,
     shortest_path_or_nan,
@@ -241,3 +242,9 @@ def test_shortest_path_properties(grid):
     else:
         assert forward >= octile
         assert forward == backward  # same move counts, so the same float
+
+
+def test_the_other_protocol_of_each_and_an_unknown_one():
+    assert (other_protocol("unmasked"), other_protocol("masked")) == ("masked", "unmasked")
+    with pytest.raises(ValueError, match="protocol 'greedy' is unknown; choose one of unmasked, masked"):
+        other_protocol("greedy")
