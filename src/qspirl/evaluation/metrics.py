@@ -236,12 +236,15 @@ def other_protocol(protocol: str) -> str:
     return next(name for name in PROTOCOLS if name != protocol)
 
 
-def of_protocol(episodes: pd.DataFrame, protocol: str) -> pd.DataFrame:
-    """The rows of one protocol of an evaluation frame, with a fresh index."""
+def of_protocol(
+    table: pd.DataFrame, protocol: str, what: str = "episodes table", rerun: str = "the rule that played them"
+) -> pd.DataFrame:
+    """The rows of one protocol of a table with a ``protocol`` column (an evaluation frame by default),
+    with a fresh index; ``what`` names the table and ``rerun`` what writes it, for the errors."""
     check_protocol(protocol)
-    if "protocol" not in episodes.columns:
-        raise ArtefactError("the episodes have no protocol column; rerun the rule that played them")
-    chosen = episodes[episodes["protocol"] == protocol].reset_index(drop=True)
-    if chosen.empty and len(episodes):
-        raise ArtefactError(f"the episodes hold no {protocol} rows; rerun the rule that played them")
+    if "protocol" not in table.columns:
+        raise ArtefactError(f"the {what} has no protocol column (an older run's); rerun {rerun}")
+    chosen = table[table["protocol"] == protocol].reset_index(drop=True)
+    if chosen.empty and len(table):
+        raise ArtefactError(f"the {what} holds no {protocol} rows; rerun {rerun}")
     return chosen

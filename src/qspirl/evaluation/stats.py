@@ -379,10 +379,4 @@ def seed_summary(per_seed_metrics: pd.DataFrame, confidence: float = CONFIDENCE)
 
 def of_seed_protocol(table: pd.DataFrame, protocol: str, what: str) -> pd.DataFrame:
     """The rows of one protocol of a :func:`seed_metrics` or :func:`seed_summary` table (``what`` names it)."""
-    metrics.check_protocol(protocol)
-    if "protocol" not in table.columns:
-        raise ArtefactError(f"the {what} has no protocol column (an older run's); rerun the seed_summary rule")
-    chosen = table[table["protocol"] == protocol].reset_index(drop=True)
-    if chosen.empty and len(table):
-        raise ArtefactError(f"the {what} holds no {protocol} rows; rerun the seed_summary rule")
-    return chosen
+    return metrics.of_protocol(table, protocol, what, "the seed_summary rule")
