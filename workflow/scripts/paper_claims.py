@@ -4,13 +4,11 @@ selected configurations (the main table's reported run where the run trained one
 from rule_setup import start
 
 from qspirl.artefacts import provenance, read_parquet, write_atomic, write_parquet
-from qspirl.constants import PROTOCOLS
 from qspirl.evaluation.stats import of_seed_protocol
-from qspirl.report.paper_comparison import claims_latex, paper_claims
+from qspirl.report.paper_comparison import PAPERS_PROTOCOL, claims_latex, paper_claims
 
 log = start(snakemake)
-papers_protocol = PROTOCOLS[0]
-seeds = of_seed_protocol(read_parquet(snakemake.input.seeds), papers_protocol, "seed summary")
+seeds = of_seed_protocol(read_parquet(snakemake.input.seeds), PAPERS_PROTOCOL, "seed summary")
 table = paper_claims(read_parquet(snakemake.input.table), seeds)
 inputs = [snakemake.input.table, snakemake.input.seeds]
 write_parquet(snakemake.output.table, table, provenance({"inputs": inputs, "basis": table["basis"].iloc[0]}))

@@ -34,12 +34,15 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
-from ..constants import AGENT_LABELS
+from ..constants import AGENT_LABELS, PROTOCOLS
 from ..errors import ArtefactError
 from .latex import latex_escape
 from .paper_results import is_reference, load_paper_results
 from .tables import METRICS, env_label, format_mean_se
 
+#: The paper's greedy policy, π(s) = argmax over all five actions (§III-D): the protocol every
+#: comparison with the paper reads.
+PAPERS_PROTOCOL: str = PROTOCOLS[0]
 #: Metrics compared with the paper, in order.
 COMPARED_METRICS: tuple[str, ...] = ("sr", "spl", "pl", "tr")
 #: |z| below this agrees with the paper.
@@ -109,7 +112,7 @@ def _verdict(z: float) -> str:
 def under_papers_protocol(ours: pd.DataFrame) -> pd.DataFrame:
     """A main table's metric columns under the paper's greedy protocol (the argmax over all five actions,
     §III-D): its ``{metric}_unmasked`` columns where it has them, whatever its headline protocol."""
-    columns = {f"{m}_unmasked{suffix}": f"{m}{suffix}" for m in COMPARED_METRICS for suffix in ("", "_se")}
+    columns = {f"{m}_{PAPERS_PROTOCOL}{suffix}": f"{m}{suffix}" for m in COMPARED_METRICS for suffix in ("", "_se")}
     if not set(columns) <= set(ours.columns):
         return ours
     return ours.drop(columns=list(columns.values())).rename(columns=columns)

@@ -24,12 +24,12 @@ from typing import Any
 import pandas as pd
 
 from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
-from ..constants import AGENT_LABELS, PROTOCOLS
+from ..constants import AGENT_LABELS
 from ..errors import ArtefactError
 from ..evaluation.metrics import other_protocol
 from ..evaluation.selection import search_outcomes
 from ..evaluation.stats import of_seed_protocol
-from .paper_comparison import versus_paper
+from .paper_comparison import PAPERS_PROTOCOL, versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
 
 #: The lines that enclose the README's headline table, which ``--readme`` rewrites.
@@ -389,8 +389,8 @@ def headline_protocol(run: RunResults) -> str:
 
 
 def policy_name(protocol: str) -> str:
-    """'unmasked policy (the paper's)' or 'masked policy': the paper's greedy policy is the first protocol."""
-    return f"{protocol} policy" + (" (the paper's)" if protocol == PROTOCOLS[0] else "")
+    """'unmasked policy (the paper's)' or 'masked policy'."""
+    return f"{protocol} policy" + (" (the paper's)" if protocol == PAPERS_PROTOCOL else "")
 
 
 def headline_section(run: RunResults) -> list[str]:
