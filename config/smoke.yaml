@@ -96,3 +96,5 @@ hardware:
   shots: 128
   seed: 2000
   max_steps: 10
+  # 64 of the 2560 states through the noisy evaluation: seconds on fake_fez instead of minutes.
+  noisy_eval_states: 64

@@ -1,8 +1,8 @@
 """An interrupted pipeline resumes to the same bits.
 
-The smoke config with one agent (the QSNN), trained long enough (100 episodes, a checkpoint every
-10) that a kill lands between checkpoints, and the hardware on noiseless Aer, whose noisy
-evaluation takes seconds where fake ``ibm_fez``'s takes minutes. ``snakemake`` is killed as a
+The smoke config with one agent (the QSNN), trained long enough (40 episodes, a checkpoint every
+5) that a kill lands between checkpoints, and the hardware on noiseless Aer, whose noisy
+evaluation (the smoke config's sample of states) takes seconds. ``snakemake`` is killed as a
 person or a scheduler would (SIGTERM to its process group, SIGKILL a few seconds later) during a
 training job and during the noisy evaluation, and once with SIGKILL alone, after which Snakemake's
 lock remains and ``snakemake --unlock`` lifts it; the same command run again must finish, and every
@@ -34,7 +34,7 @@ from qspirl.artefacts import read_parquet
 OVERLAY = {
     "agents": ["qsnn"],
     "figures": {"trajectory_agent": "qsnn"},
-    "train": {"episodes": 100, "checkpoint_every": 10},
+    "train": {"episodes": 40, "checkpoint_every": 5},
     "hardware": {"backend": "aer"},
 }
 COMMAND = ("--cores", "2", "--configfile", "config/smoke.yaml", "interrupt.yaml")

@@ -469,11 +469,13 @@ def test_report_builds(smoke):
 
 @pytest.mark.workflow
 def test_noisy_eval_covers_every_test_seed(smoke):
-    """The noisy Q-table: exact, shot noise and device noise on every test seed; exact = main table."""
+    """The noisy Q-table: exact, shot noise and device noise on every test seed; exact = main table; the
+    smoke config's sample of states ran, the other rows are the exact table's."""
     summary = read_parquet(smoke / f"results/tables/noisy_eval_{BACKEND}.parquet")
     shots = SMOKE["hardware"]["shots"]
     assert list(summary["condition"]) == ["exact", "shot_noise", "device_noise"]
-    assert list(summary["shots"]) == [0, shots, shots] and set(summary["n_states"]) == {2560}
+    sampled = SMOKE["hardware"]["noisy_eval_states"]
+    assert list(summary["shots"]) == [0, shots, shots] and list(summary["n_states"]) == [2560, sampled, sampled]
     assert set(summary["n_episodes"]) == {len(TEST)}
     main = read_parquet(smoke / "results/tables/main_results.parquet").set_index("agent").loc["qsnn"]
     for key in ("sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se"):
@@ -481,6 +483,11 @@ def test_noisy_eval_covers_every_test_seed(smoke):
     table, _ = load_qtable(smoke / f"results/qtables/{ENV}/qsnn.npz")
     with np.load(smoke / f"results/hardware/{BACKEND}/noisy_qtables.npz") as data:
         assert np.array_equal(data["q_exact"], table) and data["q_device_noise"].shape == table.shape
+        states = data["states_device_noise"]
+        assert states.size == sampled and np.array_equal(data["states_shot_noise"], states)
+        others = np.setdiff1d(np.arange(2560), states)  # the rows whose circuit did not run stay exact
+        assert np.array_equal(data["q_device_noise"][others], table[others])
+        assert not np.array_equal(data["q_device_noise"][states], table[states])
     for condition in summary["condition"]:
         episodes = read_parquet(smoke / f"results/hardware/{BACKEND}/noisy_eval_{condition}.parquet")
         assert list(episodes.columns) == list(EPISODE_COLUMNS) and list(episodes["seed"]) == TEST * 2

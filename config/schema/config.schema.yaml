@@ -558,7 +558,7 @@ properties:
     type: object
     propertyNames:
       enum: [env, agent, backend, shots, seed, max_steps, optimization_level, seed_transpiler, initial_layout,
-             channel, session, resilience_level, noisy_eval]
+             channel, session, resilience_level, noisy_eval, noisy_eval_states]
     properties:
       env:
         description: >
@@ -630,5 +630,16 @@ properties:
           default): on for fake_fez and aer, off for an IBM backend, where it would spend ~15 min of QPU time
         oneOf:
           - type: boolean
+          - type: "null"
+      noisy_eval_states:
+        description: >
+          how many states' circuits the noisy evaluation runs (default null: all 2560); N: a uniform
+          sample of N states drawn from hardware.seed, the other rows keeping the exact Q-table's values:
+          the changed-action share estimated in fewer jobs, while SR and SPL then play a partly noisy
+          table (the smoke config samples 64)
+        oneOf:
+          - type: integer
+            minimum: 1
+            maximum: 2560
           - type: "null"
     default: {}

@@ -29,6 +29,7 @@ class HardwareConfig:
     session: bool = True
     resilience_level: int = 0
     noisy_eval: bool | None = None
+    noisy_eval_states: int | None = None
 
     def __post_init__(self) -> None:
         """Validate the fields that the schema cannot relate to each other, and the backend's name."""
@@ -37,6 +38,8 @@ class HardwareConfig:
             raise ConfigError(f"hardware.shots={self.shots} and hardware.max_steps={self.max_steps} must be ≥ 1")
         if self.optimization_level not in (0, 1, 2, 3):
             raise ConfigError(f"hardware.optimization_level={self.optimization_level} must be 0, 1, 2 or 3")
+        if self.noisy_eval_states is not None and self.noisy_eval_states < 1:
+            raise ConfigError(f"hardware.noisy_eval_states={self.noisy_eval_states} must be ≥ 1 (null: every state)")
         if self.channel not in CHANNELS:
             raise ConfigError(f"hardware.channel={self.channel!r} must be one of {', '.join(CHANNELS)}")
 

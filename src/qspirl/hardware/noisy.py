@@ -3,7 +3,8 @@
 It asks what the one episode cannot: how the backend's noise moves SR, SPL, PL and TR over all test
 seeds. The greedy policy only ever reads the 2560-state Q-table, so the 2560 circuits (one per
 state, the state's fixed rates as inputs) run once per condition, batched: one PUB of 256 parameter
-sets per job on a local simulator (ten jobs), a single job on an IBM backend. The conditions: shot
+sets per job on a local simulator (ten jobs), a single job on an IBM backend; ``hardware.noisy_eval_states``
+runs a uniform sample of them instead, the other rows keeping the exact values. The conditions: shot
 noise alone (noiseless Aer) and the configured backend (device noise plus shot noise). Each state's
 measured ⟨Z⟩ goes through the classical head into a noisy Q-table, and that table is played on the
 test seeds like the exact one. That is one noisy draw per state frozen into a table, not fresh
@@ -32,6 +33,7 @@ from ..agents.networks import QSNN, QNetwork
 from ..constants import NOISELESS_BACKEND, PROTOCOLS
 from ..env import state as state_codec
 from ..env.grid import EnvConfig
+from ..errors import ConfigError
 from ..evaluation.evaluate import evaluate_policy
 from ..evaluation.metrics import SUMMARY_KEYS, of_protocol, summarize
 from ..training.qtable import greedy_policy
@@ -113,6 +115,19 @@ def batch_seed(seed: int, condition: str, job: int) -> int:
     return int(np.random.SeedSequence(entropy, spawn_key=(1,)).generate_state(1, np.uint32)[0]) + 1
 
 
+def evaluated_states(config: HardwareConfig) -> np.ndarray:
+    """The sorted indices of the states whose circuits run: all of them, or a uniform sample without
+    replacement of ``config.noisy_eval_states`` drawn from ``config.seed`` (fewer jobs; an unbiased
+    estimate of the changed-action share, while SR and SPL then play a table only partly noisy)."""
+    count = config.noisy_eval_states
+    if count is None:
+        return np.arange(state_codec.NUM_STATES)
+    if count > state_codec.NUM_STATES:
+        raise ConfigError(f"hardware.noisy_eval_states={count}: the Q-table has {state_codec.NUM_STATES} states")
+    rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(2,)))
+    return np.sort(rng.choice(state_codec.NUM_STATES, size=count, replace=False))
+
+
 def job_chunks(states: np.ndarray, config: HardwareConfig) -> list[np.ndarray]:
     """The states of each batched job: :data:`LOCAL_JOB_STATES` at most on a local simulator, else all."""
     size = LOCAL_JOB_STATES if config.local else max(states.size, 1)
@@ -192,14 +207,14 @@ def run_noisy_eval(
     under both protocols; the summary's metrics are ``protocol``'s, with SR and SPL of both beside them.
 
     Every noisy table holds one measured realisation per state, frozen (see the module docstring).
-    ``states`` is for tests only (the pipeline runs all 2560): it restricts the circuits run to
-    those state indices, the other rows keeping their exact values. Each batched job is logged;
+    The circuits run are those of :func:`evaluated_states` (``hardware.noisy_eval_states``), or of
+    the state indices ``states`` where given; the other rows keep their exact values. Each batched job is logged;
     ``progress`` shows a bar per condition.
     """
+    chosen = evaluated_states(config) if states is None else np.unique(np.fromiter(states, dtype=int))
     setup = set_up(network, table, config, encoding_seed)
     network, rates = setup.network, setup.rates
     every = np.arange(state_codec.NUM_STATES)
-    chosen = every if states is None else np.unique(np.fromiter(states, dtype=int))
     exact = NoisyTable("exact", EXACT_BACKEND, "qspirl.vqc", 0, setup.z_exact, np.asarray(table, dtype=float), every)
     noiseless = replace(config, backend=NOISELESS_BACKEND)
     tables = {

@@ -44,6 +44,7 @@ from qspirl.hardware.noisy import (
     NOISY_COLUMNS,
     NOISY_CONDITIONS,
     batch_seed,
+    evaluated_states,
     job_chunks,
     run_noisy_eval,
 )
@@ -386,6 +387,22 @@ def test_noisy_eval_config_and_seeds():
     assert [chunk.size for chunk in job_chunks(states, HardwareConfig())] == [LOCAL_JOB_STATES] * 10
     assert np.array_equal(np.concatenate(job_chunks(states[::7], HardwareConfig())), states[::7])
     assert [chunk.size for chunk in job_chunks(states, HardwareConfig(backend="ibm_fez"))] == [2560]
+
+
+def test_the_noisy_evaluation_runs_every_state_or_a_seeded_uniform_sample():
+    assert np.array_equal(evaluated_states(HardwareConfig()), np.arange(2560))
+    sample = evaluated_states(HardwareConfig(noisy_eval_states=64))
+    assert sample.size == 64 and np.array_equal(sample, np.unique(sample)) and 0 <= sample[0] and sample[-1] < 2560
+    assert np.array_equal(sample, evaluated_states(HardwareConfig(noisy_eval_states=64, shots=7)))  # seed only
+    assert not np.array_equal(sample, evaluated_states(HardwareConfig(noisy_eval_states=64, seed=2001)))
+    assert np.array_equal(evaluated_states(HardwareConfig(noisy_eval_states=2560)), np.arange(2560))
+    # spread over the table: each quarter of the indices holds some of the 640 sampled
+    quarters = np.bincount(evaluated_states(HardwareConfig(noisy_eval_states=640)) // 640, minlength=4)
+    assert quarters.sum() == 640 and quarters.min() > 100
+    with pytest.raises(ConfigError, match="noisy_eval_states=2561: the Q-table has 2560 states"):
+        evaluated_states(HardwareConfig(noisy_eval_states=2561))
+    with pytest.raises(ConfigError, match=r"noisy_eval_states=0 must be ≥ 1 \(null: every state\)"):
+        HardwareConfig(noisy_eval_states=0)
 
 
 def test_noiseless_aer_noisy_table_keeps_the_actions_outside_the_shot_noise_band(trained, monkeypatch):
