@@ -231,9 +231,11 @@ def circuit_macros(metrics: Mapping[str, Any]) -> dict[str, str]:
 def noisy_macros(summary: pd.DataFrame) -> dict[str, str]:
     """The noisy evaluation (``results/tables/noisy_eval.parquet``): each condition's metrics and SEs.
 
-    Names read ``\\noisySRdevicenoise``: the condition's letters, lower-case, last.
+    Names read ``\\noisySRdevicenoise``: the condition's letters, lower-case, last. ``\\noisyStates``
+    says whose circuits ran: all of the Q-table's states or a sample (``hardware.noisy_eval_states``).
     """
-    macros: dict[str, str] = {}
+    ran = int(summary["n_states"].min())
+    macros = {"noisyStates": f"all {NUM_STATES}" if ran == NUM_STATES else f"{ran} of the {NUM_STATES}"}
     for _, row in summary.iterrows():
         condition = re.sub("[^a-z]", "", str(row["condition"]).lower())
         for metric, (_, decimals, se_decimals, _) in METRICS.items():

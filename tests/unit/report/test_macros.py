@@ -152,12 +152,14 @@ def test_circuit_macros_before_and_after_transpilation():
 def test_noisy_macros_name_each_condition():
     summary = pd.DataFrame({"condition": ["exact", "device_noise"], "sr": [0.96, 0.9], "sr_se": [0.0197, 0.03],
                             "spl": [0.89, 0.8], "spl_se": [0.02, 0.03], "pl": [17.1, math.nan],
-                            "pl_se": [0.1, math.nan], "tr": [0.2, 0.3], "tr_se": [0.01, 0.02]})  # fmt: skip
+                            "pl_se": [0.1, math.nan], "tr": [0.2, 0.3], "tr_se": [0.01, 0.02],
+                            "n_states": [2560, 2560]})  # fmt: skip
     macros = noisy_macros(summary)
     assert (macros["noisySRexact"], macros["noisySRSEdevicenoise"], macros["noisyPLdevicenoise"]) == (
         "0.960", "0.0300", "--",
     )  # fmt: skip
-    assert len(macros) == 2 * 4 * 2
+    assert macros["noisyStates"] == "all 2560" and len(macros) == 2 * 4 * 2 + 1
+    assert noisy_macros(summary.assign(n_states=[2560, 64]))["noisyStates"] == "64 of the 2560"
 
 
 def test_run_and_method_macros():
@@ -188,7 +190,7 @@ def test_report_numbers_defines_every_macro_once():
     assert r"\newcommand{\gitCommit}{\texttt{abc123-dirty}}" in lines
     assert r"\newcommand{\qsnnSRtwenty}{0.960}" in lines and "hwSPL" not in names
     metrics = ("sr", "sr_se", "spl", "spl_se", "pl", "pl_se", "tr", "tr_se")
-    noisy = pd.DataFrame({"condition": ["exact"], **{key: [0.5] for key in metrics}})
+    noisy = pd.DataFrame({"condition": ["exact"], **{key: [0.5] for key in metrics}, "n_states": [2560]})
     with_hardware = report_numbers(
         RUN,
         main_table(),
