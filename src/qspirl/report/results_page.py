@@ -626,29 +626,35 @@ def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = 
     return "\n".join(line for section in sections for line in section).rstrip("\n") + "\n"
 
 
-def write_results_page(results: Path, out: Path, readme: Path | None = None) -> Path:
-    """Write ``out`` from the run under ``results`` and copy its figures to ``out``'s ``figures/``; with
-    ``readme``, first its headline block (:func:`update_readme`, which refuses before anything is written)."""
+def write_results_page(results: Path, out: Path, readme: Path | None = None, figure_dir: str = "figures") -> Path:
+    """Write ``out`` from the run under ``results`` and copy its figures to ``figure_dir`` beside it
+    (another run's page wants its own, as the figures' names are the same); with ``readme``, first its
+    headline block (:func:`update_readme`, which refuses before anything is written)."""
     run = load_run(results)
     if readme is not None:
         update_readme(readme, run)
     figures = {name: caption for name, caption in figure_names(run).items() if (results / "paper" / name).exists()}
-    (out.parent / "figures").mkdir(parents=True, exist_ok=True)
+    (out.parent / figure_dir).mkdir(parents=True, exist_ok=True)
     for name in figures:
-        shutil.copyfile(results / "paper" / name, out.parent / "figures" / name)
-    text = results_page(run, figures)
+        shutil.copyfile(results / "paper" / name, out.parent / figure_dir / name)
+    text = results_page(run, figures, figure_dir)
     write_atomic(out, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m qspirl.report.results_page RESULTS OUT [--readme README]``."""
+    """``python -m qspirl.report.results_page RESULTS OUT [--readme README] [--figures DIR]``."""
     parser = argparse.ArgumentParser(prog="python -m qspirl.report.results_page", description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="a finished run's results/ directory")
     parser.add_argument("out", type=Path, help="the page to write, e.g. docs/results.md")
     parser.add_argument("--readme", type=Path, help="also rewrite this README's headline block, e.g. README.md")
+    parser.add_argument(
+        "--figures",
+        default="figures",
+        help="the figures' folder, relative to the page (default figures; e.g. figures/search for a second page)",
+    )
     args = parser.parse_args(argv)
-    write_results_page(args.results, args.out, args.readme)
+    write_results_page(args.results, args.out, args.readme, args.figures)
     return 0
 
 
