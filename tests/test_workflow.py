@@ -109,6 +109,26 @@ def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+def test_a_checkpointed_bundle_is_resumed_before_untouched_ones(tmp_path):
+    """A bundle whose first run's directory holds the trainer's checkpoint has priority 1, the others
+    none, so an interrupted search finishes the bundles it had started first."""
+    from qspirl.training.trainer import CHECKPOINT_NAME
+
+    root = copy_workflow(tmp_path)
+    run = root / "results/runs/30/qsnn/fmax100-T20-dt0.05-tm0.02-ts0.005/seed1"  # the 30×30 QSNN's bundle
+    run.mkdir(parents=True)
+    (run / CHECKPOINT_NAME).write_bytes(b"")
+    result = snakemake(root, "-n")
+    assert result.returncode == 0, result.stderr
+    priorities, rule = {}, None
+    for line in result.stdout.splitlines():
+        if match := re.match(r"^\s*(?:local)?rule (\w+):$", line):
+            rule = match.group(1)
+        elif match := re.match(r"^\s+priority: (\d+)$", line):
+            priorities[rule] = int(match.group(1))
+    assert priorities == {"train_30_qsnn_000": 1}
+
+
 def test_selection_on_the_test_split_plays_every_candidate_run_on_the_test_seeds(tmp_path):
     """``selection.split: test``: rule select reads each candidate run's test episodes (rule run_test),
     not its validation ones; nothing else of the chain changes."""

@@ -2,6 +2,10 @@
 
 from qspirl.pipeline.plan import bundle_budget
 
+# The bundle's checkpoint file in its first run's directory: qspirl.training.trainer.CHECKPOINT_NAME,
+# spelled here because planning imports no torch (tests/test_workflow.py holds the two equal).
+CHECKPOINT = "checkpoint.pt"
+
 
 def bundle_outputs(bundle):
     """Output: the three files of every run of ``bundle``, where one run's job wrote them (RUN)."""
@@ -10,6 +14,14 @@ def bundle_outputs(bundle):
         for cid, seed in bundle.members
         for pattern in vars(TRAINED).values()
     ]
+
+
+def bundle_priority(bundle):
+    """Priority: 1 for a bundle that an interrupted job checkpointed, so that Snakemake resumes it
+    before it starts untouched bundles (which it would otherwise pick as readily); else 0.
+    """
+    first = PLAN.run_dir(bundle.env, bundle.agent, *bundle.members[0])
+    return int((first / CHECKPOINT).exists())
 
 
 def bundle_runs(bundle):
