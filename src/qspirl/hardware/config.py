@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from ..constants import DEFAULT_BACKEND, SKIP_BACKEND
+from ..env.state import NUM_STATES
 from ..errors import ConfigError, reject_unknown_keys
 from .backend_names import check_backend, is_local_backend, noisy_eval_enabled
 
@@ -38,8 +39,11 @@ class HardwareConfig:
             raise ConfigError(f"hardware.shots={self.shots} and hardware.max_steps={self.max_steps} must be ≥ 1")
         if self.optimization_level not in (0, 1, 2, 3):
             raise ConfigError(f"hardware.optimization_level={self.optimization_level} must be 0, 1, 2 or 3")
-        if self.noisy_eval_states is not None and self.noisy_eval_states < 1:
-            raise ConfigError(f"hardware.noisy_eval_states={self.noisy_eval_states} must be ≥ 1 (null: every state)")
+        sample = self.noisy_eval_states
+        if sample is not None and sample < 1:
+            raise ConfigError(f"hardware.noisy_eval_states={sample} must be ≥ 1 (null: every state)")
+        if sample is not None and sample > NUM_STATES:
+            raise ConfigError(f"hardware.noisy_eval_states={sample}: the Q-table has {NUM_STATES} states")
         if self.channel not in CHANNELS:
             raise ConfigError(f"hardware.channel={self.channel!r} must be one of {', '.join(CHANNELS)}")
 

@@ -33,7 +33,6 @@ from ..agents.networks import QSNN, QNetwork
 from ..constants import NOISELESS_BACKEND, PROTOCOLS
 from ..env import state as state_codec
 from ..env.grid import EnvConfig
-from ..errors import ConfigError
 from ..evaluation.evaluate import evaluate_policy
 from ..evaluation.metrics import SUMMARY_KEYS, of_protocol, summarize
 from ..training.qtable import greedy_policy
@@ -122,8 +121,6 @@ def evaluated_states(config: HardwareConfig) -> np.ndarray:
     count = config.noisy_eval_states
     if count is None:
         return np.arange(state_codec.NUM_STATES)
-    if count > state_codec.NUM_STATES:
-        raise ConfigError(f"hardware.noisy_eval_states={count}: the Q-table has {state_codec.NUM_STATES} states")
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(2,)))
     return np.sort(rng.choice(state_codec.NUM_STATES, size=count, replace=False))
 

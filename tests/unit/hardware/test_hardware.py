@@ -400,7 +400,7 @@ def test_the_noisy_evaluation_runs_every_state_or_a_seeded_uniform_sample():
     quarters = np.bincount(evaluated_states(HardwareConfig(noisy_eval_states=640)) // 640, minlength=4)
     assert quarters.sum() == 640 and quarters.min() > 100
     with pytest.raises(ConfigError, match="noisy_eval_states=2561: the Q-table has 2560 states"):
-        evaluated_states(HardwareConfig(noisy_eval_states=2561))
+        HardwareConfig(noisy_eval_states=2561)
     with pytest.raises(ConfigError, match=r"noisy_eval_states=0 must be ≥ 1 \(null: every state\)"):
         HardwareConfig(noisy_eval_states=0)
 
