@@ -2,10 +2,13 @@
 a bundle of K seeds, for each agent at its selected 20×20 hyperparameters, on one thread.
 
 Run: python benchmarks/bench_bundle.py [--sizes 1 5 16 64] [--agents mlp snn qmlp qsnn] [--steps N]
+[--device cpu|cuda]
 Each bundle trains K seeds for a few episodes with learning from step 128 on (one batch-128
 update per run and step, as in training after its first 1,000 steps), so the figure is the
 steady-state cost of a step; K = 1 is the single-run trainer (a bundle of one), measured in the
 same process, and every other K is printed as a ratio against it. Numerics pinned, as in training.
+``--device cuda`` trains every bundle on the GPU (``train.device``), its K = 1 included, so the
+ratios are the GPU's own; run it again without the option for the CPU's.
 """
 
 import argparse
@@ -27,14 +30,16 @@ from qspirl.training.trainer import train_bundle  # noqa: E402
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
-def throughput(agent: str, hparams: dict, size: int, env_size: int, steps: int) -> tuple[float, float]:
+def throughput(
+    agent: str, hparams: dict, size: int, env_size: int, steps: int, device: str = "cpu"
+) -> tuple[float, float]:
     """(environment steps per second summed over the bundle, seconds of its training loop) for K =
     ``size`` seeds. The loop's time is the last training log's ``wall_time``: writing the artefacts
     (provenance reads every package's version) is left out."""
     config = read_yaml(CONFIG)
     env = env_config_of(config, env_size)
     # Episodes end by collision, goal or timeout (300 steps): enough of them for about ``steps`` each.
-    train = TrainConfig(episodes=max(2, steps // 60), learning_starts=128, checkpoint_every=10_000)
+    train = TrainConfig(episodes=max(2, steps // 60), learning_starts=128, checkpoint_every=10_000, device=device)
     with tempfile.TemporaryDirectory() as tmp:
         runs = [RunSpec(agent, hparams, seed, Path(tmp) / f"seed{seed}") for seed in range(1, size + 1)]
         train_bundle(runs, env, train)
@@ -49,17 +54,19 @@ def main() -> None:
     parser.add_argument("--agents", nargs="+", default=["mlp", "snn", "qmlp", "qsnn"])
     parser.add_argument("--env", type=int, default=20)
     parser.add_argument("--steps", type=int, default=1500, help="about this many environment steps per run")
+    parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where the bundles train")
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = read_yaml(CONFIG)
-    print(f"env {args.env}×{args.env}, one thread, ~{args.steps} steps per run; steps/s summed over the bundle")
+    print(f"env {args.env}×{args.env} on {args.device}, one thread, ~{args.steps} steps per run; steps/s summed over "
+          "the bundle")  # fmt: skip
     print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'× K=1':>7}")
     for agent in args.agents:
         hparams = next(iter(candidates(config, args.env, agent).values()))
-        throughput(agent, hparams, 1, args.env, 60)  # warm-up: torch's lazy imports and first calls
+        throughput(agent, hparams, 1, args.env, 60, args.device)  # warm-up: torch's lazy imports and first calls
         baseline = None
         for size in sorted(set(args.sizes) | {1}):
-            rate, seconds = throughput(agent, hparams, size, args.env, args.steps)
+            rate, seconds = throughput(agent, hparams, size, args.env, args.steps, args.device)
             baseline = baseline or rate
             print(f"{agent:6} {size:>4} {rate:>9.0f} {seconds:>8.1f} {rate / baseline:>7.2f}", flush=True)
 
