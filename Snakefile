@@ -8,9 +8,13 @@
 
 from snakemake.utils import min_version
 
+from qspirl.pipeline.scheduler import keep_one_timer
 from qspirl.pipeline.validation import apply_schema, validate_config
 
 min_version("8.0")
+# Snakemake's scheduler arms one more re-planning timer for every job that finishes while others
+# wait, and plans ever more often; with this, one at a time (docs/pipeline.md#scheduling).
+keep_one_timer()
 
 
 configfile: "config/config.yaml"

@@ -6,11 +6,10 @@ cores: 2
 rerun-incomplete: true
 printshellcmds: true
 show-failed-logs: true
-# While jobs run, Snakemake plans a new round every timespan of this limit, and each round stat()s
-# the inputs of every ready job; its default, 100/1s, plans every second, which with a search's
-# hundreds of ready jobs costs a tenth of a core (docs/pipeline.md#scheduling). A finished job
-# still starts the next ones at once; the last round's timer delays Snakemake's exit by up to the
-# timespan, hence 3 s and not more.
+# While jobs wait, Snakemake plans a round at least once per timespan of this limit, and each
+# round stat()s the inputs of every ready job; at its default, 100/1s, that is every second (the
+# Snakefile keeps these timers to one at a time: docs/pipeline.md#scheduling). A finished job still
+# starts the next ones at once, so a round every 3 s is the same rate at a third of the idle cost.
 max-jobs-per-timespan: 300/3s
 # Jobs are rerun when an input is newer (mtime), when the set of inputs changes (input), when a
 # rule's params change (params), or its code or software stack (code, software-env): Snakemake's
