@@ -39,6 +39,10 @@ _RULE_TAIL: str = (
 )
 RULE: str = "per config, its validation episodes of every training seed pooled; " + _RULE_TAIL
 RUN_RULE: str = "per training run, its own validation episodes; " + _RULE_TAIL
+#: The columns of a :func:`ranking` row that are not hyperparameters.
+RANKING_COLUMNS: tuple[str, ...] = (
+    "env", "agent", "rank", "config", "n_candidates", "passed", "selected", "paper_choice", *CANDIDATE_FIELDS,
+)  # fmt: skip
 
 
 def _pl(summary: Mapping[str, Any]) -> float:
@@ -203,6 +207,32 @@ def ranking(
         for position, cid in enumerate(rank(configs, threshold), start=1)
     ]
     return pd.DataFrame(rows)
+
+
+def hyperparameter_effects(table: pd.DataFrame) -> pd.DataFrame:
+    """Of a :func:`ranking` table, each searched env × agent's hyperparameters one value at a time:
+    over the configs with that value, their number, mean validation SR, how many reached the
+    threshold and the best rank. ``spread``, the range of the mean SR over a hyperparameter's values,
+    orders each env × agent's hyperparameters, the one the validation SR depends on most first."""
+    hparams = [name for name in table.columns if name not in RANKING_COLUMNS]
+    frames = []
+    for (env, agent), group in table.groupby(["env", "agent"], sort=False):
+        if len(group) < 2:
+            continue
+        varied = [name for name in hparams if group[name].nunique() > 1]
+        per_name = [_effect(group, name).assign(env=int(env), agent=agent) for name in varied]
+        frames += sorted(per_name, key=lambda frame: (-frame["spread"].iloc[0], frame["hyperparameter"].iloc[0]))
+    columns = ["env", "agent", "hyperparameter", "value", "configs", "sr", "passed", "best_rank", "spread"]
+    return pd.concat(frames, ignore_index=True)[columns] if frames else pd.DataFrame(columns=columns)
+
+
+def _effect(group: pd.DataFrame, name: str) -> pd.DataFrame:
+    """One env × agent's configs grouped by the value of hyperparameter ``name`` (values in order)."""
+    by_value = group.groupby(name).agg(
+        configs=("config", "size"), sr=("sr", "mean"), passed=("passed", "sum"), best_rank=("rank", "min")
+    )
+    spread = float(by_value["sr"].max() - by_value["sr"].min())
+    return by_value.reset_index(names="value").assign(hyperparameter=name, spread=spread)
 
 
 def search_outcomes(table: pd.DataFrame) -> list[dict[str, Any]]:

@@ -27,7 +27,7 @@ from ..artefacts import parquet_meta, read_json, read_parquet, write_atomic
 from ..constants import AGENT_LABELS
 from ..errors import ArtefactError
 from ..evaluation.metrics import other_protocol
-from ..evaluation.selection import search_outcomes
+from ..evaluation.selection import hyperparameter_effects, search_outcomes
 from ..evaluation.stats import of_seed_protocol
 from .paper_comparison import PAPERS_PROTOCOL, versus_paper
 from .paper_results import PAPER_HARDWARE, load_paper_results
@@ -595,7 +595,32 @@ def search_section(run: RunResults) -> list[str]:
         "",
         *table(head, rows),
         "",
+        *effects_section(run.ranking),
     ]
+
+
+def value_text(value: Any) -> str:
+    """A hyperparameter's value as the config ids spell it (0.005, not 0.005000)."""
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def effects_section(ranking: pd.DataFrame) -> list[str]:
+    """Each searched env × agent's hyperparameters one value at a time (``selection.hyperparameter_effects``),
+    the one the validation SR depends on most first."""
+    lines = []
+    for (env, agent), effects in hyperparameter_effects(ranking).groupby(["env", "agent"], sort=False):
+        rows = [
+            [f"`{r.hyperparameter}` = {value_text(r.value)}", r.configs, number(r.sr, 3), r.passed, r.best_rank]
+            for r in effects.itertuples()
+        ]
+        lines += [
+            f"{env}×{env} {agent_label(agent)}, each hyperparameter's values over the configurations that have them, "
+            "the hyperparameter whose values' mean validation SR differ most first:",
+            "",
+            *table(["value", "configs", "mean validation SR", "SR ≥ threshold", "best rank"], rows),
+            "",
+        ]
+    return lines
 
 
 def figures_section(figures: Mapping[str, str], directory: str) -> list[str]:

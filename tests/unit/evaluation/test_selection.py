@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 
 from qspirl.errors import ArtefactError
 from qspirl.evaluation.selection import (
+    RANKING_COLUMNS,
+    hyperparameter_effects,
     pooled_by_config,
     rank,
     ranking,
@@ -187,6 +189,28 @@ def test_the_ranking_lists_every_config_in_the_rules_order_with_the_papers_choic
     assert (outcome["env"], outcome["agent"], outcome["configs"], outcome["passed"]) == (20, "snn", 3, 2)
     assert outcome["selected"]["config"] == "f" and outcome["paper"]["config"] == "g" and outcome["paper"]["rank"] == 2
     assert search_outcomes(ranking(select_run(20, "snn", frames, hparams, 0.95), hparams))[0]["paper"] is None
+
+
+def test_the_effects_average_each_hyperparameters_values_over_the_configs_that_have_them():
+    frames = {
+        ("f", 1): episodes([True] * 19 + [False], [15.0] * 20),  # SR 0.95
+        ("g", 1): episodes([True] * 20, [18.0] * 20),  # SR 1.0
+        ("h", 1): episodes([True] * 10 + [False] * 10, [12.0] * 20),  # SR 0.5
+    }
+    hparams = {"f": {"num_steps": 5, "dt": 0.1, "tau": 2}, "g": {"num_steps": 10, "dt": 0.2, "tau": 2},
+               "h": {"num_steps": 5, "dt": 0.2, "tau": 2}}  # fmt: skip
+    table = ranking(select_run(20, "snn", frames, hparams, 0.95), hparams)
+    assert [c for c in table.columns if c not in RANKING_COLUMNS] == ["num_steps", "dt", "tau"]
+    single = ranking(select_run(20, "qtable", {("tabular", 1): frames[("g", 1)]}, {"tabular": {}}, 0.95), {})
+    effects = hyperparameter_effects(pd.concat([table, single]))
+    # num_steps: 5 → f, h (SR 0.725), 10 → g (1.0), spread 0.275; dt: 0.1 → f (0.95), 0.2 → g, h (0.75), 0.2
+    assert list(effects["hyperparameter"]) == ["num_steps", "num_steps", "dt", "dt"]  # tau never varies
+    assert list(effects["value"]) == [5, 10, 0.1, 0.2] and list(effects["configs"]) == [2, 1, 1, 2]
+    assert list(effects["sr"]) == pytest.approx([0.725, 1.0, 0.95, 0.75])
+    assert list(effects["passed"]) == [1, 1, 1, 1] and list(effects["best_rank"]) == [1, 2, 1, 2]
+    assert list(effects["spread"]) == pytest.approx([0.275, 0.275, 0.2, 0.2])
+    assert (effects["env"] == 20).all() and (effects["agent"] == "snn").all()
+    assert hyperparameter_effects(single).empty and "spread" in hyperparameter_effects(single).columns
 
 
 def test_winner_file_picks_the_reported_run_or_the_winning_config_of_another_seed():

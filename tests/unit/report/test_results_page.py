@@ -127,6 +127,7 @@ def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_b
         "config": ["a", "b", "c", "act-relu"], "passed": [True, True, False, False],
         "selected": [True, False, False, True], "paper_choice": [False, True, False, True],
         "sr": [0.97, 0.96, 0.5, 0.9], "pl": [17.0, 18.25, 12.0, 20.0],
+        "num_steps": [10, 5, 10, None], "dt": [0.005, 0.005, 0.005, None],
     })  # fmt: skip
     main = pd.DataFrame({"env": [20, 20], "agent": ["snn", "mlp"], "sr": [0.93, 0.9], "spl": [0.812, 0.7]})
     empty = pd.DataFrame()
@@ -135,6 +136,8 @@ def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_b
     theirs = f"{paper.at[(20, 'snn'), 'sr']:.2f} / {paper.at[(20, 'snn'), 'spl']:.3f}"
     assert f"| 20 | SNN | 3 | 2 | `a` | 0.97 / 17.00 | 0.93 / 0.812 | {theirs} | 2 (0.96 / 18.25) |" in lines
     assert not any("| MLP |" in line for line in lines)  # one candidate: nothing was searched
+    assert "| `num_steps` = 5 | 1 | 0.960 | 1 | 2 |" in lines and "| `num_steps` = 10 | 2 | 0.735 | 1 | 1 |" in lines
+    assert not any("`dt`" in line for line in lines)  # the same value in every config
     single = RunResults(main=main, versus=empty, claims=empty, comparison=empty, meta={}, ranking=ranking.iloc[3:])
     assert search_section(single) == [] and search_section(RunResults(main, empty, empty, empty, {})) == []
 
