@@ -84,6 +84,8 @@ def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
         # oneOf/anyOf: say why each alternative fails, e.g. "0 is less than the minimum of 1; … 'null'"
         reasons = "; ".join(dict.fromkeys(error.message for error in exc.context))
         hint = OVERLAY_HINT if isinstance(exc.instance, str) and _wants_no_string(exc) else ""
+        if exc.validator == "required" and not exc.absolute_path:
+            hint = INCOMPLETE_HINT
         raise ConfigError(f"config{where}: {exc.message}" + (f" ({reasons})" if reasons else "") + hint) from None
 
 
@@ -91,6 +93,13 @@ def apply_schema(config: dict[str, Any], schema_path: str | Path) -> None:
 OVERLAY_HINT = (
     "; a nested value given with snakemake --config arrives as a string: put it in an overlay file and "
     "pass --configfile config/config.yaml YOURS.yaml (config/README.md, Overlays)"
+)
+
+
+#: Why a whole section is missing: an overlay was given alone, without the config it overlays.
+INCOMPLETE_HINT = (
+    "; an overlay alone is not a config: list config/config.yaml first and the overlay after it "
+    "(qspirl train --config config/config.yaml --config YOURS.yaml; config/README.md, Overlays)"
 )
 
 

@@ -418,6 +418,14 @@ def test_snakemake_refuses_a_broken_config(tmp_path, overlay, message):
     assert not (tmp_path / "results").exists()
 
 
+def test_an_overlay_given_alone_is_refused_with_the_order_that_works(tmp_path):
+    overlay = tmp_path / "mine.yaml"
+    overlay.write_text("train:\n  episodes: 400\n")
+    with pytest.raises(ConfigError, match="required property; an overlay alone is not a config: list config/config"):
+        load_config(overlay, schema=CONFIG / "schema" / "config.schema.yaml")
+    assert load_config(CONFIG / "config.yaml", overlay)["train"]["episodes"] == 400
+
+
 def test_the_overlay_example_of_the_config_reference_loads_as_it_says(tmp_path):
     page = (CONFIG / "README.md").read_text()
     example = page.split("## Overlays", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
