@@ -1,8 +1,9 @@
 # Every rule and every agent on tiny budgets, for CI and for trying the workflow in minutes:
 #   snakemake --cores 2 --configfile config/smoke.yaml
-# Two candidates for MLP and SNN so that selection really chooses. Six episodes pass
-# learning_starts, so the DQN update path runs; nothing reaches SR 0.95 on so little training,
-# so the below-threshold branch of the selection (and its mark in the tables) runs too.
+# Two candidates for MLP and SNN so that selection really chooses, and a twin of one SNN candidate
+# (train.twins). Six episodes pass learning_starts, so the DQN update path runs; nothing reaches
+# SR 0.95 on so little training, so the below-threshold branch of the selection (and its mark in
+# the tables) runs too.
 
 envs: [20]
 agents: [qtable, mlp, snn, qmlp, qsnn]
@@ -67,6 +68,8 @@ candidates:
       dt: 0.2
       tau_mem: 0.02
       tau_syn: 0.01
+    # f_max·Δt = 20 as the first candidate's at T = 5: its twin, copied, not trained (train.twins).
+    - {f_max: 200, num_steps: 5, dt: 0.1, tau_mem: 0.02, tau_syn: 0.01}
   qsnn:
     - {f_max: 100, num_steps: 5, dt: 0.1, tau_mem: 0.04, tau_syn: 0.01}
 

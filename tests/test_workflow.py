@@ -200,9 +200,21 @@ def candidate_runs(root: Path, agent: str) -> list[Path]:
 
 
 @pytest.mark.workflow
+def test_a_twin_run_is_its_sources_training_under_its_own_hyperparameters(smoke):
+    runs = smoke / f"results/runs/{ENV}/snn"
+    twin, source = runs / "fmax200-T5-dt0.1-tm0.02-ts0.01/seed1", runs / "fmax100-T5-dt0.2-tm0.02-ts0.01/seed1"
+    models = [torch.load(run / "model.pt", weights_only=False) for run in (twin, source)]
+    assert all(torch.equal(value, models[1]["state_dict"][name]) for name, value in models[0]["state_dict"].items())
+    assert (models[0]["hparams"]["f_max"], models[0]["hparams"]["dt"]) == (200.0, 0.1)
+    assert read_json(twin / "meta.json")["twin_of"] == f"results/runs/{ENV}/snn/fmax100-T5-dt0.2-tm0.02-ts0.01/seed1"
+    assert (load_qtable(twin / "qtable.npz")[0] == load_qtable(source / "qtable.npz")[0]).all()
+    assert (smoke / f"results/logs/twins/{ENV}/snn.log").exists()
+
+
+@pytest.mark.workflow
 def test_every_run_has_its_artefacts(smoke):
     assert {agent: len(candidate_runs(smoke, agent)) for agent in AGENTS} == {
-        "qtable": 1, "mlp": 2, "snn": 2, "qmlp": 1, "qsnn": 1,
+        "qtable": 1, "mlp": 2, "snn": 3, "qmlp": 1, "qsnn": 1,
     }  # fmt: skip
     for run in (run for agent in AGENTS for run in candidate_runs(smoke, agent)):
         assert (run / "model.pt").stat().st_size > 0 and not (run / "checkpoint.pt").exists()

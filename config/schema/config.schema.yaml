@@ -285,6 +285,7 @@ properties:
         - checkpoint_every
         - device
         - bundle
+        - twins
     properties:
       episodes:
         description: "training episodes of one run (the paper: 800)"
@@ -360,6 +361,14 @@ properties:
       device:
         description: "where a training job's networks run: cpu, cuda, or auto (cuda when the job sees a GPU)"
         enum: [cpu, cuda, auto]
+      twins:
+        description: >-
+          a run that another run of its env × agent trains to the bit (the same seed; with neuron norse
+          f_max and dt count only as their product): copy (train the first, give the other its files
+          with its own hyperparameters) or train (train each); a workflow setting, not part of a run
+          (docs/pipeline.md)
+        enum: [copy, train]
+        default: copy
       bundle:
         description: >-
           runs per training job (a workflow setting, not part of a run: its files do not depend on it):

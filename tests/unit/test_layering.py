@@ -38,6 +38,7 @@ REPORTING = ("qspirl.report", "qspirl.pipeline.ledger", "qspirl.pipeline.variant
 #: Rule script → the prefixes its closure must not contain (beyond what the layers already forbid).
 FORBIDDEN: dict[str, tuple[str, ...]] = {
     "train.py": (*REPORTING, "qspirl.evaluation", "qspirl.hardware", "qspirl.pipeline"),
+    "twins.py": (*REPORTING, "qspirl.evaluation", "qspirl.hardware", "qspirl.pipeline"),
     "run_qtable.py": (*REPORTING, "qspirl.evaluation", "qspirl.hardware", "qspirl.pipeline"),
     "export_qtable.py": (*REPORTING, "qspirl.hardware", "qspirl.pipeline"),
     "play.py": (*REPORTING, "qspirl.hardware", "qspirl.pipeline"),

@@ -40,6 +40,12 @@ PROTOCOL = protocol_of(config["evaluate"]["mask_invalid"])
 RUN = f"results/{RUN_DIR}"
 # The training jobs: each env × agent's runs in bundles of train.bundle (train.smk).
 BUNDLES = PLAN.bundles()
+# (env, agent) → each twin run → the run it copies (train.twins: copy; train.smk), where there are any.
+TWINS = {
+    (env, agent): twins
+    for env, agent in PLAN.pairs()
+    if (twins := PLAN.twins_of(env, agent))
+}
 # The ledger's variants (config ablation.variants) by name, and where their runs live.
 VARIANTS = PLAN.variants
 ABLATION_RUN = "results/ablation/{variant}/{env}/{agent}/{cfg}/seed{seed}"

@@ -41,7 +41,7 @@ EMPTY_ID: str = "tabular"
 ENVS_KEY: str = "envs"
 #: ``train`` keys that set how the workflow trains, not what a run is: no fields of TrainConfig, and
 #: left out of a run's train config, so changing them reruns nothing (docs/pipeline.md).
-WORKFLOW_TRAIN_KEYS: tuple[str, ...] = ("bundle",)
+WORKFLOW_TRAIN_KEYS: tuple[str, ...] = ("bundle", "twins")
 _ID_CHARS = re.compile(r"^[A-Za-z0-9.+_-]+$")
 
 

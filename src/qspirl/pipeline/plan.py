@@ -17,6 +17,7 @@ from ..hardware.backend_names import hardware_for, noisy_eval_enabled
 from ..report.latex_document import OPTIONAL_SECTIONS
 from ..report.tables import FAMILIES
 from ..training.bundles import RunSpec, group_bundles
+from ..training.twins import twin_sources
 from .config import candidates, search_space, seed_list
 from .validation import ablation_variants
 from .variants import BASELINE, Variant
@@ -120,6 +121,8 @@ class Plan:
     noisy_eval_on: bool
     #: Agent → runs per training job (``train.bundle``, :func:`bundle_sizes`).
     bundle_sizes: dict[str, int]
+    #: Whether a run that another run trains to the bit copies that run's files (``train.twins: copy``).
+    copy_twins: bool = True
 
     @classmethod
     def of(cls, config: Mapping[str, Any]) -> Plan:
@@ -148,6 +151,7 @@ class Plan:
             hardware_agent=hardware["agent"],
             noisy_eval_on=noisy_eval_enabled(hardware),
             bundle_sizes=bundle_sizes((config.get("train") or {}).get("bundle")),
+            copy_twins=(config.get("train") or {}).get("twins", "copy") == "copy",
         )
 
     # ------------------------------------------------------------------------------------------
@@ -204,7 +208,7 @@ class Plan:
     def bundles_of(self, env: int | str, agent: str) -> list[Bundle]:
         """The training jobs of an env × agent: its runs (every candidate's on every training seed)
         grouped by what they must share (:func:`~qspirl.training.bundles.group_bundles`) and cut at
-        the agent's bundle size.
+        the agent's bundle size, less the twins (:meth:`twins_of`), which copy their source's files.
 
         The runs go seed by seed (every candidate of the first seed, then of the second, …),
         not in :meth:`runs_of`'s order, so a training seed added at the end of ``seeds.train`` changes
@@ -212,14 +216,33 @@ class Plan:
         and adds new ones: every other bundle keeps its runs and its outputs stay up to date (a
         bundle whose runs change reruns, as its params do; docs/pipeline.md).
         """
-        runs = [(cid, seed) for seed in self.train_seeds for cid in self.candidates[(int(env), agent)]]
-        by_dir = {self.run_dir(env, agent, cid, seed): (cid, seed) for cid, seed in runs}
-        specs = [self.run_spec(env, agent, cid, seed) for cid, seed in by_dir.values()]
+        twins = self.twins_of(env, agent)
+        specs = [spec for run, spec in self._specs(env, agent).items() if run not in twins]
         groups = group_bundles(specs, self.bundle_sizes[agent])
+        by_dir = {spec.out_dir: run for run, spec in self._specs(env, agent).items()}
         return [
             Bundle(int(env), agent, index, tuple(by_dir[spec.out_dir] for spec in group))
             for index, group in enumerate(groups)
         ]
+
+    def twins_of(self, env: int | str, agent: str) -> dict[tuple[str, int], tuple[str, int]]:
+        """The runs of an env × agent that another of its runs trains to the bit, each → that run, as
+        (config id, training seed): none with ``train.twins: train``. A twin is not trained; its
+        files are its source's, with its own hyperparameters (rule twins, :mod:`qspirl.training.twins`).
+        """
+        if not self.copy_twins:
+            return {}
+        specs = self._specs(env, agent)
+        by_dir = {spec.out_dir: run for run, spec in specs.items()}
+        return {by_dir[twin]: by_dir[source] for twin, source in twin_sources(specs.values()).items()}
+
+    def _specs(self, env: int | str, agent: str) -> dict[tuple[str, int], RunSpec]:
+        """Every run of an env × agent → its RunSpec, seed by seed (every candidate of the first seed, …)."""
+        return {
+            (cid, seed): self.run_spec(env, agent, cid, seed)
+            for seed in self.train_seeds
+            for cid in self.candidates[(int(env), agent)]
+        }
 
     def bundles(self) -> list[Bundle]:
         """The training jobs of the config: :meth:`bundles_of` every env × agent."""

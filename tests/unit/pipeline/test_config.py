@@ -109,7 +109,7 @@ def test_smoke_config_is_small_but_complete():
     smoke = load_config(CONFIG / "smoke.yaml")
     assert smoke["envs"] == [20] and sorted(smoke["agents"]) == sorted(["qtable", "mlp", "snn", "qmlp", "qsnn"])
     assert list(candidates(smoke, 20, "mlp")) == ["act-relu", "act-tanh"]
-    assert len(candidates(smoke, 20, "snn")) == 2
+    assert len(candidates(smoke, 20, "snn")) == 3  # one a twin of another (train.twins)
     train = train_config_of(smoke)
     assert train.episodes <= 10 and train.learning_starts < 100
     assert len(seed_list(smoke, "validation")) == len(seed_list(smoke, "test")) == 5

@@ -80,7 +80,9 @@ def test_the_smoke_plan_runs_two_candidates_of_mlp_and_snn_and_every_ledger_vari
     assert [cid for cid, _ in smoke.runs_of(20, "snn")] == [
         "fmax100-T10-dt0.2-tm0.02-ts0.01",
         "fmax100-T5-dt0.2-tm0.02-ts0.01",
+        "fmax200-T5-dt0.1-tm0.02-ts0.01",
     ]
+    assert smoke.twins_of(20, "snn") == {("fmax200-T5-dt0.1-tm0.02-ts0.01", 1): ("fmax100-T5-dt0.2-tm0.02-ts0.01", 1)}
     assert smoke.pairs() == [[20, agent] for agent in AGENTS]
     assert smoke.pairs(["qsnn", "snn"]) == [[20, "snn"], [20, "qsnn"]]  # the configured order
     assert smoke.seed_keys() == [[20, agent, 1] for agent in AGENTS]
@@ -197,7 +199,8 @@ def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_little_memory_p
 def test_bundle_one_is_one_job_per_run(tmp_path):
     plan = plan_of("smoke.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": 1}})
     bundles = plan.bundles()
-    runs = [(env, agent, *run) for env, agent in plan.pairs() for run in plan.runs_of(env, agent)]
+    runs = [(env, agent, *run) for env, agent in plan.pairs() for run in plan.runs_of(env, agent)
+            if run not in plan.twins_of(env, agent)]  # fmt: skip
     assert [(b.env, b.agent, *b.members[0]) for b in bundles] == runs
     assert all(len(b.members) == 1 for b in bundles)
     assert [b.name for b in bundles][:3] == ["20_qtable_000", "20_mlp_000", "20_mlp_001"]
@@ -212,11 +215,29 @@ def test_bundles_group_compatible_runs_and_cut_them_at_the_agents_size(smoke, tm
     assert [len(b.members) for b in smoke.bundles_of(20, "snn")] == [1, 1]
     plan = plan_of("search.yaml", tmp_path=tmp_path, overlay={"train": {"bundle": {"snn": 5}}})
     for env, agent in plan.pairs():
-        bundles = plan.bundles_of(env, agent)
-        assert sorted(run for b in bundles for run in b.members) == sorted(plan.runs_of(env, agent))
+        bundles, twins = plan.bundles_of(env, agent), plan.twins_of(env, agent)
+        trained = sorted(run for b in bundles for run in b.members)
+        assert trained == sorted(run for run in plan.runs_of(env, agent) if run not in twins)
+        assert set(twins.values()) <= set(trained)
         assert all(1 <= len(b.members) <= plan.bundle_sizes[agent] for b in bundles)
         assert [b.index for b in bundles] == list(range(len(bundles)))
     assert len({b.name for b in plan.bundles()}) == len(plan.bundles())
+
+
+def test_twins_copy_the_first_run_of_their_f_max_dt_product_unless_told_to_train(tmp_path):
+    grid = {"candidates": {"snn": [{"f_max": [20, 100], "dt": [0.01, 0.05], "num_steps": 5}]},
+            "seeds": {"train": [1, 2]}, "envs": [20]}  # fmt: skip
+    plan = plan_of(tmp_path=tmp_path, overlay=grid)
+    twin, source = "fmax20-T5-dt0.05", "fmax100-T5-dt0.01"  # 20 · 0.05 = 100 · 0.01; 0.2 and 5 are alone
+    assert set(plan.candidates[(20, "snn")]) == {twin, source, "fmax20-T5-dt0.01", "fmax100-T5-dt0.05"}
+    assert plan.twins_of(20, "snn") == {(twin, 1): (source, 1), (twin, 2): (source, 2)}
+    trained = [run for bundle in plan.bundles_of(20, "snn") for run in bundle.members]
+    assert len(trained) == 6 and (twin, 1) not in trained and (source, 1) in trained
+    exact_grid = {**grid, "candidates": {"snn": [{**grid["candidates"]["snn"][0], "neuron": "exact"}]}}
+    exact = plan_of(tmp_path=tmp_path, overlay=exact_grid)
+    assert exact.twins_of(20, "snn") == {}
+    every = plan_of(tmp_path=tmp_path, overlay={**grid, "train": {"twins": "train"}})
+    assert every.twins_of(20, "snn") == {} and sum(len(b.members) for b in every.bundles_of(20, "snn")) == 8
 
 
 def test_a_seed_added_at_the_end_changes_only_the_last_bundle_of_each_group(tmp_path):

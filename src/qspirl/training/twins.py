@@ -1,0 +1,87 @@
+"""A twin run: one that another run trains to the bit (:func:`training_key`).
+
+With ``neuron: norse`` f_max and Δt reach a spiking run only through their product, so a search grid
+over both holds configurations that train the same weights (the paper's 12 (f_max, Δt) pairs are
+8 products). The workflow trains the first of them and writes each twin's run directory from it
+(``train.twins: copy``): the same weights, log and summary, with the twin's own hyperparameters in
+its model and provenance, so every later rule reads it as if the twin had trained.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..agents.hparams import build_params
+from ..artefacts import atomic_path, parquet_meta, read_json, read_parquet, write_json, write_parquet
+from ..errors import ArtefactError
+from .bundles import RunSpec
+
+
+def training_key(agent: str, hparams: Mapping[str, Any] | None) -> tuple[Any, ...]:
+    """What decides a run's training to the bit besides its seed: the agent and every resolved
+    hyperparameter, except that with ``neuron: norse`` f_max and Δt count only as their product.
+
+    That neuron integrates at Norse's fixed step whatever the encoder's Δt (qspirl.agents.spiking),
+    so f_max and Δt reach a run only through the encoder's spike probability 1 − exp(−f_max·Δt·x),
+    computed from the same floating-point product (qspirl.agents.encoding): two configurations with
+    equal keys and seeds train the same weights (tests/unit/training/test_twins.py).
+    """
+    resolved = build_params(agent, hparams).to_dict()
+    if resolved.get("neuron") == "norse":
+        resolved["f_max*dt"] = resolved.pop("f_max") * resolved.pop("dt")
+    return (agent, *sorted(resolved.items()))
+
+
+def twin_sources(runs: Iterable[RunSpec]) -> dict[Path, Path]:
+    """Each run that an earlier run of ``runs`` trains to the bit (the same seed and
+    :func:`training_key`), by its directory → that earlier run's directory."""
+    first: dict[tuple[Any, ...], Path] = {}
+    sources: dict[Path, Path] = {}
+    for run in runs:
+        key = (run.seed, training_key(run.agent, run.hparams))
+        if key in first:
+            sources[Path(run.out_dir)] = first[key]
+        else:
+            first[key] = Path(run.out_dir)
+    return sources
+
+
+def write_twin(source: str | Path, twin: RunSpec) -> Path:
+    """Write ``twin``'s model.pt, train_log.parquet and meta.json from the run in ``source``; the model's path.
+
+    Refused when the source is not the twin's: another agent or seed, or another training key.
+    Torch is imported here: planning imports this module for :func:`twin_sources`.
+    """
+    import torch
+
+    from .conversion import load_model
+
+    source = Path(source)
+    payload = load_model(source / "model.pt", twin.agent)
+    if payload["seed"] != twin.seed or training_key(twin.agent, payload["hparams"]) != training_key(
+        twin.agent, twin.hparams
+    ):
+        raise ArtefactError(
+            f"{source} does not train as {twin.out_dir} (another seed, or hyperparameters that change "
+            "its training): rerun the twins rule after its source's train job"
+        )
+    config = {**payload["provenance"]["config"], "hparams": twin.resolved()}
+    trained_as = str(source)
+    out = Path(twin.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {**_renamed(payload["provenance"], config), "twin_of": trained_as}
+    frame = read_parquet(source / "train_log.parquet")
+    write_parquet(out / "train_log.parquet", frame, {**_renamed(parquet_meta(source / "train_log.parquet"), config),
+                                                       "twin_of": trained_as})  # fmt: skip
+    with atomic_path(out / "model.pt") as tmp:
+        torch.save({**payload, "hparams": config["hparams"], "provenance": meta}, tmp)
+    summary = read_json(source / "meta.json").get("summary", {})
+    write_json(out / "meta.json", {**meta, "summary": summary})
+    return out / "model.pt"
+
+
+def _renamed(meta: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
+    """A provenance block with the twin's config in place of its source's."""
+    return {**meta, "config": config}

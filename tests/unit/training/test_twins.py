@@ -1,0 +1,75 @@
+"""Twin runs: configurations whose f_max·Δt is equal train the same weights with neuron norse (and
+only then), and a twin written from its source is the run the twin would have trained."""
+
+import pandas as pd
+import pytest
+import torch
+
+from qspirl.env.grid import EnvConfig
+from qspirl.errors import ArtefactError
+from qspirl.training.bundles import RunSpec
+from qspirl.training.config import TrainConfig
+from qspirl.training.trainer import train_bundle
+from qspirl.training.twins import training_key, twin_sources, write_twin
+
+ENV20 = EnvConfig.for_size(20)
+SHORT = TrainConfig(episodes=4, learning_starts=20, batch_size=16, target_sync=25)
+#: f_max·Δt = 1 both: 100 · 0.01 and 20 · 0.05 (the search grid's pairs); 5 for the third.
+SOURCE = {"num_steps": 5, "f_max": 100, "dt": 0.01}
+TWIN = {"num_steps": 5, "f_max": 20, "dt": 0.05}
+OTHER = {"num_steps": 5, "f_max": 100, "dt": 0.05}
+
+pytestmark = pytest.mark.usefixtures("one_thread")
+
+
+def weights(out_dir):
+    return torch.load(out_dir / "model.pt", weights_only=False)["state_dict"]
+
+
+def log(out_dir):
+    return pd.read_parquet(out_dir / "train_log.parquet").drop(columns="wall_time")
+
+
+def test_the_training_key_merges_f_max_and_dt_into_their_product_for_the_norse_neuron_only():
+    assert training_key("snn", SOURCE) == training_key("snn", TWIN) != training_key("snn", OTHER)
+    assert training_key("qsnn", SOURCE) == training_key("qsnn", TWIN)
+    exact = {"neuron": "exact"}
+    assert training_key("snn", {**SOURCE, **exact}) != training_key("snn", {**TWIN, **exact})  # Δt sets its decays
+    assert training_key("snn", SOURCE) != training_key("snn", {**TWIN, "tau_mem": 0.04})
+    assert training_key("mlp", {"activation": "relu"}) != training_key("mlp", {"activation": "tanh"})
+
+
+def test_twin_sources_pair_each_twin_with_the_first_run_of_its_key_and_seed(tmp_path):
+    runs = [RunSpec("snn", hp, seed, tmp_path / f"{name}{seed}") for seed in (1, 2)
+            for name, hp in (("a", SOURCE), ("b", OTHER), ("c", TWIN))]  # fmt: skip
+    assert twin_sources(runs) == {tmp_path / "c1": tmp_path / "a1", tmp_path / "c2": tmp_path / "a2"}
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_twins_train_the_same_weights_and_a_written_twin_is_that_run(agent, tmp_path):
+    hp = {"n_layers": 2} if agent == "qsnn" else {}
+    source, twin, other = ({**hp, **values} for values in (SOURCE, TWIN, OTHER))
+    train_bundle([RunSpec(agent, source, 1, tmp_path / "source"), RunSpec(agent, other, 1, tmp_path / "other")],
+                 ENV20, SHORT)  # fmt: skip
+    train_bundle([RunSpec(agent, twin, 1, tmp_path / "trained")], ENV20, SHORT)
+    trained, source_weights = weights(tmp_path / "trained"), weights(tmp_path / "source")
+    assert all(torch.equal(trained[name], value) for name, value in source_weights.items())
+    assert not all(torch.equal(weights(tmp_path / "other")[name], value) for name, value in source_weights.items())
+
+    write_twin(tmp_path / "source", RunSpec(agent, twin, 1, tmp_path / "written"))
+    written = torch.load(tmp_path / "written" / "model.pt", weights_only=False)
+    reference = torch.load(tmp_path / "trained" / "model.pt", weights_only=False)
+    assert all(torch.equal(written["state_dict"][name], value) for name, value in trained.items())
+    assert written["hparams"] == reference["hparams"] and written["hparams"]["f_max"] == 20.0
+    assert written["provenance"]["config"]["hparams"] == reference["provenance"]["config"]["hparams"]
+    assert written["provenance"]["twin_of"] == str(tmp_path / "source")
+    pd.testing.assert_frame_equal(log(tmp_path / "written"), log(tmp_path / "trained"))
+
+
+def test_a_source_that_trains_otherwise_is_refused(tmp_path):
+    train_bundle([RunSpec("snn", OTHER, 1, tmp_path / "other")], ENV20, SHORT)
+    with pytest.raises(ArtefactError, match="does not train as"):
+        write_twin(tmp_path / "other", RunSpec("snn", TWIN, 1, tmp_path / "twin"))
+    with pytest.raises(ArtefactError, match="does not train as"):
+        write_twin(tmp_path / "other", RunSpec("snn", OTHER, 2, tmp_path / "twin"))
+    assert not (tmp_path / "twin").exists()
