@@ -609,7 +609,7 @@ def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
     ranking = read_parquet(smoke / "results/tables/ranking.parquet")
     searched = ranking.groupby("agent")["config"].count()
     assert "## The search" in page and sorted(searched[searched > 1].index) == ["mlp", "snn"]
-    assert any(line.startswith(f"| {ENV} | SNN | 2 | ") for line in lines)
+    assert any(line.startswith(f"| {ENV} | SNN | 3 | ") for line in lines)  # a twin among the three
     depth = read_json(smoke / f"results/hardware/{BACKEND}/metrics.json")["transpiled_depth"]
     assert f"| {depth} |" in page
     figures = sorted(path.name for path in (tmp_path / "docs" / "figures").iterdir())
