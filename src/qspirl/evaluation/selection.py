@@ -39,6 +39,8 @@ _RULE_TAIL: str = (
 )
 RULE: str = "per config, its validation episodes of every training seed pooled; " + _RULE_TAIL
 RUN_RULE: str = "per training run, its own validation episodes; " + _RULE_TAIL
+#: The derived hyperparameter :func:`hyperparameter_effects` adds where f_max and Δt are searched.
+RATE: str = "f_max·dt"
 #: The columns of a :func:`ranking` row that are not hyperparameters.
 RANKING_COLUMNS: tuple[str, ...] = (
     "env", "agent", "rank", "config", "n_candidates", "passed", "selected", "paper_choice", *CANDIDATE_FIELDS,
@@ -213,7 +215,11 @@ def hyperparameter_effects(table: pd.DataFrame) -> pd.DataFrame:
     """Of a :func:`ranking` table, each searched env × agent's hyperparameters one value at a time:
     over the configs with that value, their number, mean validation SR, how many reached the
     threshold and the best rank. ``spread``, the range of the mean SR over a hyperparameter's values,
-    orders each env × agent's hyperparameters, the one the validation SR depends on most first."""
+    orders each env × agent's hyperparameters, the one the validation SR depends on most first.
+    Where f_max and Δt are searched, their product (:data:`RATE`) is taken as one more: the encoder's
+    spike probability depends on it alone, and with the ``norse`` neuron the whole run does."""
+    if {"f_max", "dt"} <= set(table.columns):
+        table = table.assign(**{RATE: table["f_max"] * table["dt"]})
     hparams = [name for name in table.columns if name not in RANKING_COLUMNS]
     frames = []
     for (env, agent), group in table.groupby(["env", "agent"], sort=False):

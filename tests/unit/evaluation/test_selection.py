@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from qspirl.errors import ArtefactError
 from qspirl.evaluation.selection import (
     RANKING_COLUMNS,
+    RATE,
     hyperparameter_effects,
     pooled_by_config,
     rank,
@@ -211,6 +212,9 @@ def test_the_effects_average_each_hyperparameters_values_over_the_configs_that_h
     assert list(effects["spread"]) == pytest.approx([0.275, 0.275, 0.2, 0.2])
     assert (effects["env"] == 20).all() and (effects["agent"] == "snn").all()
     assert hyperparameter_effects(single).empty and "spread" in hyperparameter_effects(single).columns
+    rates = table.assign(f_max=[100.0, 20.0, 200.0])  # f_max·dt: 10, 4, 40
+    effects = hyperparameter_effects(rates)
+    assert list(effects.loc[effects["hyperparameter"] == RATE, "value"]) == pytest.approx([4.0, 10.0, 40.0])
 
 
 def test_winner_file_picks_the_reported_run_or_the_winning_config_of_another_seed():
