@@ -7,13 +7,18 @@ from qspirl.pipeline.plan import bundle_budget
 CHECKPOINT = "checkpoint.pt"
 
 
-def bundle_outputs(bundle):
-    """Output: the three files of every run of ``bundle``, where one run's job wrote them (RUN)."""
+def trained_files(env, agent, runs):
+    """The three files (TRAINED) of every run (config id, seed) of an env × agent."""
     return [
-        pattern.format(env=bundle.env, agent=bundle.agent, cfg=cid, seed=seed)
-        for cid, seed in bundle.members
+        pattern.format(env=env, agent=agent, cfg=cid, seed=seed)
+        for cid, seed in runs
         for pattern in vars(TRAINED).values()
     ]
+
+
+def bundle_outputs(bundle):
+    """Output: the three files of every run of ``bundle``, where one run's job wrote them (RUN)."""
+    return trained_files(bundle.env, bundle.agent, bundle.members)
 
 
 def bundle_priority(bundle):
@@ -55,16 +60,12 @@ def train_budget(key):
 
 def twin_outputs(env, agent, twins):
     """Output: the three files of every twin run of an env × agent (RUN)."""
-    return [
-        pattern.format(env=env, agent=agent, cfg=cid, seed=seed)
-        for cid, seed in twins
-        for pattern in vars(TRAINED).values()
-    ]
+    return trained_files(env, agent, twins)
 
 
 def twin_inputs(env, agent, twins):
     """Input: the three files of every run that a twin of an env × agent copies."""
-    return twin_outputs(env, agent, dict.fromkeys(twins.values()))
+    return trained_files(env, agent, dict.fromkeys(twins.values()))
 
 
 def twin_params(env, agent, twins):

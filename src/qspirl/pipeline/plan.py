@@ -216,10 +216,9 @@ class Plan:
         and adds new ones: every other bundle keeps its runs and its outputs stay up to date (a
         bundle whose runs change reruns, as its params do; docs/pipeline.md).
         """
-        twins = self.twins_of(env, agent)
-        specs = [spec for run, spec in self._specs(env, agent).items() if run not in twins]
-        groups = group_bundles(specs, self.bundle_sizes[agent])
-        by_dir = {spec.out_dir: run for run, spec in self._specs(env, agent).items()}
+        specs, twins = self._specs(env, agent), self.twins_of(env, agent)
+        groups = group_bundles([spec for run, spec in specs.items() if run not in twins], self.bundle_sizes[agent])
+        by_dir = {spec.out_dir: run for run, spec in specs.items()}
         return [
             Bundle(int(env), agent, index, tuple(by_dir[spec.out_dir] for spec in group))
             for index, group in enumerate(groups)

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..agents.hparams import build_params
-from ..artefacts import atomic_path, parquet_meta, read_json, read_parquet, write_json, write_parquet
+from ..artefacts import atomic_path, read_json, read_parquet, write_json, write_parquet
 from ..errors import ArtefactError
 from .bundles import RunSpec
 
@@ -67,21 +67,14 @@ def write_twin(source: str | Path, twin: RunSpec) -> Path:
             f"{source} does not train as {twin.out_dir} (another seed, or hyperparameters that change "
             "its training): rerun the twins rule after its source's train job"
         )
+    # The trainer writes one provenance block into all three files; the twin's names its own config.
     config = {**payload["provenance"]["config"], "hparams": twin.resolved()}
-    trained_as = str(source)
+    meta = {**payload["provenance"], "config": config, "twin_of": str(source)}
     out = Path(twin.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {**_renamed(payload["provenance"], config), "twin_of": trained_as}
-    frame = read_parquet(source / "train_log.parquet")
-    write_parquet(out / "train_log.parquet", frame, {**_renamed(parquet_meta(source / "train_log.parquet"), config),
-                                                       "twin_of": trained_as})  # fmt: skip
+    write_parquet(out / "train_log.parquet", read_parquet(source / "train_log.parquet"), meta)
     with atomic_path(out / "model.pt") as tmp:
         torch.save({**payload, "hparams": config["hparams"], "provenance": meta}, tmp)
     summary = read_json(source / "meta.json").get("summary", {})
     write_json(out / "meta.json", {**meta, "summary": summary})
     return out / "model.pt"
-
-
-def _renamed(meta: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
-    """A provenance block with the twin's config in place of its source's."""
-    return {**meta, "config": config}
