@@ -2,13 +2,15 @@
 
 With ``neuron: norse`` f_max and Δt reach a spiking run only through their product, so a search grid
 over both holds configurations that train the same weights (the paper's 12 (f_max, Δt) pairs are
-8 products). The workflow trains the first of them and writes each twin's run directory from it
-(``train.twins: copy``): the same weights, log and summary, with the twin's own hyperparameters in
-its model and provenance, so every later rule reads it as if the twin had trained.
+8 products, and its products 20 and 40 both saturate the encoder: 7 trainings). The workflow trains
+the first of them and writes each twin's run directory from it (``train.twins: copy``): the same
+weights, log and summary, with the twin's own hyperparameters in its model and provenance, so every
+later rule reads it as if the twin had trained.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -18,19 +20,34 @@ from ..artefacts import atomic_path, read_json, read_parquet, write_json, write_
 from ..errors import ArtefactError
 from .bundles import RunSpec
 
+#: The f_max·Δt from which an active channel of a one-hot state spikes at every step in float32, the
+#: training dtype: 1 − e^(−c) rounds to 1 once e^(−c) < 2^−25 (half the spacing of float32 below
+#: 1), and a uniform draw in [0, 1) is always below 1. The bound asks e^(−c) ≤ 2^−26 (c ≥ 18.02),
+#: a margin for the last bit of expm1 (torch's float32 expm1 gives 1 from c = 17 on), so every rate
+#: at or above it is the same encoder.
+SATURATED_RATE: float = 26 * math.log(2)
+
+
+def rate_key(f_max: float, dt: float) -> float | str:
+    """The encoder's rate f_max·Δt as it reaches a run: the product, or ``"saturated"`` from
+    :data:`SATURATED_RATE` on, where every active channel spikes at every step."""
+    rate = f_max * dt
+    return "saturated" if rate >= SATURATED_RATE else rate
+
 
 def training_key(agent: str, hparams: Mapping[str, Any] | None) -> tuple[Any, ...]:
     """What decides a run's training to the bit besides its seed: the agent and every resolved
-    hyperparameter, except that with ``neuron: norse`` f_max and Δt count only as their product.
+    hyperparameter, except that with ``neuron: norse`` f_max and Δt count only as :func:`rate_key`.
 
     That neuron integrates at Norse's fixed step whatever the encoder's Δt (qspirl.agents.spiking),
     so f_max and Δt reach a run only through the encoder's spike probability 1 − exp(−f_max·Δt·x),
-    computed from the same floating-point product (qspirl.agents.encoding): two configurations with
-    equal keys and seeds train the same weights (tests/unit/training/test_twins.py).
+    computed from the same floating-point product (qspirl.agents.encoding), which is 1 for every
+    saturated rate: two configurations with equal keys and seeds train the same weights
+    (tests/unit/training/test_twins.py).
     """
     resolved = build_params(agent, hparams).to_dict()
     if resolved.get("neuron") == "norse":
-        resolved["f_max*dt"] = resolved.pop("f_max") * resolved.pop("dt")
+        resolved["f_max*dt"] = rate_key(resolved.pop("f_max"), resolved.pop("dt"))
     return (agent, *sorted(resolved.items()))
 
 

@@ -221,6 +221,8 @@ def test_bundles_group_compatible_runs_and_cut_them_at_the_agents_size(smoke, tm
         assert set(twins.values()) <= set(trained)
         assert all(1 <= len(b.members) <= plan.bundle_sizes[agent] for b in bundles)
         assert [b.index for b in bundles] == list(range(len(bundles)))
+        # The paper's grid: 12 (f_max, Δt) pairs, 8 products, of which 20 and 40 saturate the encoder.
+        assert len(twins) == (225 if agent in ("snn", "qsnn") else 0)
     assert len({b.name for b in plan.bundles()}) == len(plan.bundles())
 
 

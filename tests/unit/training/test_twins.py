@@ -1,16 +1,19 @@
-"""Twin runs: configurations whose f_max·Δt is equal train the same weights with neuron norse (and
-only then), and a twin written from its source is the run the twin would have trained."""
+"""Twin runs: configurations whose f_max·Δt is equal, or saturates the encoder, train the same
+weights with neuron norse (and only then), and a twin written from its source is the run the twin
+would have trained."""
 
 import pandas as pd
 import pytest
 import torch
 
+from qspirl.agents.encoding import poisson_encode, spike_probability
 from qspirl.env.grid import EnvConfig
+from qspirl.env.state import one_hot_table
 from qspirl.errors import ArtefactError
 from qspirl.training.bundles import RunSpec
 from qspirl.training.config import TrainConfig
 from qspirl.training.trainer import train_bundle
-from qspirl.training.twins import training_key, twin_sources, write_twin
+from qspirl.training.twins import SATURATED_RATE, rate_key, training_key, twin_sources, write_twin
 
 ENV20 = EnvConfig.for_size(20)
 SHORT = TrainConfig(episodes=4, learning_starts=20, batch_size=16, target_sync=25)
@@ -39,6 +42,19 @@ def test_the_training_key_merges_f_max_and_dt_into_their_product_for_the_norse_n
     assert training_key("mlp", {"activation": "relu"}) != training_key("mlp", {"activation": "tanh"})
 
 
+def test_rates_from_the_saturation_bound_on_make_the_encoder_spike_at_every_step():
+    ones = torch.ones(1)
+    assert spike_probability(ones, SATURATED_RATE, 1.0).item() == 1.0  # torch's own float32 expm1
+    assert spike_probability(ones, 12.0, 1.0).item() < 1.0
+    assert rate_key(100, 0.2) == rate_key(200, 0.2) == "saturated" != rate_key(100, 0.1) == 10.0
+    assert training_key("snn", {"f_max": 100, "dt": 0.2}) == training_key("snn", {"f_max": 200, "dt": 0.2})
+    states = torch.tensor(one_hot_table()[:64])
+    for rate, always in ((20.0, True), (10.0, False)):
+        spikes = poisson_encode(states, rate, 1.0, 2000, torch.Generator().manual_seed(0))
+        assert torch.equal(spikes.amax(0), states)  # inactive channels never spike
+        assert bool((spikes.sum(0) == 2000 * states).all()) is always  # p = 1 − e^(−10) misses some steps
+
+
 def test_twin_sources_pair_each_twin_with_the_first_run_of_its_key_and_seed(tmp_path):
     runs = [RunSpec("snn", hp, seed, tmp_path / f"{name}{seed}") for seed in (1, 2)
             for name, hp in (("a", SOURCE), ("b", OTHER), ("c", TWIN))]  # fmt: skip
@@ -64,6 +80,13 @@ def test_twins_train_the_same_weights_and_a_written_twin_is_that_run(agent, tmp_
     assert written["provenance"]["config"]["hparams"] == reference["provenance"]["config"]["hparams"]
     assert written["provenance"]["twin_of"] == str(tmp_path / "source")
     pd.testing.assert_frame_equal(log(tmp_path / "written"), log(tmp_path / "trained"))
+
+
+def test_saturated_rates_train_the_same_weights(tmp_path):
+    runs = [RunSpec("snn", {"num_steps": 5, "f_max": f, "dt": 0.2}, 1, tmp_path / str(f)) for f in (100, 200)]
+    train_bundle(runs, ENV20, SHORT)
+    first, second = weights(tmp_path / "100"), weights(tmp_path / "200")
+    assert all(torch.equal(second[name], value) for name, value in first.items())
 
 
 def test_a_source_that_trains_otherwise_is_refused(tmp_path):
