@@ -109,9 +109,11 @@ def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
-def test_a_checkpointed_bundle_is_resumed_before_untouched_ones(tmp_path):
-    """A bundle whose first run's directory holds the trainer's checkpoint has priority 1, the others
-    none, so an interrupted search finishes the bundles it had started first."""
+def test_a_checkpointed_bundle_is_resumed_first_and_the_others_go_longest_first(tmp_path):
+    """A bundle whose first run's directory holds the trainer's checkpoint has the highest priority,
+    so an interrupted search finishes the bundles it had started first; the others go by their
+    runtime budget times the grid's size (the quantum agents' and the larger grids' first)."""
+    from qspirl.pipeline.plan import RESUME_PRIORITY
     from qspirl.training.trainer import CHECKPOINT_NAME
 
     root = copy_workflow(tmp_path)
@@ -126,7 +128,11 @@ def test_a_checkpointed_bundle_is_resumed_before_untouched_ones(tmp_path):
             rule = match.group(1)
         elif match := re.match(r"^\s+priority: (\d+)$", line):
             priorities[rule] = int(match.group(1))
-    assert priorities == {"train_30_qsnn_000": 1}
+    assert priorities.pop("train_30_qsnn_000") == RESUME_PRIORITY
+    assert len(priorities) == 14 and max(priorities.values()) < RESUME_PRIORITY
+    order = sorted(priorities, key=priorities.get, reverse=True)
+    assert order[0] == "train_40_qsnn_000" and priorities["train_20_qsnn_000"] > priorities["train_40_snn_000"]
+    assert set(order[-3:]) == {f"train_{env}_qtable_000" for env in (20, 30, 40)}
 
 
 def test_selection_on_the_test_split_plays_every_candidate_run_on_the_test_seeds(tmp_path):

@@ -1,6 +1,6 @@
 # The output, params and resources functions of the train rules (train.smk, which includes this file).
 
-from qspirl.pipeline.plan import bundle_budget
+from qspirl.pipeline.plan import bundle_budget, train_priority
 
 # The bundle's checkpoint file in its first run's directory: qspirl.training.trainer.CHECKPOINT_NAME,
 # spelled here because planning imports no torch (tests/test_workflow.py holds the two equal).
@@ -22,11 +22,11 @@ def bundle_outputs(bundle):
 
 
 def bundle_priority(bundle):
-    """Priority: 1 for a bundle that an interrupted job checkpointed, so that Snakemake resumes it
-    before it starts untouched bundles (which it would otherwise pick as readily); else 0.
-    """
+    """Priority: the checkpointed bundles first, then the longest (qspirl.pipeline.plan.train_priority)."""
     first = PLAN.run_dir(bundle.env, bundle.agent, *bundle.members[0])
-    return int((first / CHECKPOINT).exists())
+    return train_priority(
+        bundle_budget_of(bundle, "runtime"), bundle.env, (first / CHECKPOINT).exists()
+    )
 
 
 def bundle_runs(bundle):

@@ -71,6 +71,17 @@ def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
     return {"mem_mb": mem_mb + (size - 1) * MEM_PER_EXTRA_RUN_MB, "runtime": runtime * size}
 
 
+#: The priority of a training job whose bundle an interrupted job checkpointed: above every estimate.
+RESUME_PRIORITY: int = 10**9
+
+
+def train_priority(runtime_minutes: int, env: int, checkpointed: bool) -> int:
+    """A training job's Snakemake priority: a checkpointed bundle first (a restarted search finishes
+    what it had started), then the longest first, as its runtime budget times the grid's size (a run's
+    environment steps grow about linearly with it), so the short bundles fill the cores in at the end."""
+    return RESUME_PRIORITY if checkpointed else runtime_minutes * env
+
+
 @dataclass(frozen=True)
 class Bundle:
     """One training job: runs of one env × agent that train in one process (qspirl.training.bundles)."""

@@ -11,6 +11,7 @@ from qspirl.errors import ConfigError
 from qspirl.hardware.config import HardwareConfig
 from qspirl.pipeline.plan import (
     DEFAULT_BUNDLE,
+    RESUME_PRIORITY,
     Plan,
     bundle_budget,
     bundle_sizes,
@@ -18,6 +19,7 @@ from qspirl.pipeline.plan import (
     family_search_space,
     hardware_settings,
     owns_table,
+    train_priority,
     variant_draws,
 )
 from qspirl.pipeline.validation import load_config
@@ -194,6 +196,12 @@ def test_train_bundle_sizes_default_per_agent_or_one_for_all():
 def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_little_memory_per_further_run():
     assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 1) == {"mem_mb": 2000, "runtime": 60}
     assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 2300, "runtime": 240}
+
+
+def test_training_jobs_go_checkpointed_first_then_longest_first():
+    assert train_priority(480 * 5, 40, checkpointed=False) > train_priority(480 * 5, 20, checkpointed=False)
+    assert train_priority(480 * 5, 20, checkpointed=False) > train_priority(120 * 5, 40, checkpointed=False)
+    assert train_priority(15, 20, checkpointed=True) == RESUME_PRIORITY > train_priority(480 * 64, 40, False)
 
 
 def test_bundle_one_is_one_job_per_run(tmp_path):
