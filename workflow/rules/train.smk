@@ -7,9 +7,9 @@
 # part of a run's path, so a changed candidate is a new run; the resolved environment and training
 # constants are params, so changing them reruns what they affect. An interrupted job resumes from
 # its checkpoint (in its first run's directory; not an output, so Snakemake keeps it when it cleans
-# up the incomplete outputs); the bundles that hold one go first, then the longest (bundle_priority). The group
-# puts a bundle, its runs' Q-tables and their validation in one Slurm job (profiles/slurm,
-# docs/slurm.md).
+# up the incomplete outputs); the bundles that hold one go first, then the longest
+# (bundle_priority). The group puts a bundle, its runs' Q-tables and their validation in one Slurm
+# job (profiles/slurm, docs/slurm.md).
 
 from types import SimpleNamespace
 

@@ -227,7 +227,8 @@ class Plan:
         and adds new ones: every other bundle keeps its runs and its outputs stay up to date (a
         bundle whose runs change reruns, as its params do; docs/pipeline.md).
         """
-        specs, twins = self._specs(env, agent), self.twins_of(env, agent)
+        specs = self._specs(env, agent)
+        twins = self._twins(specs)
         groups = group_bundles([spec for run, spec in specs.items() if run not in twins], self.bundle_sizes[agent])
         by_dir = {spec.out_dir: run for run, spec in specs.items()}
         return [
@@ -240,9 +241,12 @@ class Plan:
         (config id, training seed): none with ``train.twins: train``. A twin is not trained; its
         files are its source's, with its own hyperparameters (rule twins, :mod:`qspirl.training.twins`).
         """
+        return self._twins(self._specs(env, agent))
+
+    def _twins(self, specs: Mapping[tuple[str, int], RunSpec]) -> dict[tuple[str, int], tuple[str, int]]:
+        """:meth:`twins_of` from an env × agent's :meth:`_specs`."""
         if not self.copy_twins:
             return {}
-        specs = self._specs(env, agent)
         by_dir = {spec.out_dir: run for run, spec in specs.items()}
         return {by_dir[twin]: by_dir[source] for twin, source in twin_sources(specs.values()).items()}
 
