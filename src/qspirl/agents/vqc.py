@@ -11,7 +11,9 @@ outputs ⟨Z_i⟩ for i = 0 … q−1.
   because PennyLane is much slower: ``benchmarks/bench_vqc.py`` (one CPU thread, median CPU time)
   measured forward+backward of a batch of 128 at 6.7 ms against 70 ms for PennyLane's broadcasting
   (10×), and a single-state forward at 0.5 ms against 17 ms (34×); training takes one such
-  gradient step per environment step, and the Q-table conversion 2560 forwards.
+  gradient step per environment step, and the Q-table conversion 2560 forwards. On the CPU its
+  kernels are C (:mod:`qspirl.agents.vqc_native`), which give the torch kernels' bits 2–3× faster;
+  the torch kernels run on other devices, and wherever the C kernels cannot be built.
 - :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (paper §IV-D).
 
 PennyLane and Qiskit are imported inside the functions that use them: training needs neither.
@@ -20,6 +22,7 @@ PennyLane and Qiskit are imported inside the functions that use them: training n
 from __future__ import annotations
 
 import functools
+import logging
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -30,6 +33,7 @@ from torch import nn
 
 from ..constants import N_LAYERS, N_QUBITS, VQC_BACKENDS
 from ..errors import ConfigError, import_extra
+from . import vqc_native
 from .hparams import SCALING_INITS
 
 if TYPE_CHECKING:
@@ -37,6 +41,7 @@ if TYPE_CHECKING:
     from qiskit.circuit import ParameterExpression, ParameterVector
     from qiskit.quantum_info import SparsePauliOp
 
+log = logging.getLogger(__name__)
 #: Angles per CRot gate: (phi, theta, omega).
 N_ANGLES: int = 3
 #: The simulators of :class:`VQC` (the paper's q and L, ``N_QUBITS`` and ``N_LAYERS``, are in qspirl.constants).
@@ -209,10 +214,24 @@ def _hadamards_(state: torch.Tensor, n_qubits: int, scale: float = 1.0) -> None:
     real.copy_(second.view_as(real))
 
 
+def _initial_amplitude(n_qubits: int, n_layers: int) -> float:
+    """H^{⊗q}|0…0⟩'s amplitude with the later Hadamard layers' normalisation folded in."""
+    return 2.0 ** (-n_qubits * n_layers / 2)
+
+
 def _run_circuit(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-    """Final state (2^q, B) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire."""
+    """Final state (2^q, B) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire;
+    by the native kernels where they run (:func:`_native`), else by :func:`_run_circuit_torch`."""
+    kernels = _native(matrices, n_qubits)
+    if kernels is not None:
+        return kernels.final_state(matrices, n_qubits, n_layers, _initial_amplitude(n_qubits, n_layers))
+    return _run_circuit_torch(matrices, n_qubits, n_layers)
+
+
+def _run_circuit_torch(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
+    """:func:`_run_circuit` by the torch kernels (any device and batch)."""
     batch = matrices.shape[-1]
-    amplitude = 2.0 ** (-n_qubits * n_layers / 2)  # H^{⊗q}|0…0⟩ and the later layers' normalisation
+    amplitude = _initial_amplitude(n_qubits, n_layers)
     state = torch.full((2**n_qubits, batch), amplitude, dtype=matrices.dtype, device=matrices.device)
     entries, gates = _gate_entries(matrices), _ring_views(state, n_qubits)
     for layer in range(n_layers):
@@ -275,23 +294,69 @@ class _AdjointCircuit(torch.autograd.Function):
         """Per gate, last first: ψ <- U^H ψ, record Σ μ_i ψ_j, μ <- Uᵀ μ; Hadamard layers likewise."""
         angles, matrices, final = ctx.saved_tensors
         n_qubits, n_layers = ctx.sizes
-        psi = final.clone()
         mu = (2 * final.conj() * grad_probs).contiguous()  # conj(∂L/∂ψ*), as L depends on |ψ|²
-        adjoints = _gate_entries(matrices.conj().transpose(0, 1).resolve_conj())
-        transposes = _gate_entries(matrices.transpose(0, 1))
-        psi_gates, mu_gates = _ring_views(psi, n_qubits), _ring_views(mu, n_qubits)
-        products: list[list[torch.Tensor]] = [[] for _ in range(n_layers * n_qubits)]
-        for layer in reversed(range(n_layers)):
-            for wire in reversed(range(n_qubits)):
-                gate = layer * n_qubits + wire
-                _apply_2x2_(*psi_gates[wire], *adjoints[gate])
-                products[gate] = _gate_products(*mu_gates[wire], *psi_gates[wire])
-                _apply_2x2_(*mu_gates[wire], *transposes[gate])
-            if layer > 0:
-                _hadamards_(psi, n_qubits, 2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
-                _hadamards_(mu, n_qubits)  # (√2·H)ᵀ = √2·H
-        stacked = torch.stack([entry for gate in products for entry in gate]).view(matrices.shape[2], 2, 2, -1)
+        kernels = _native(matrices, n_qubits)
+        if kernels is not None:
+            stacked = kernels.gate_products(matrices, final, mu, n_qubits, n_layers)
+        else:
+            stacked = _gate_products_torch(matrices, final, mu, n_qubits, n_layers)
         return _angle_gradients(stacked.permute(1, 2, 0, 3), angles), None, None
+
+
+def _gate_products_torch(
+    matrices: torch.Tensor, final: torch.Tensor, mu: torch.Tensor, n_qubits: int, n_layers: int
+) -> torch.Tensor:
+    """Each gate's products Σ μ_a ψ_b (L·q, 2, 2, B) by the torch kernels: per gate, last first,
+    ψ <- U^H ψ, the products, μ <- Uᵀ μ; Hadamard layers likewise. ``mu`` is changed in place."""
+    psi = final.clone()
+    adjoints = _gate_entries(matrices.conj().transpose(0, 1).resolve_conj())
+    transposes = _gate_entries(matrices.transpose(0, 1))
+    psi_gates, mu_gates = _ring_views(psi, n_qubits), _ring_views(mu, n_qubits)
+    products: list[list[torch.Tensor]] = [[] for _ in range(n_layers * n_qubits)]
+    for layer in reversed(range(n_layers)):
+        for wire in reversed(range(n_qubits)):
+            gate = layer * n_qubits + wire
+            _apply_2x2_(*psi_gates[wire], *adjoints[gate])
+            products[gate] = _gate_products(*mu_gates[wire], *psi_gates[wire])
+            _apply_2x2_(*mu_gates[wire], *transposes[gate])
+        if layer > 0:
+            _hadamards_(psi, n_qubits, 2.0**-n_qubits)  # (√2·H)^{-1} = √2·H / 2 on each wire
+            _hadamards_(mu, n_qubits)  # (√2·H)ᵀ = √2·H
+    return torch.stack([entry for gate in products for entry in gate]).view(matrices.shape[2], 2, 2, -1)
+
+
+def _native(matrices: torch.Tensor, n_qubits: int) -> vqc_native.Kernels | None:
+    """The native kernels (:mod:`qspirl.agents.vqc_native`) where they take these matrices, else None."""
+    if not vqc_native.enabled() or not vqc_native.Kernels.takes(matrices, n_qubits):
+        return None
+    return _checked_kernels()
+
+
+@functools.cache
+def _checked_kernels() -> vqc_native.Kernels | None:
+    """The native kernels once they have reproduced the torch kernels' bits on a random circuit (one
+    check per process, a few milliseconds); None, with a warning, if they cannot be built or differ."""
+    kernels = vqc_native.load()
+    if kernels is None:
+        return None
+    with torch.inference_mode(False), torch.no_grad():
+        generator = torch.Generator().manual_seed(0)
+        angles = torch.rand(3, N_LAYERS * N_QUBITS, vqc_native.LANES, generator=generator) * 4 * math.pi
+        matrices = rot_matrices(*angles)
+        final = _run_circuit_torch(matrices, N_QUBITS, N_LAYERS)
+        mu = torch.randn(final.shape, dtype=final.dtype, generator=generator)
+        state = kernels.final_state(matrices, N_QUBITS, N_LAYERS, _initial_amplitude(N_QUBITS, N_LAYERS))
+        products = kernels.gate_products(matrices, final, mu, N_QUBITS, N_LAYERS)
+        expected = _gate_products_torch(matrices, final, mu.clone(), N_QUBITS, N_LAYERS)
+        same = torch.equal(state, final) and torch.equal(products, expected)
+    if not same:
+        log.warning(
+            "the VQC's native kernels (%s) differ from its torch kernels in the last bits (a compiler that "
+            "contracts or reorders float operations?); the torch kernels run instead",
+            kernels.path,
+        )
+        return None
+    return kernels
 
 
 #: Each run's batch is padded to a multiple of this many circuits (two AVX-512 vectors of complex64).
