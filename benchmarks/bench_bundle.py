@@ -8,7 +8,8 @@ update per run and step, as in training after its first 1,000 steps), so the fig
 steady-state cost of a step; K = 1 is the single-run trainer (a bundle of one), measured in the
 same process, and every other K is printed as a ratio against it. Numerics pinned, as in training.
 ``--device cuda`` trains every bundle on the GPU (``train.device``), its K = 1 included, so the
-ratios are the GPU's own; run it again without the option for the CPU's.
+ratios are the GPU's own; run it again without the option for the CPU's. The quantum agents'
+circuit runs on its native kernels; ``QSPIRL_VQC_KERNELS=torch`` measures them on the torch ones.
 """
 
 import argparse

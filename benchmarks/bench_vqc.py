@@ -1,14 +1,16 @@
-"""Time the VQC: our batched torch simulator against PennyLane default.qubit, one CPU thread.
+"""Time the VQC: our batched simulator, on its native kernels and on its torch kernels, against
+PennyLane default.qubit, one CPU thread.
 
-Run: /tmp/lockvenv/bin/python benchmarks/bench_vqc.py
+Run: .venv/bin/python benchmarks/bench_vqc.py
 Prints the median milliseconds of forward+backward for a batch of 128 and of a single-state
-forward without gradients, for both, and their ratio. Medians of wall time and of this process's
+forward without gradients, for each, and their ratios to the native kernels. Medians of wall time and of this process's
 CPU time are both shown: on a shared machine the CPU time is the steadier of the two.
 Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -19,11 +21,14 @@ numerics.pin()
 
 import torch  # noqa: E402  (after the pins)
 
+from qspirl.agents import vqc_native  # noqa: E402
 from qspirl.agents.vqc import expval_z, pennylane_expval_z  # noqa: E402
 from qspirl.constants import N_LAYERS, N_QUBITS  # noqa: E402
 
 BATCH = 128
-REPEATS = {"torch": 30, "pennylane": 7}
+REPEATS = {"native": 30, "torch": 30, "pennylane": 7}
+#: Each simulator: its function and the kernels it runs on (``QSPIRL_VQC_KERNELS``).
+SIMULATORS = {"native": (expval_z, "native"), "torch": (expval_z, "torch"), "pennylane": (pennylane_expval_z, "torch")}
 
 
 def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
@@ -59,7 +64,8 @@ def main() -> None:
     weights = (torch.rand(shape, generator=generator) * 6.283).requires_grad_()
     x = torch.randn(BATCH, N_QUBITS, generator=generator).requires_grad_()
     results = {}
-    for name, simulate in (("torch", expval_z), ("pennylane", pennylane_expval_z)):
+    for name, (simulate, kernels) in SIMULATORS.items():
+        os.environ[vqc_native.SWITCH] = kernels
         results[name] = (
             median_ms(lambda: forward_backward(simulate, x, scaling, weights), REPEATS[name]),
             median_ms(lambda: single_forward(simulate, x, scaling, weights), 5 * REPEATS[name]),
@@ -70,11 +76,12 @@ def main() -> None:
     print(f"{'':10s} {'fwd+bwd, batch ' + str(BATCH):>22s} {'single-state fwd':>22s}")
     for name, (batch_ms, single_ms) in results.items():
         print(f"{name:10s} {batch_ms[0]:10.2f} / {batch_ms[1]:8.2f} {single_ms[0]:10.2f} / {single_ms[1]:8.2f}")
-    ratios = [results["pennylane"][k][m] / results["torch"][k][m] for k in (0, 1) for m in (0, 1)]
-    print(
-        f"{'ratio':10s} {ratios[0]:9.1f}x / {ratios[1]:7.1f}x {ratios[2]:9.1f}x / {ratios[3]:7.1f}x"
-        "  (pennylane / torch)"
-    )
+    for name in ("torch", "pennylane"):
+        ratios = [results[name][k][m] / results["native"][k][m] for k in (0, 1) for m in (0, 1)]
+        print(
+            f"{'ratio':10s} {ratios[0]:9.1f}x / {ratios[1]:7.1f}x {ratios[2]:9.1f}x / {ratios[3]:7.1f}x"
+            f"  ({name} / native)"
+        )
 
 
 if __name__ == "__main__":
