@@ -4,7 +4,7 @@ The torch kernels of :mod:`qspirl.agents.vqc` stream the state through memory on
 circuit is most of a quantum agent's training time. These C kernels run the same operations in the
 same order, rounded alike, on a chunk of circuits at a time while it stays in the cache, so they
 give the torch kernels' bits (tests/unit/agents/test_vqc_native.py checks it to the bit, on both
-builds) at 3–4× their speed (benchmarks/README.md). The library is built with the C compiler
+builds) at about twice their speed (benchmarks/README.md). The library is built with the C compiler
 (``$CC``, else ``cc``) into ``$QSPIRL_CACHE_DIR`` (default ``~/.cache/qspirl``), named by a digest of
 its sources, flags and compiler; without a compiler, or with ``QSPIRL_VQC_KERNELS=torch``, the torch
 kernels run instead, with the same numbers, slower.
@@ -35,7 +35,7 @@ CFLAGS: tuple[str, ...] = ("-O3", "-std=c11", "-ffp-contract=off", "-fno-fast-ma
 SWITCH = "QSPIRL_VQC_KERNELS"
 #: Where the compiled library is cached.
 CACHE_VARIABLE = "QSPIRL_CACHE_DIR"
-#: The qubit counts the kernels take (their Walsh stages are unrolled for 2 to 32 rows).
+#: The qubit counts the kernels take (a Walsh stage's scratch holds at most 32 rows: q // 2 and q - q // 2 ≤ 5).
 QUBITS = range(2, 11)
 #: Lanes the kernels process together at the least: a batch is a multiple of it.
 LANES = 16
@@ -110,15 +110,13 @@ class Kernels:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self._lib = ctypes.CDLL(str(path))
+        library = ctypes.CDLL(str(path))
         pointer, integer = ctypes.c_void_p, ctypes.c_int
-        for dtype, suffix in _SUFFIX.items():
-            forward, backward = (
-                getattr(self._lib, f"qspirl_forward_{suffix}"),
-                getattr(self._lib, f"qspirl_backward_{suffix}"),
-            )
-            forward.argtypes = [pointer] * 3 + [integer, integer, ctypes.c_long, _C_REAL[dtype]]
-            backward.argtypes = [pointer] * 6 + [integer, integer, ctypes.c_long]
+        self._forward = {dtype: getattr(library, f"qspirl_forward_{suffix}") for dtype, suffix in _SUFFIX.items()}
+        self._backward = {dtype: getattr(library, f"qspirl_backward_{suffix}") for dtype, suffix in _SUFFIX.items()}
+        for dtype in _SUFFIX:
+            self._forward[dtype].argtypes = [pointer] * 3 + [integer, integer, ctypes.c_long, _C_REAL[dtype]]
+            self._backward[dtype].argtypes = [pointer] * 6 + [integer, integer, ctypes.c_long]
 
     @staticmethod
     def takes(matrices: torch.Tensor, n_qubits: int) -> bool:
@@ -136,8 +134,9 @@ class Kernels:
         entries = _split_matrices(matrices)
         batch = matrices.shape[-1]
         planes = torch.empty((2, 2**n_qubits, batch), dtype=entries.dtype)
-        function = getattr(self._lib, f"qspirl_forward_{_SUFFIX[entries.dtype]}")
-        function(entries.data_ptr(), planes[0].data_ptr(), planes[1].data_ptr(), n_qubits, n_layers, batch, amplitude)
+        self._forward[entries.dtype](
+            entries.data_ptr(), planes[0].data_ptr(), planes[1].data_ptr(), n_qubits, n_layers, batch, amplitude
+        )
         return torch.complex(planes[0], planes[1])
 
     def gate_products(
@@ -149,9 +148,8 @@ class Kernels:
         batch, n_gates = matrices.shape[-1], matrices.shape[2]
         psi, adjoint = _planes(final), _planes(mu)
         products = torch.empty((n_gates, 8, batch), dtype=entries.dtype)
-        function = getattr(self._lib, f"qspirl_backward_{_SUFFIX[entries.dtype]}")
-        function(entries.data_ptr(), psi[0].data_ptr(), psi[1].data_ptr(), adjoint[0].data_ptr(), adjoint[1].data_ptr(),
-                 products.data_ptr(), n_qubits, n_layers, batch)  # fmt: skip
+        pointers = [t.data_ptr() for t in (entries, psi[0], psi[1], adjoint[0], adjoint[1], products)]
+        self._backward[entries.dtype](*pointers, n_qubits, n_layers, batch)
         return torch.complex(products[:, 0::2], products[:, 1::2]).view(n_gates, 2, 2, batch)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import os
-import shutil
 
 import pytest
 import torch
@@ -14,8 +13,18 @@ from qspirl.agents import vqc, vqc_native
 from qspirl.agents.vqc_native import KernelBuildError, Kernels
 
 CASES = [(8, 3), (2, 1), (3, 2), (5, 2), (6, 3), (7, 1), (9, 2), (10, 2)]
-HAVE_COMPILER = bool(os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc"))
-needs_compiler = pytest.mark.skipif(not HAVE_COMPILER and not os.environ.get("CI"), reason="no C compiler")
+
+
+def have_compiler() -> bool:
+    """Whether vqc_native finds a C compiler."""
+    try:
+        vqc_native.compiler()
+    except KernelBuildError:
+        return False
+    return True
+
+
+needs_compiler = pytest.mark.skipif(not have_compiler() and not os.environ.get("CI"), reason="no C compiler")
 
 
 @pytest.fixture
