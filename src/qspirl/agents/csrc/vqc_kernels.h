@@ -40,61 +40,71 @@ static void NAME(gate)(REAL *re, REAL *im, size_t B, int ch, int q, int c,
 
 /* rows[i] <- sum_k scale·(−1)^{popcount(i & k)} rows[k] over the `size` rows (stride `step` rows)
    from `base`, summed in order of k from zero: the order of the pinned MKL GEMM with the ±scale
-   Walsh matrix it replaces (each term scale·row is exact, the sign an exact negation). Eight outputs
-   of one vector of lanes are accumulated at a time in registers; inlined with a constant `size`,
-   the signs are resolved at compile time. */
+   Walsh matrix it replaces (each term scale·row is exact, the sign an exact negation). Outputs whose
+   signs agree on the first 2^b terms share that partial sum, so each one is computed once: output j
+   + 2^b continues output j's partial over the terms 2^b … 2^(b+1) − 1. Every output's chain of
+   additions is the one of the GEMM, at 171 additions instead of 256 for 16 rows. Inlined with a
+   constant `size` (at most 32), the signs are resolved at compile time. */
 static inline __attribute__((always_inline)) void NAME(walsh_rows)(REAL *x, size_t B, int ch, size_t base,
-    size_t step, const int size, REAL scale, REAL *tmp) {
+    size_t step, const int size, REAL scale) {
   for (int j0 = 0; j0 < ch; j0 += VLEN) {
-    for (int i0 = 0; i0 < size; i0 += 8) {
-      NAME(vec) acc[8];
-      for (int i = 0; i < 8; i++) acc[i] = (NAME(vec)){0};
-      for (int k = 0; k < size; k++) {
-        NAME(vec) v;
-        memcpy(&v, x + (base + k * step) * B + j0, sizeof v);
-        v = scale * v;
-#pragma GCC unroll 8
-        for (int i = 0; i < 8; i++)
-          if (i0 + i < size) acc[i] = (__builtin_popcount((i0 + i) & k) & 1) ? acc[i] - v : acc[i] + v;
-      }
-      for (int i = 0; i < 8 && i0 + i < size; i++) memcpy(tmp + (size_t)(i0 + i) * ch + j0, &acc[i], sizeof acc[i]);
+    NAME(vec) v[32], p[32];
+#pragma GCC unroll 32
+    for (int k = 0; k < size; k++) {
+      memcpy(&v[k], x + (base + k * step) * B + j0, sizeof v[k]);
+      v[k] = scale * v[k];
     }
+    p[0] = (NAME(vec)){0} + v[0];
+#pragma GCC unroll 8
+    for (int h = 1; h < size; h <<= 1)
+#pragma GCC unroll 16
+      for (int j = 0; j < h; j++) {
+        NAME(vec) a = p[j], c = p[j];
+#pragma GCC unroll 16
+        for (int k = h; k < 2 * h; k++) {
+          a = (__builtin_popcount(j & k) & 1) ? a - v[k] : a + v[k];
+          c = (__builtin_popcount((j + h) & k) & 1) ? c - v[k] : c + v[k];
+        }
+        p[j] = a;
+        p[j + h] = c;
+      }
+#pragma GCC unroll 32
+    for (int i = 0; i < size; i++) memcpy(x + (base + i * step) * B + j0, &p[i], sizeof p[i]);
   }
-  for (int i = 0; i < size; i++) memcpy(x + (base + i * step) * B, tmp + (size_t)i * ch, sizeof(REAL) * ch);
 }
 
 /* One Walsh stage of 2^n rows: the 16 rows of the paper's 8 qubits unrolled, other sizes generic. */
-static void NAME(walsh_stage)(REAL *x, size_t B, int ch, size_t base, size_t step, int n, REAL scale, REAL *tmp) {
+static void NAME(walsh_stage)(REAL *x, size_t B, int ch, size_t base, size_t step, int n, REAL scale) {
   if (n == 4) {
-    NAME(walsh_rows)(x, B, ch, base, step, 16, scale, tmp);
+    NAME(walsh_rows)(x, B, ch, base, step, 16, scale);
   } else {
-    NAME(walsh_rows)(x, B, ch, base, step, 1 << n, scale, tmp);
+    NAME(walsh_rows)(x, B, ch, base, step, 1 << n, scale);
   }
 }
 
 /* scale·(√2·H) on every wire: the top `high` = q/2 wires, then the rest scaled (the two GEMMs). */
 static void NAME(hadamards)(REAL *re, REAL *im, size_t B, int ch, int q,
-    REAL scale, REAL *tmp) {
+    REAL scale) {
   int high = q / 2, low = q - high;
   size_t n_low = (size_t)1 << low, n_high = (size_t)1 << high;
   for (size_t l = 0; l < n_low; l++) {
-    NAME(walsh_stage)(re, B, ch, l, n_low, high, 1, tmp);
-    NAME(walsh_stage)(im, B, ch, l, n_low, high, 1, tmp);
+    NAME(walsh_stage)(re, B, ch, l, n_low, high, 1);
+    NAME(walsh_stage)(im, B, ch, l, n_low, high, 1);
   }
   for (size_t a = 0; a < n_high; a++) {
-    NAME(walsh_stage)(re, B, ch, a * n_low, 1, low, scale, tmp);
-    NAME(walsh_stage)(im, B, ch, a * n_low, 1, low, scale, tmp);
+    NAME(walsh_stage)(re, B, ch, a * n_low, 1, low, scale);
+    NAME(walsh_stage)(im, B, ch, a * n_low, 1, low, scale);
   }
 }
 
 /* The circuit on one chunk of lanes: H^{⊗q}|0…0⟩ as the amplitude `amp` (every layer's normalisation
    folded in), then per layer the Hadamards (from the second layer on) and the CRot ring. */
 static void NAME(forward_chunk)(const REAL *mat, REAL *re, REAL *im,
-    size_t B, int ch, int q, int L, REAL amp, REAL *tmp) {
+    size_t B, int ch, int q, int L, REAL amp) {
   for (size_t k = 0; k < ((size_t)1 << q); k++)
     for (int j = 0; j < ch; j++) { re[k * B + j] = amp; im[k * B + j] = 0; }
   for (int l = 0; l < L; l++) {
-    if (l > 0) NAME(hadamards)(re, im, B, ch, q, 1, tmp);
+    if (l > 0) NAME(hadamards)(re, im, B, ch, q, 1);
     for (int w = 0; w < q; w++)
       NAME(gate)(re, im, B, ch, q, w, (w + 1) % q, mat + (size_t)(l * q + w) * 8 * B, 0, 0);
   }
@@ -143,7 +153,7 @@ static void NAME(products)(const REAL *mr, const REAL *mi, const REAL *pr,
 /* The adjoint pass on one chunk of lanes, gates last first: psi <- U^H psi, the products, mu <- U^T mu;
    after each layer but the first, the inverse Hadamards on psi and their transpose on mu. */
 static void NAME(backward_chunk)(const REAL *mat, REAL *pr, REAL *pi,
-    REAL *mr, REAL *mi, REAL *prod, size_t B, int ch, int q, int L, REAL inverse, REAL *tmp) {
+    REAL *mr, REAL *mi, REAL *prod, size_t B, int ch, int q, int L, REAL inverse) {
   for (int l = L - 1; l >= 0; l--) {
     for (int w = q - 1; w >= 0; w--) {
       int g = l * q + w, t = (w + 1) % q;
@@ -153,8 +163,8 @@ static void NAME(backward_chunk)(const REAL *mat, REAL *pr, REAL *pi,
       NAME(gate)(mr, mi, B, ch, q, w, t, m, 1, 0);
     }
     if (l > 0) {
-      NAME(hadamards)(pr, pi, B, ch, q, inverse, tmp);
-      NAME(hadamards)(mr, mi, B, ch, q, 1, tmp);
+      NAME(hadamards)(pr, pi, B, ch, q, inverse);
+      NAME(hadamards)(mr, mi, B, ch, q, 1);
     }
   }
 }
@@ -164,10 +174,9 @@ static void NAME(backward_chunk)(const REAL *mat, REAL *pr, REAL *pi,
    16 (B a multiple of 16); each lane's arithmetic is the same in either. */
 void NAME(qspirl_forward)(const REAL *mat, REAL *re, REAL *im, int q, int L, long batch, REAL amp) {
   size_t B = (size_t)batch;
-  REAL tmp[32 * CHUNK];
   for (size_t b0 = 0; b0 < B; b0 += CHUNK) {
     int ch = B - b0 < CHUNK ? (int)(B - b0) : CHUNK;
-    NAME(forward_chunk)(mat + b0, re + b0, im + b0, B, ch, q, L, amp, tmp);
+    NAME(forward_chunk)(mat + b0, re + b0, im + b0, B, ch, q, L, amp);
   }
 }
 
@@ -177,10 +186,10 @@ void NAME(qspirl_forward)(const REAL *mat, REAL *re, REAL *im, int q, int L, lon
 void NAME(qspirl_backward)(const REAL *mat, REAL *pr, REAL *pi, REAL *mr, REAL *mi, REAL *prod, int q, int L,
     long batch) {
   size_t B = (size_t)batch;
-  REAL tmp[32 * CHUNK], inverse = 1;
+  REAL inverse = 1;
   for (int w = 0; w < q; w++) inverse = inverse * (REAL)0.5;
   for (size_t b0 = 0; b0 < B; b0 += CHUNK) {
     int ch = B - b0 < CHUNK ? (int)(B - b0) : CHUNK;
-    NAME(backward_chunk)(mat + b0, pr + b0, pi + b0, mr + b0, mi + b0, prod + b0, B, ch, q, L, inverse, tmp);
+    NAME(backward_chunk)(mat + b0, pr + b0, pi + b0, mr + b0, mi + b0, prod + b0, B, ch, q, L, inverse);
   }
 }
