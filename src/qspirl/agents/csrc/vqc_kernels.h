@@ -54,7 +54,7 @@ static inline __attribute__((always_inline)) void NAME(walsh_rows)(REAL *x, size
       memcpy(&v[k], x + (base + k * step) * B + j0, sizeof v[k]);
       v[k] = scale * v[k];
     }
-    p[0] = (NAME(vec)){0} + v[0];
+    p[0] = (NAME(vec)){0} + v[0]; /* from zero, as the GEMM: a −0 term gives +0 */
 #pragma GCC unroll 8
     for (int h = 1; h < size; h <<= 1)
 #pragma GCC unroll 16
