@@ -110,10 +110,11 @@ def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
 
 
 def test_a_checkpointed_bundle_is_resumed_first_and_the_others_go_longest_first(tmp_path):
-    """A bundle whose first run's directory holds the trainer's checkpoint has the highest priority,
-    so an interrupted search finishes the bundles it had started first; the others go by their
-    runtime budget times the grid's size (the quantum agents' and the larger grids' first)."""
-    from qspirl.pipeline.plan import RESUME_PRIORITY
+    """A bundle whose first run's directory holds the trainer's checkpoint has the highest priority of
+    the training jobs, so an interrupted search finishes the bundles it had started first; the others
+    go by their runtime budget times the grid's size (the quantum agents' and the larger grids' first).
+    The jobs that follow training go before any of them, as soon as their inputs exist."""
+    from qspirl.pipeline.plan import FOLLOW_UP_PRIORITY, RESUME_PRIORITY
     from qspirl.training.trainer import CHECKPOINT_NAME
 
     root = copy_workflow(tmp_path)
@@ -128,6 +129,9 @@ def test_a_checkpointed_bundle_is_resumed_first_and_the_others_go_longest_first(
             rule = match.group(1)
         elif match := re.match(r"^\s+priority: (\d+)$", line):
             priorities[rule] = int(match.group(1))
+    follow_ups = {rule: priorities.pop(rule) for rule in list(priorities) if not rule.startswith("train_")}
+    assert set(follow_ups) >= {"run_qtable", "validate", "select", "qtable", "evaluate", "noisy_eval"}
+    assert set(follow_ups.values()) == {FOLLOW_UP_PRIORITY} and FOLLOW_UP_PRIORITY > RESUME_PRIORITY
     assert priorities.pop("train_30_qsnn_000") == RESUME_PRIORITY
     assert len(priorities) == 14 and max(priorities.values()) < RESUME_PRIORITY
     order = sorted(priorities, key=priorities.get, reverse=True)

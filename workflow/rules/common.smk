@@ -10,7 +10,7 @@ from pathlib import Path
 
 from qspirl.constants import AGENTS, protocol_of
 from qspirl.pipeline.config import env_config_of, read_yaml, train_config_of
-from qspirl.pipeline.plan import RUN_DIR, Plan
+from qspirl.pipeline.plan import FOLLOW_UP_PRIORITY, RUN_DIR, Plan
 from qspirl.pipeline.provenance import script_digest
 from qspirl.pipeline.variants import BASELINE
 from qspirl.report.latex_document import find_engine

@@ -11,6 +11,7 @@ rule evaluate:
         "results/logs/evaluate/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/evaluate/{env}/{agent}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -33,6 +34,7 @@ rule evaluate_seed:
         "results/logs/evaluate_seed/{env}/{agent}/seed{seed}.log",
     benchmark:
         "results/benchmarks/evaluate_seed/{env}/{agent}/seed{seed}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1

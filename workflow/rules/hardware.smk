@@ -75,6 +75,7 @@ if HARDWARE_CONFIGURED:
             "results/logs/hardware/{backend}/hardware.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/hardware.tsv"
+        priority: FOLLOW_UP_PRIORITY
         conda:
             "../envs/qspirl.yaml"
         threads: 1
@@ -109,9 +110,10 @@ if NOISY_EVAL:
             "results/logs/hardware/{backend}/noisy_eval.log",
         benchmark:
             "results/benchmarks/hardware/{backend}/noisy_eval.tsv"
+        priority: FOLLOW_UP_PRIORITY
         conda:
             "../envs/qspirl.yaml"
-        threads: 2
+        threads: 1
         params:
             runs=candidate_runs(HARDWARE_ENV, HARDWARE_AGENT),
             hardware=hardware_params,

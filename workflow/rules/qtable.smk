@@ -14,6 +14,7 @@ rule run_qtable:
         "results/logs/run_qtable/{env}/{agent}/{cfg}/seed{seed}.log",
     benchmark:
         "results/benchmarks/run_qtable/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -35,6 +36,7 @@ rule qtable:
         "results/logs/qtable/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/qtable/{env}/{agent}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     localrule: True
     conda:
         "../envs/qspirl.yaml"
@@ -55,6 +57,7 @@ rule seed_qtable:
         "results/logs/seed_qtable/{env}/{agent}/seed{seed}.log",
     benchmark:
         "results/benchmarks/seed_qtable/{env}/{agent}/seed{seed}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     localrule: True
     conda:
         "../envs/qspirl.yaml"

@@ -16,6 +16,7 @@ rule select:
         "results/logs/select/{env}/{agent}.log",
     benchmark:
         "results/benchmarks/select/{env}/{agent}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     localrule: True
     conda:
         "../envs/qspirl.yaml"
@@ -42,6 +43,7 @@ rule ranking:
         "results/logs/select/ranking.log",
     benchmark:
         "results/benchmarks/select/ranking.tsv"
+    priority: FOLLOW_UP_PRIORITY
     localrule: True
     conda:
         "../envs/qspirl.yaml"

@@ -11,6 +11,7 @@ rule validate:
         "results/logs/validate/{env}/{agent}/{cfg}/seed{seed}.log",
     benchmark:
         "results/benchmarks/validate/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -33,6 +34,7 @@ rule run_test:
         "results/logs/run_test/{env}/{agent}/{cfg}/seed{seed}.log",
     benchmark:
         "results/benchmarks/run_test/{env}/{agent}/{cfg}/seed{seed}.tsv"
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1

@@ -1,8 +1,6 @@
 """Rules train_<bundle> and ablation_train: train the job's runs, each into its run directory (resumes
 from the bundle's checkpoint)."""
 
-from pathlib import Path
-
 from rule_setup import start
 
 from qspirl.env.grid import EnvConfig
@@ -11,7 +9,7 @@ from qspirl.training.config import TrainConfig
 from qspirl.training.trainer import train_bundle
 
 log = start(snakemake, torch_threads=True)
-runs = [RunSpec(run["agent"], run["hparams"], int(run["seed"]), Path(run["out_dir"])) for run in snakemake.params.runs]
+runs = [RunSpec.from_params(run) for run in snakemake.params.runs]
 models = train_bundle(
     runs,
     EnvConfig.from_dict(snakemake.params.env_config),

@@ -1,7 +1,5 @@
 """Rule twins_<env>_<agent>: write each twin run's files from the run it trains as."""
 
-from pathlib import Path
-
 from rule_setup import start
 
 from qspirl.training.bundles import RunSpec
@@ -9,5 +7,4 @@ from qspirl.training.twins import write_twin
 
 log = start(snakemake)
 for run in snakemake.params.twins:
-    spec = RunSpec(run["agent"], run["hparams"], int(run["seed"]), Path(run["out_dir"]))
-    log.info("wrote %s as %s", write_twin(run["source"], spec), run["source"])
+    log.info("wrote %s as %s", write_twin(run["source"], RunSpec.from_params(run)), run["source"])

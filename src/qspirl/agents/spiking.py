@@ -24,13 +24,17 @@ firing initialisation of the layers uses.
 from __future__ import annotations
 
 import functools
+import logging
 
 import snntorch as snn
 import torch
 from snntorch import surrogate
 from torch import nn
 
+from . import lif_native
 from .hparams import NORSE_RESETS
+
+log = logging.getLogger(__name__)
 
 #: Membrane threshold θ of every spiking neuron.
 THRESHOLD: float = 1.0
@@ -188,26 +192,85 @@ class _NorseBPTT(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, current, kernel, leak, reset_in_graph):
-        membrane = torch.bmm(kernel, current)  # a·j_t, then u_t in place
-        keep = torch.empty_like(current)  # k_t
-        torch.le(membrane[:, 0], THRESHOLD, out=keep[:, 0])
-        for t in range(1, current.shape[1]):
-            membrane[:, t].addcmul_(leak * membrane[:, t - 1], keep[:, t - 1])
-            torch.le(membrane[:, t], THRESHOLD, out=keep[:, t])
-        ctx.save_for_backward(membrane, keep, kernel, leak)
+        kernels = _native_lif(current)
+        membrane, spikes = (kernels.forward if kernels else norse_forward)(current, kernel, leak)
+        ctx.save_for_backward(membrane, spikes, kernel, leak)
         ctx.reset_in_graph = reset_in_graph
-        return 1.0 - keep
+        return spikes
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_spikes):
-        membrane, keep, kernel, leak = ctx.saved_tensors
-        surrogate = ((membrane - THRESHOLD).abs() + 1.0).pow_(-2)  # σ'(u_t − θ)
-        carry = keep.addcmul(membrane, surrogate, value=-1.0) if ctx.reset_in_graph else keep  # c_t
-        grad = grad_spikes * surrogate  # σ'(u_t − θ)·∂L/∂z_t, then g_t
-        for t in range(grad.shape[1] - 2, -1, -1):
-            grad[:, t].addcmul_(leak * carry[:, t], grad[:, t + 1])
-        return torch.bmm(kernel.transpose(1, 2), grad), None, None, None
+        membrane, spikes, kernel, leak = ctx.saved_tensors
+        kernels = _native_lif(membrane)
+        grad = (kernels.backward if kernels else norse_backward)(
+            membrane, spikes, grad_spikes, kernel, leak, ctx.reset_in_graph
+        )
+        return grad, None, None, None
+
+
+def norse_forward(current: torch.Tensor, kernel: torch.Tensor, leak: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(membrane u_t, spikes z_t) (K, T, M) of :class:`_NorseBPTT`'s recursion, on torch operations."""
+    membrane = torch.bmm(kernel, current)  # a·j_t, then u_t in place
+    keep = torch.empty_like(current)  # k_t
+    torch.le(membrane[:, 0], THRESHOLD, out=keep[:, 0])
+    for t in range(1, current.shape[1]):
+        membrane[:, t].addcmul_(leak * membrane[:, t - 1], keep[:, t - 1])
+        torch.le(membrane[:, t], THRESHOLD, out=keep[:, t])
+    return membrane, keep.neg_().add_(1.0)  # z_t = 1 − k_t, in place
+
+
+def norse_backward(
+    membrane: torch.Tensor,
+    spikes: torch.Tensor,
+    grad_spikes: torch.Tensor,
+    kernel: torch.Tensor,
+    leak: torch.Tensor,
+    reset_in_graph: bool,
+) -> torch.Tensor:
+    """∂L/∂I (K, T, M) of :class:`_NorseBPTT` from ∂L/∂z, on torch operations."""
+    keep = 1.0 - spikes  # k_t
+    surrogate = ((membrane - THRESHOLD).abs() + 1.0).pow_(-2)  # σ'(u_t − θ)
+    carry = keep.addcmul(membrane, surrogate, value=-1.0) if reset_in_graph else keep  # c_t
+    grad = grad_spikes * surrogate  # σ'(u_t − θ)·∂L/∂z_t, then g_t
+    for t in range(grad.shape[1] - 2, -1, -1):
+        grad[:, t].addcmul_(leak * carry[:, t], grad[:, t + 1])
+    return torch.bmm(kernel.transpose(1, 2), grad)
+
+
+def _native_lif(current: torch.Tensor) -> lif_native.Kernels | None:
+    """The native LIF kernels (:mod:`qspirl.agents.lif_native`) where they take this tensor, else None."""
+    if not lif_native.enabled() or not lif_native.Kernels.takes(current):
+        return None
+    return _checked_lif_kernels()
+
+
+@functools.cache
+def _checked_lif_kernels() -> lif_native.Kernels | None:
+    """The native LIF kernels once they have reproduced the torch path's bits on a random layer, both
+    resets (one check per process, a millisecond); None, with a warning, if they cannot be built or differ."""
+    kernels = lif_native.load()
+    if kernels is None:
+        return None
+    with torch.inference_mode(False), torch.no_grad():
+        generator = torch.Generator().manual_seed(0)
+        current = torch.randn(2, 7, 80, generator=generator) * 3
+        grad_spikes = torch.randn(current.shape, generator=generator)
+        kernel, leak = norse_constants(0.02, 0.01, 7, current.dtype)
+        kernel, leak = kernel.expand(2, 7, 7), leak.view(1, 1).expand(2, 1)
+        expected = norse_forward(current, kernel, leak)
+        same = all(torch.equal(a, b) for a, b in zip(kernels.forward(current, kernel, leak), expected, strict=True))
+        for graph in (True, False):
+            native_grad = kernels.backward(*expected, grad_spikes, kernel, leak, graph)
+            same = same and torch.equal(native_grad, norse_backward(*expected, grad_spikes, kernel, leak, graph))
+    if not same:
+        log.warning(
+            "the LIF layers' native kernels (%s) differ from the torch path in the last bits (a compiler that "
+            "contracts or reorders float operations?); the torch path runs instead",
+            kernels.path,
+        )
+        return None
+    return kernels
 
 
 # ----------------------------------------------------------------------------------------------

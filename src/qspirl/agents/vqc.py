@@ -12,7 +12,7 @@ outputs ⟨Z_i⟩ for i = 0 … q−1.
   measured forward+backward of a batch of 128 at 6.7 ms against 70 ms for PennyLane's broadcasting
   (10×), and a single-state forward at 0.5 ms against 17 ms (34×); training takes one such
   gradient step per environment step, and the Q-table conversion 2560 forwards. On the CPU its
-  kernels are C (:mod:`qspirl.agents.vqc_native`), which give the torch kernels' bits about twice as fast;
+  kernels are C (:mod:`qspirl.agents.vqc_native`), which give the torch kernels' bits two to three times as fast;
   the torch kernels run on other devices, and wherever the C kernels cannot be built.
 - :func:`qiskit_circuit` and :func:`z_observables` run the same circuit on Qiskit backends (paper §IV-D).
 

@@ -1,41 +1,32 @@
-"""Native CPU kernels of the VQC simulator: ``csrc/vqc.c``, compiled on first use and cached.
+"""Native CPU kernels of the VQC simulator: ``csrc/vqc.c``, compiled on first use and cached
+(:mod:`qspirl.agents.native`).
 
 The torch kernels of :mod:`qspirl.agents.vqc` stream the state through memory once per gate, and the
 circuit is most of a quantum agent's training time. These C kernels run the same operations in the
 same order, rounded alike, on a chunk of circuits at a time while it stays in the cache, so they
 give the torch kernels' bits (tests/unit/agents/test_vqc_native.py checks it to the bit, on both
-builds) at about twice their speed (benchmarks/README.md). The library is built with the C compiler
-(``$CC``, else ``cc``) into ``$QSPIRL_CACHE_DIR`` (default ``~/.cache/qspirl``), named by a digest of
-its sources, flags and compiler; without a compiler, or with ``QSPIRL_VQC_KERNELS=torch``, the torch
-kernels run instead, with the same numbers, slower.
+builds) at two to three times their speed (benchmarks/README.md). Without a compiler, or with
+``QSPIRL_VQC_KERNELS=torch``, the torch kernels run instead, with the same numbers, slower.
 """
 
 from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
 import logging
-import os
-import platform
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import torch
 
+from . import native
+
 log = logging.getLogger(__name__)
 
 #: The C sources, shipped with the package.
-SOURCES: tuple[Path, ...] = tuple(Path(__file__).with_name("csrc") / name for name in ("vqc.c", "vqc_kernels.h"))
-#: IEEE arithmetic as written: no FMA contraction, no fast-math reassociation (the bits depend on it).
-CFLAGS: tuple[str, ...] = ("-O3", "-std=c11", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared")
+SOURCES: tuple[Path, ...] = (native.SOURCE_DIR / "vqc.c", native.SOURCE_DIR / "vqc_kernels.h")
 #: Set to ``torch`` to run the torch kernels (``native``, the default, uses these where it can).
 SWITCH = "QSPIRL_VQC_KERNELS"
-#: Where the compiled library is cached.
-CACHE_VARIABLE = "QSPIRL_CACHE_DIR"
-#: The qubit counts the kernels take (a Walsh stage's scratch holds at most 32 rows: q // 2 and q - q // 2 ≤ 5).
+#: The qubit counts the kernels take (a Walsh stage holds at most 32 rows: q // 2 and q - q // 2 ≤ 5).
 QUBITS = range(2, 11)
 #: Lanes the kernels process together at the least: a batch is a multiple of it.
 LANES = 16
@@ -44,65 +35,9 @@ _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
 _C_REAL = {torch.float32: ctypes.c_float, torch.float64: ctypes.c_double}
 
 
-class KernelBuildError(RuntimeError):
-    """The C compiler is missing or failed; the message says which and how to go on."""
-
-
-def cache_dir() -> Path:
-    """``$QSPIRL_CACHE_DIR``, else ``$XDG_CACHE_HOME/qspirl``, else ``~/.cache/qspirl``."""
-    if os.environ.get(CACHE_VARIABLE):
-        return Path(os.environ[CACHE_VARIABLE])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "qspirl"
-
-
-def compiler() -> str:
-    """The C compiler: ``$CC``, else ``cc`` or ``gcc`` on PATH."""
-    name = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not name:
-        raise KernelBuildError(f"no C compiler (set CC or install gcc); or set {SWITCH}=torch")
-    return name
-
-
-def cpu_has_avx2() -> bool:
-    """Whether this CPU runs AVX2 (an x86-64 Linux CPU listing it in /proc/cpuinfo)."""
-    if platform.machine().lower() not in ("x86_64", "amd64"):
-        return False
-    try:
-        return " avx2" in Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        return False
-
-
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:
-    """Compile the kernels into ``directory`` (default :func:`cache_dir`), with AVX2 where the CPU has
-    it (``avx2=None``), unless a build of these sources, flags and compiler is there already; its path.
-    Either build gives the same bits (only the vector width differs). Written atomically, so that
-    parallel jobs can build at once."""
-    cc = compiler()
-    use_avx2 = cpu_has_avx2() if avx2 is None else avx2
-    flags = (*CFLAGS, "-mavx2") if use_avx2 else CFLAGS
-    try:
-        version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as error:
-        raise KernelBuildError(f"C compiler {cc!r} does not run ({error}); set CC, or {SWITCH}=torch") from error
-    digest = hashlib.sha256()
-    for part in (*(path.read_bytes() for path in SOURCES), " ".join(flags).encode(), version.encode(),
-                 platform.machine().encode()):  # fmt: skip
-        digest.update(part)
-    directory = Path(directory or cache_dir())
-    target = directory / f"vqc-{'avx2' if use_avx2 else 'baseline'}-{digest.hexdigest()[:16]}.so"
-    if target.exists():
-        return target
-    directory.mkdir(parents=True, exist_ok=True)
-    handle, partial = tempfile.mkstemp(dir=directory, prefix=".vqc-", suffix=".so")
-    os.close(handle)
-    command = [cc, *flags, "-o", partial, str(SOURCES[0])]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        Path(partial).unlink(missing_ok=True)
-        raise KernelBuildError(f"{' '.join(command)} failed:\n{result.stderr[-2000:]}")
-    os.replace(partial, target)
-    return target
+    """The VQC library built (or found) in ``directory`` (default the cache), AVX2 where the CPU has it."""
+    return native.build("vqc", SOURCES, directory, avx2)
 
 
 class Kernels:
@@ -166,14 +101,10 @@ def _split_matrices(matrices: torch.Tensor) -> torch.Tensor:
 
 def enabled() -> bool:
     """Whether ``QSPIRL_VQC_KERNELS`` lets the native kernels run (anything but ``torch``)."""
-    return os.environ.get(SWITCH, "native").strip().lower() != "torch"
+    return native.enabled(SWITCH)
 
 
 @functools.cache
 def load() -> Kernels | None:
     """The kernels of this process, built on first use; None (logged once) where they cannot be built."""
-    try:
-        return Kernels(build())
-    except (KernelBuildError, OSError) as error:
-        log.warning("the VQC runs on its torch kernels (same numbers, slower): %s", error)
-        return None
+    return native.load(build, Kernels, SWITCH, log, "the VQC runs on its torch kernels")

@@ -31,6 +31,11 @@ class RunSpec:
     seed: int = 1
     out_dir: Path = Path(".")
 
+    @classmethod
+    def from_params(cls, run: Mapping[str, Any]) -> RunSpec:
+        """The run a rule's ``runs`` param names: a mapping of agent, hparams, seed and out_dir."""
+        return cls(run["agent"], run["hparams"], int(run["seed"]), Path(run["out_dir"]))
+
     def resolved(self) -> dict[str, Any]:
         """The hyperparameters with every default filled (what the run records)."""
         return build_params(self.agent, self.hparams).to_dict()

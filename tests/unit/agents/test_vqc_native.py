@@ -4,27 +4,17 @@ they cannot run falls back to the torch kernels with the same numbers."""
 from __future__ import annotations
 
 import logging
-import os
 
 import pytest
 import torch
 
-from qspirl.agents import vqc, vqc_native
-from qspirl.agents.vqc_native import KernelBuildError, Kernels
+from qspirl.agents import native, vqc, vqc_native
+from qspirl.agents.native import KernelBuildError
+from qspirl.agents.vqc_native import Kernels
+
+from .native_support import needs_compiler
 
 CASES = [(8, 3), (2, 1), (3, 2), (5, 2), (6, 3), (7, 1), (9, 2), (10, 2)]
-
-
-def have_compiler() -> bool:
-    """Whether vqc_native finds a C compiler."""
-    try:
-        vqc_native.compiler()
-    except KernelBuildError:
-        return False
-    return True
-
-
-needs_compiler = pytest.mark.skipif(not have_compiler() and not os.environ.get("CI"), reason="no C compiler")
 
 
 @pytest.fixture
@@ -91,7 +81,7 @@ def test_a_quantum_layer_trains_the_same_bits_on_either_kernels(monkeypatch):
 
 
 @needs_compiler
-@pytest.mark.skipif(not vqc_native.cpu_has_avx2(), reason="this CPU has no AVX2")
+@pytest.mark.skipif(not native.cpu_has_avx2(), reason="this CPU has no AVX2")
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_the_baseline_build_gives_the_bits_of_the_avx2_build(tmp_path, dtype):
     # Built for the baseline x86-64 (SSE2), the kernels run the same operations on narrower vectors.
@@ -118,7 +108,7 @@ def test_a_build_is_cached_by_its_sources_and_flags_and_leaves_no_partial_file(t
 
 def test_without_a_compiler_the_torch_kernels_run_with_a_warning(tmp_path, monkeypatch, caplog, fresh_kernels):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    monkeypatch.setenv(vqc_native.CACHE_VARIABLE, str(tmp_path / "cache"))
+    monkeypatch.setenv(native.CACHE_VARIABLE, str(tmp_path / "cache"))
     with pytest.raises(KernelBuildError, match="does not run"):
         vqc_native.build()
     x = torch.randn(4, 8, dtype=torch.float64, generator=torch.Generator().manual_seed(2))
