@@ -63,8 +63,8 @@ def main() -> None:
                        for f in (norse_forward, kernels.forward)]  # fmt: skip
             backward = [median_cpu_ms(lambda f=f: f(*saved, grad, kernels_k, leaks_k, True), args.repeats)
                         for f in (norse_backward, kernels.backward)]  # fmt: skip
-            print(f"{steps:>3} {runs:>3} {forward[0]:>10.2f} {forward[1]:>11.2f} {forward[0] / forward[1]:>5.1f} "
-                  f"{backward[0]:>10.2f} {backward[1]:>11.2f} {backward[0] / backward[1]:>5.1f}", flush=True)  # fmt: skip
+            cells = [f"{ms:>10.2f} {native_ms:>11.2f} {ms / native_ms:>5.1f}" for ms, native_ms in (forward, backward)]
+            print(f"{steps:>3} {runs:>3} {cells[0]} {cells[1]}", flush=True)
 
 
 if __name__ == "__main__":

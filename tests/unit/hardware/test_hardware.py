@@ -480,6 +480,17 @@ def test_device_noise_eval_runs_end_to_end_and_writes_its_outputs(trained, tmp_p
     assert r"Device noise & \texttt{fake\_fez} & 256 &" in tex and "one noisy draw per state" in tex
 
 
+def test_the_noisy_evaluation_gives_the_same_tables_on_one_thread_as_on_two(trained):
+    # The noisy_eval rule asks for one thread, so that it runs beside training: Aer seeds each of a
+    # job's circuits by the job's seed, however many run side by side.
+    network, table = trained
+    states, config = np.arange(0, 2560, 80), HardwareConfig(shots=128)
+    one, two = (run_noisy_eval(network, table, ENV20, config, ENCODING_SEED, [2000], threads, states=states)
+                for threads in (1, 2))  # fmt: skip
+    for condition in ("shot_noise", "device_noise"):
+        assert np.array_equal(one.tables[condition].z, two.tables[condition].z)
+
+
 def test_the_noisy_evaluation_logs_each_batch_and_its_job_id(trained, monkeypatch, caplog, capsys):
     network, table = trained
     monkeypatch.setattr(hardware.noisy, "LOCAL_JOB_STATES", 16)  # 32 states: 2 batches per condition
