@@ -16,7 +16,9 @@ Between resets both recursions are linear, so each is computed as one (T, T) dec
 for all steps, then a loop over T that carries only what the resets change, with a hand-written
 backpropagation through time (:class:`_NorseBPTT`, :class:`_SynapticBPTT`). tests/unit/agents/test_networks.py
 checks the first against Norse's own ``LIFCell`` and a float64 step-by-step implementation of its
-equations with autograd, the second against snnTorch's ``Synaptic``. :func:`norse_gain` and
+equations with autograd, the second against snnTorch's ``Synaptic``. On the CPU the first runs on
+native kernels (:mod:`qspirl.agents.lif_native`) that give its torch path's bits
+(:func:`norse_forward`, :func:`norse_backward`). :func:`norse_gain` and
 :func:`synaptic_gain` give each neuron's mean membrane under a constant unit current, which the
 firing initialisation of the layers uses.
 """
