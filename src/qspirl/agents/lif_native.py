@@ -32,7 +32,6 @@ SWITCH = "QSPIRL_LIF_KERNELS"
 COLUMNS = 64
 
 _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
-_C_REAL = {torch.float32: ctypes.c_float, torch.float64: ctypes.c_double}
 
 
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:

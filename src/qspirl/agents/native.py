@@ -2,8 +2,8 @@
 
 Each library (:mod:`qspirl.agents.vqc_native`, :mod:`qspirl.agents.lif_native`) is built with the C
 compiler (``$CC``, else ``cc``) into ``$QSPIRL_CACHE_DIR`` (default ``~/.cache/qspirl``), named by a
-digest of its sources, flags and compiler, with AVX2 where the CPU has it and for the baseline
-x86-64 otherwise. Both builds run the same operations on vectors of another width, so the same bits
+digest of its sources, flags and compiler, with its AVX2 flags where the CPU has those instructions
+and for the baseline x86-64 otherwise. Both builds run the same operations on vectors of another width, so the same bits
 (docs/reproducibility.md, "The circuit's native kernels" and "The spiking layers' native kernels").
 """
 
@@ -59,11 +59,6 @@ def cpu_has(*features: str) -> bool:
     except OSError:
         return False
     return all(f" {feature}" in listed for feature in features)
-
-
-def cpu_has_avx2() -> bool:
-    """Whether this CPU runs AVX2."""
-    return cpu_has("avx2")
 
 
 def build(

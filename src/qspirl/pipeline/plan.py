@@ -76,7 +76,9 @@ RESUME_PRIORITY: int = 10**9
 #: The priority of the jobs that follow training (the runs' Q-tables, validation and test episodes,
 #: the selections, the selected tables and their evaluation, the hardware runs): above every training
 #: job's, so that each runs once its inputs exist, beside the later bundles' training, not all after
-#: the last bundle while a core idles (the noisy evaluation takes minutes on one core).
+#: the last bundle while a core idles (the noisy evaluation takes minutes on one core). Not done by
+#: giving training negative priorities: Snakemake's MILP scheduler maximises the sum of the
+#: scheduled jobs' priorities, so it would leave a core idle rather than start such a job.
 FOLLOW_UP_PRIORITY: int = 2 * RESUME_PRIORITY
 
 

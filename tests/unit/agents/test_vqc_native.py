@@ -81,7 +81,7 @@ def test_a_quantum_layer_trains_the_same_bits_on_either_kernels(monkeypatch):
 
 
 @needs_compiler
-@pytest.mark.skipif(not native.cpu_has_avx2(), reason="this CPU has no AVX2")
+@pytest.mark.skipif(not native.cpu_has("avx2"), reason="this CPU has no AVX2")
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_the_baseline_build_gives_the_bits_of_the_avx2_build(tmp_path, dtype):
     # Built for the baseline x86-64 (SSE2), the kernels run the same operations on narrower vectors.

@@ -5,9 +5,9 @@
 
 /* Forward, one run: the drive a·j_t = Σ_{τ ≤ t} kernel[t][τ]·I_τ, summed from zero in order of τ (the
    GEMM's sum over all τ, whose terms above the diagonal are ±0 for a finite current and leave a sum
-   that starts from +0 unchanged); the membrane u_t = a·j_t + (leak·u_{t−1})·k_{t−1} with keep k_t = [u_t ≤ θ] (θ = 1), and
-   the spikes z_t = 1 − k_t. With k ∈ {0, 1} the product is exact, so the multiply-add rounds as
-   ATen's fused one without FMA. */
+   that starts from +0 unchanged); the membrane u_t = a·j_t + (leak·u_{t−1})·k_{t−1} with keep
+   k_t = [u_t ≤ θ] (θ = 1), and the spikes z_t = 1 − k_t. With k ∈ {0, 1} the product is exact, so
+   the multiply-add rounds as ATen's fused one without FMA. */
 static void NAME(forward_run)(const REAL *current, const REAL *kernel, REAL leak, REAL *membrane,
     REAL *spikes, size_t M, int T) {
   for (size_t j0 = 0; j0 < M; j0 += COLUMNS) {
