@@ -148,15 +148,36 @@ def _z_signs(n_qubits: int, dtype: torch.dtype, device: torch.device) -> torch.T
         return (1 - 2 * bits).to(dtype=dtype, device=device)
 
 
-def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> torch.Tensor:
-    """PennyLane's Rot(phi, theta, omega) = RZ(omega) RY(theta) RZ(phi), shape (2, 2, *phi.shape), complex."""
+def rot_trigonometry(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """(c, s, cos p, sin p, cos m, sin m) with c, s = cos, sin θ/2 and p, m = (φ ± ω)/2: what Rot(φ, θ, ω)
+    and its angles' gradients are built from, computed once for both."""
     c, s = torch.cos(theta / 2), torch.sin(theta / 2)
     plus, minus = (phi + omega) / 2, (phi - omega) / 2
-    u00 = torch.complex(c * torch.cos(plus), -c * torch.sin(plus))
-    u01 = torch.complex(-s * torch.cos(minus), -s * torch.sin(minus))
-    u10 = torch.complex(s * torch.cos(minus), -s * torch.sin(minus))
-    u11 = torch.complex(c * torch.cos(plus), c * torch.sin(plus))
+    return c, s, torch.cos(plus), torch.sin(plus), torch.cos(minus), torch.sin(minus)
+
+
+def _rot_parts(trig: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    """Re and im of u00, u01, u10, u11 of Rot = [[c e^{-ip}, −s e^{im}], [s e^{-im}, c e^{ip}]]."""
+    c, s, cos_p, sin_p, cos_m, sin_m = trig
+    return c * cos_p, -c * sin_p, -s * cos_m, -s * sin_m, s * cos_m, -s * sin_m, c * cos_p, c * sin_p
+
+
+def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> torch.Tensor:
+    """PennyLane's Rot(phi, theta, omega) = RZ(omega) RY(theta) RZ(phi), shape (2, 2, *phi.shape), complex."""
+    return _matrices_of(rot_trigonometry(phi, theta, omega))
+
+
+def _matrices_of(trig: tuple[torch.Tensor, ...]) -> torch.Tensor:
+    """The complex Rot matrices (2, 2, *shape) from their :func:`rot_trigonometry`."""
+    parts = _rot_parts(trig)
+    u00, u01, u10, u11 = (torch.complex(parts[i], parts[i + 1]) for i in range(0, 8, 2))
     return torch.stack([torch.stack([u00, u01]), torch.stack([u10, u11])])
+
+
+def _entries_of(trig: tuple[torch.Tensor, ...]) -> torch.Tensor:
+    """The Rot matrices of gates (G, B) in the native kernels' real layout (G, 8, B): the numbers of
+    ``vqc_native.split_matrices(_matrices_of(trig))``, without the complex tensors in between."""
+    return torch.stack(_rot_parts(trig), dim=1)
 
 
 def _target_halves(state: torch.Tensor, n_qubits: int, control: int, target: int) -> tuple[torch.Tensor, ...]:
@@ -219,17 +240,9 @@ def _initial_amplitude(n_qubits: int, n_layers: int) -> float:
     return 2.0 ** (-n_qubits * n_layers / 2)
 
 
-def _run_circuit(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-    """Final state (2^q, B) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire;
-    by the native kernels where they run (:func:`_native`), else by :func:`_run_circuit_torch`."""
-    kernels = _native(matrices, n_qubits)
-    if kernels is not None:
-        return kernels.final_state(matrices, n_qubits, n_layers, _initial_amplitude(n_qubits, n_layers))
-    return _run_circuit_torch(matrices, n_qubits, n_layers)
-
-
 def _run_circuit_torch(matrices: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-    """:func:`_run_circuit` by the torch kernels (any device and batch)."""
+    """Final state (2^q, B) for the CRot matrices (2, 2, L·q, B), gate g = layer·q + control wire, by the
+    torch kernels (any device and batch)."""
     batch = matrices.shape[-1]
     amplitude = _initial_amplitude(n_qubits, n_layers)
     state = torch.full((2**n_qubits, batch), amplitude, dtype=matrices.dtype, device=matrices.device)
@@ -247,8 +260,9 @@ def _gate_products(mu0: torch.Tensor, mu1: torch.Tensor, psi0: torch.Tensor, psi
     return [(mu * psi).sum(dim=(0, 1, 2)) for mu in (mu0, mu1) for psi in (psi0, psi1)]
 
 
-def _angle_gradients(products: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
-    """∂L/∂(φ, θ, ω) of shape (3, G, B) from the gate products P_ij = Σ μ_i ψ_j (2, 2, G, B).
+def _angle_gradients(a: torch.Tensor, b: torch.Tensor, trig: tuple[torch.Tensor, ...]) -> torch.Tensor:
+    """∂L/∂(φ, θ, ω) of shape (3, G, B) from a, b = Re, −Im of the gate products P_ij = Σ μ_i ψ_j
+    (2, 2, G, B) and the gates' :func:`rot_trigonometry`.
 
     With g = conj(P) = a + ib the gradient of L with respect to U (∂L/∂Re U + i ∂L/∂Im U) and
     U = [[c e^{-ip}, −s e^{im}], [s e^{-im}, c e^{ip}]] (c, s = cos, sin θ/2; p, m = (φ ± ω)/2):
@@ -257,11 +271,7 @@ def _angle_gradients(products: torch.Tensor, angles: torch.Tensor) -> torch.Tens
     Written out rather than left to autograd through :func:`rot_matrices`' complex assembly, which
     took ~0.1 ms more of a batch-128 forward + backward (5.48 against 5.36 ms, same process).
     """
-    phi, theta, omega = angles
-    c, s = torch.cos(theta / 2), torch.sin(theta / 2)
-    plus, minus = (phi + omega) / 2, (phi - omega) / 2
-    cos_p, sin_p, cos_m, sin_m = torch.cos(plus), torch.sin(plus), torch.cos(minus), torch.sin(minus)
-    a, b = products.real, -products.imag
+    c, s, cos_p, sin_p, cos_m, sin_m = trig
     diag_a, diag_b = a[0, 0] + a[1, 1], b[1, 1] - b[0, 0]
     off_a, off_b = a[1, 0] - a[0, 1], b[0, 1] + b[1, 0]
     d_plus = c * (diag_b * cos_p - diag_a * sin_p)
@@ -276,31 +286,44 @@ class _AdjointCircuit(torch.autograd.Function):
     Backward carries ψ (un-applied gate by gate) and μ = conj(λ), where λ = ∂L/∂ψ* is the usual
     adjoint state: λ <- U^H λ becomes μ <- Uᵀ μ and the gate gradient λ ψ^H becomes conj(μ ψᵀ),
     all plain products (torch's mixed-conjugate kernels are several times slower); the angles'
-    gradients follow from those products in closed form (:func:`_angle_gradients`).
+    gradients follow from those products in closed form (:func:`_angle_gradients`). On the native
+    kernels the state stays in their real and imaginary planes from the forward pass to the
+    backward one, and μ = 2 conj(ψ) ∂L/∂|ψ|² is formed on them, as the complex product rounds it.
     """
 
     @staticmethod
     def forward(ctx, angles: torch.Tensor, n_qubits: int, n_layers: int) -> torch.Tensor:
-        """Simulate; keep only the angles, the matrices and the final state."""
-        matrices = rot_matrices(*angles)
-        state = _run_circuit(matrices, n_qubits, n_layers)
-        ctx.save_for_backward(angles, matrices, state)
-        ctx.sizes = (n_qubits, n_layers)
+        """Simulate; keep the gates (their trigonometry and matrices) and the final state."""
+        trig = rot_trigonometry(*angles)
+        kernels = _native(angles, n_qubits)
+        ctx.sizes, ctx.kernels = (n_qubits, n_layers), kernels
+        if kernels is not None:
+            entries = _entries_of(trig)
+            planes = kernels.forward(entries, n_qubits, n_layers, _initial_amplitude(n_qubits, n_layers))
+            ctx.save_for_backward(entries, planes, *trig)
+            return planes[0].square() + planes[1].square()
+        matrices = _matrices_of(trig)
+        state = _run_circuit_torch(matrices, n_qubits, n_layers)
+        ctx.save_for_backward(matrices, state, *trig)
         return state.real.square() + state.imag.square()
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad_probs: torch.Tensor):
         """Per gate, last first: ψ <- U^H ψ, record Σ μ_i ψ_j, μ <- Uᵀ μ; Hadamard layers likewise."""
-        angles, matrices, final = ctx.saved_tensors
+        gates, final, *trig = ctx.saved_tensors
         n_qubits, n_layers = ctx.sizes
-        mu = (2 * final.conj() * grad_probs).contiguous()  # conj(∂L/∂ψ*), as L depends on |ψ|²
-        kernels = _native(matrices, n_qubits)
-        if kernels is not None:
-            stacked = kernels.gate_products(matrices, final, mu, n_qubits, n_layers)
+        if ctx.kernels is not None:
+            mu = final * 2  # (2, 2^q, B): 2 conj(ψ) ∂L/∂|ψ|², the planes of the complex product below
+            mu[1].neg_()
+            mu.mul_(grad_probs)
+            products = ctx.kernels.backward(gates, final.clone(), mu, n_qubits, n_layers)
+            a, b = (part.unflatten(1, (2, 2)).permute(1, 2, 0, 3) for part in (products[:, 0::2], -products[:, 1::2]))
         else:
-            stacked = _gate_products_torch(matrices, final, mu, n_qubits, n_layers)
-        return _angle_gradients(stacked.permute(1, 2, 0, 3), angles), None, None
+            mu = (2 * final.conj() * grad_probs).contiguous()  # conj(∂L/∂ψ*), as L depends on |ψ|²
+            stacked = _gate_products_torch(gates, final, mu, n_qubits, n_layers).permute(1, 2, 0, 3)
+            a, b = stacked.real, -stacked.imag
+        return _angle_gradients(a, b, tuple(trig)), None, None
 
 
 def _gate_products_torch(
@@ -325,9 +348,10 @@ def _gate_products_torch(
     return torch.stack([entry for gate in products for entry in gate]).view(matrices.shape[2], 2, 2, -1)
 
 
-def _native(matrices: torch.Tensor, n_qubits: int) -> vqc_native.Kernels | None:
-    """The native kernels (:mod:`qspirl.agents.vqc_native`) where they take these matrices, else None."""
-    if not vqc_native.enabled() or not vqc_native.Kernels.takes(matrices, n_qubits):
+def _native(circuits: torch.Tensor, n_qubits: int) -> vqc_native.Kernels | None:
+    """The native kernels (:mod:`qspirl.agents.vqc_native`) where they take these circuits (their angles or
+    matrices), else None."""
+    if not vqc_native.enabled() or not vqc_native.Kernels.takes(circuits, n_qubits):
         return None
     return _checked_kernels()
 

@@ -120,14 +120,29 @@ def test_without_a_compiler_the_torch_kernels_run_with_a_warning(tmp_path, monke
     assert torch.equal(fallback, vqc.expval_z(x, torch.ones(3, 8, 3, dtype=torch.float64), weights))
 
 
+@needs_compiler
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_circuits_without_a_gradient_get_the_torch_kernels_signed_zeros(dtype, monkeypatch):
+    # A circuit whose probabilities get no gradient (a zero column) has μ = 2 conj(ψ)·0 = ±0 throughout:
+    # the planes the native kernels form μ on must give the complex product's zeros, signs included.
+    angles, grad_probs = random_circuits(8, 3, 32, dtype)
+    grad_probs[:, 16:] = 0
+    grad_probs[:, 24:] = -0.0
+    torch_grad = probabilities_and_gradient(angles, grad_probs, 8, 3, "torch", monkeypatch)[1]
+    native_grad = probabilities_and_gradient(angles, grad_probs, 8, 3, "native", monkeypatch)[1]
+    assert torch.equal(native_grad, torch_grad)
+    assert torch.equal(native_grad.signbit(), torch_grad.signbit())
+    assert not native_grad[..., 16:].any()
+
+
 def test_the_switch_and_the_inputs_they_do_not_take_select_the_torch_kernels(monkeypatch):
-    matrices = vqc.rot_matrices(*random_circuits(8, 3, 32, torch.float32)[0])
-    assert Kernels.takes(matrices, 8)
-    assert not Kernels.takes(matrices[..., :24], 8)  # a batch off the 16-lane grid
-    assert not Kernels.takes(matrices, 11)  # more qubits than the unrolled Walsh stages hold
-    assert not Kernels.takes(matrices.real, 8)  # not complex
+    angles = random_circuits(8, 3, 32, torch.float32)[0]
+    assert Kernels.takes(angles, 8) and Kernels.takes(vqc.rot_matrices(*angles), 8)
+    assert not Kernels.takes(angles[..., :24], 8)  # a batch off the 16-lane grid
+    assert not Kernels.takes(angles, 11)  # more qubits than the unrolled Walsh stages hold
+    assert not Kernels.takes(angles.half(), 8)  # neither float32 nor float64
     monkeypatch.setenv(vqc_native.SWITCH, "torch")
-    assert vqc._native(matrices, 8) is None
+    assert vqc._native(angles, 8) is None
 
 
 @needs_compiler
