@@ -42,6 +42,7 @@ rule ablation_qtable:
         table=f"{ABLATION_RUN}/qtable.npz",
     log:
         "results/logs/ablation_qtable/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    priority: FOLLOW_UP_PRIORITY
     conda:
         "../envs/qspirl.yaml"
     threads: 1
@@ -61,6 +62,7 @@ rule ablation_test:
         episodes=f"{ABLATION_RUN}/test_episodes.parquet",
     log:
         "results/logs/ablation_test/{variant}/{env}/{agent}/{cfg}/seed{seed}.log",
+    priority: FOLLOW_UP_PRIORITY
     localrule: True
     conda:
         "../envs/qspirl.yaml"

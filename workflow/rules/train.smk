@@ -71,6 +71,7 @@ for (env, agent), twins in TWINS.items():
             f"results/logs/twins/{env}/{agent}.log",
         benchmark:
             f"results/benchmarks/twins/{env}/{agent}.tsv"
+        priority: FOLLOW_UP_PRIORITY
         localrule: True
         conda:
             "../envs/qspirl.yaml"
