@@ -159,7 +159,8 @@ def rot_trigonometry(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor
 def _rot_parts(trig: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
     """Re and im of u00, u01, u10, u11 of Rot = [[c e^{-ip}, −s e^{im}], [s e^{-im}, c e^{ip}]]."""
     c, s, cos_p, sin_p, cos_m, sin_m = trig
-    return c * cos_p, -c * sin_p, -s * cos_m, -s * sin_m, s * cos_m, -s * sin_m, c * cos_p, c * sin_p
+    c_cos, c_sin, s_cos, s_sin = c * cos_p, c * sin_p, s * cos_m, s * sin_m  # each product once (negation is exact)
+    return c_cos, -c_sin, -s_cos, -s_sin, s_cos, -s_sin, c_cos, c_sin
 
 
 def rot_matrices(phi: torch.Tensor, theta: torch.Tensor, omega: torch.Tensor) -> torch.Tensor:

@@ -74,7 +74,8 @@ def bundle_budget(budget: Mapping[str, int], size: int) -> dict[str, int]:
 #: The priority of a training job whose bundle an interrupted job checkpointed: above every estimate.
 RESUME_PRIORITY: int = 10**9
 #: The priority of the jobs that follow training (the runs' Q-tables, validation and test episodes,
-#: the selections, the selected tables and their evaluation, the hardware runs): above every training
+#: the twins' copies, the selections, the selected tables and their evaluation, the hardware runs,
+#: the ledger variants' tables and tests): above every training
 #: job's, so that each runs once its inputs exist, beside the later bundles' training, not all after
 #: the last bundle while a core idles (the noisy evaluation takes minutes on one core). Not done by
 #: giving training negative priorities: Snakemake's MILP scheduler maximises the sum of the
