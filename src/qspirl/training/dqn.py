@@ -20,6 +20,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from ..agents.encoding import StateSpikes
 from ..agents.networks import build_network
 from ..agents.replay import Observation, ReplayBuffer
 from ..agents.stacked import StackedNetwork
@@ -82,6 +83,10 @@ class DQNLearner:
         self.spikes = [_torch_generator(s["spikes"]) for s in streams]
         self.samplers = [np.random.default_rng(s["replay"]) for s in streams]
         self.one_hot = torch.from_numpy(np.array(state_codec.one_hot_table()))
+        self.encoders = [
+            StateSpikes(self.one_hot, hp.f_max, hp.dt, hp.num_steps) if self.stored else None
+            for hp in self.stack.hparams
+        ]
         self.steps = 0
 
     def __len__(self) -> int:
@@ -92,11 +97,10 @@ class DQNLearner:
         spike train, drawn from that run's generator, when stored)."""
         if not self.stored:
             return [Observation(int(index)) for index in state_indices]
-        observations = []
-        for position, index in zip(positions, state_indices, strict=True):
-            spikes = self.stack.encode_run(position, self.one_hot[[int(index)]], self.spikes[position])[:, 0]
-            observations.append(Observation(int(index), spikes.numpy().astype(bool)))
-        return observations
+        return [
+            Observation(int(index), self.encoders[position](int(index), self.spikes[position]))
+            for position, index in zip(positions, state_indices, strict=True)
+        ]
 
     def q_values(self, observations: Sequence[Observation]) -> np.ndarray:
         """Q-values (K, 5) of every run's current state, one forward pass of the stack."""
@@ -142,7 +146,7 @@ class DQNLearner:
             self.optimizer.load_state_dict(
                 {"state": state, "param_groups": self.optimizer.state_dict()["param_groups"]}
             )
-        for name in ("buffers", "spikes", "samplers"):
+        for name in ("buffers", "spikes", "samplers", "encoders"):
             setattr(self, name, [getattr(self, name)[p] for p in positions])
         self.stack.keep(positions)
 

@@ -8,7 +8,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from qspirl.agents.encoding import poisson_encode, spike_probability
+from qspirl.agents.encoding import StateSpikes, poisson_encode, spike_probability
 from qspirl.env.state import one_hot_table
 
 
@@ -111,3 +111,27 @@ def test_bad_arguments_are_refused(kwargs, message):
     args.update(kwargs)
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         poisson_encode(**args)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    visits=st.lists(st.integers(0, 2559), min_size=1, max_size=40),
+    f_max=st.sampled_from([0.0, 1e-30, 20.0, 100.0, 200.0]),
+    dt=st.sampled_from([0.01, 0.05, 0.1, 0.2]),
+    steps=st.integers(1, 30),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_state_spikes_draw_what_poisson_encode_draws(visits, f_max, dt, steps, seed):
+    """The training loop's per-state trains are poisson_encode's on the state's row: the same spikes
+    and the generator left in the same state, for states visited again and for no-spike rates."""
+    table = torch.tensor(one_hot_table())
+    encoder, ours, theirs = StateSpikes(table, f_max, dt, steps), generator(seed), generator(seed)
+    for index in visits:
+        expected = poisson_encode(table[[index]], f_max, dt, steps, theirs)[:, 0].numpy().astype(bool)
+        np.testing.assert_array_equal(encoder(index, ours), expected)
+    assert torch.equal(ours.get_state(), theirs.get_state())
+
+
+def test_state_spikes_refuse_bad_rates():
+    with pytest.raises(ValueError, match="dt > 0"):
+        StateSpikes(torch.tensor(one_hot_table()), 100.0, 0.0, 5)(0, generator(0))
