@@ -33,9 +33,9 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 def throughput(
     agent: str, hparams: dict, size: int, env_size: int, steps: int, device: str = "cpu"
-) -> tuple[float, float]:
-    """(environment steps per second summed over the bundle, seconds of its training loop) for K =
-    ``size`` seeds. The loop's time is the last training log's ``wall_time``: writing the artefacts
+) -> tuple[float, float, float]:
+    """(environment steps per second summed over the bundle, seconds of its training loop, mean steps a
+    run) for K = ``size`` seeds. The loop's time is the last training log's ``wall_time``: writing the artefacts
     (provenance reads every package's version) is left out."""
     config = read_yaml(CONFIG)
     env = env_config_of(config, env_size)
@@ -46,7 +46,8 @@ def throughput(
         train_bundle(runs, env, train)
         logs = [pd.read_parquet(run.out_dir / "train_log.parquet").iloc[-1] for run in runs]
     seconds = max(float(log["wall_time"]) for log in logs)
-    return sum(int(log["total_steps"]) for log in logs) / seconds, seconds
+    steps_done = sum(int(log["total_steps"]) for log in logs)
+    return steps_done / seconds, seconds, steps_done / size
 
 
 def main() -> None:
@@ -59,17 +60,18 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = read_yaml(CONFIG)
-    print(f"env {args.env}×{args.env} on {args.device}, one thread, ~{args.steps} steps per run; steps/s summed over "
-          "the bundle")  # fmt: skip
-    print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'× K=1':>7}")
+    print(f"env {args.env}×{args.env} on {args.device}, one thread, episodes for ~{args.steps} steps per run; steps/s "
+          "summed over the bundle")  # fmt: skip
+    print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'steps/run':>9} {'× K=1':>7}")
     for agent in args.agents:
         hparams = next(iter(candidates(config, args.env, agent).values()))
         throughput(agent, hparams, 1, args.env, 60, args.device)  # warm-up: torch's lazy imports and first calls
         baseline = None
         for size in sorted(set(args.sizes) | {1}):
-            rate, seconds = throughput(agent, hparams, size, args.env, args.steps, args.device)
+            rate, seconds, per_run = throughput(agent, hparams, size, args.env, args.steps, args.device)
             baseline = baseline or rate
-            print(f"{agent:6} {size:>4} {rate:>9.0f} {seconds:>8.1f} {rate / baseline:>7.2f}", flush=True)
+            row = f"{agent:6} {size:>4} {rate:>9.0f} {seconds:>8.1f} {per_run:>9.0f} {rate / baseline:>7.2f}"
+            print(row, flush=True)
 
 
 if __name__ == "__main__":
