@@ -2,7 +2,7 @@
 a bundle of K seeds, for each agent at its selected 20×20 hyperparameters, on one thread.
 
 Run: python benchmarks/bench_bundle.py [--sizes 1 5 16 64] [--agents mlp snn qmlp qsnn] [--steps N]
-[--device cpu|cuda]
+[--device cpu|cuda] [--hparam KEY=VALUE ...] (``--hparam num_steps=30``: the selected configuration at T = 30)
 Each bundle trains K seeds for a few episodes with learning from step 128 on (one batch-128
 update per run and step, as in training after its first 1,000 steps), so the figure is the
 steady-state cost of a step; K = 1 is the single-run trainer (a bundle of one), measured in the
@@ -22,6 +22,7 @@ numerics.pin()
 
 import pandas as pd  # noqa: E402  (after the pins)
 import torch  # noqa: E402
+import yaml  # noqa: E402
 
 from qspirl.pipeline.config import candidates, env_config_of, read_yaml  # noqa: E402
 from qspirl.training.bundles import RunSpec  # noqa: E402
@@ -50,13 +51,31 @@ def throughput(
     return steps_done / seconds, seconds, steps_done / size
 
 
+def overrides(pairs: list[str]) -> dict:
+    """``KEY=VALUE`` pairs as hyperparameters, each value read as YAML (``num_steps=30`` gives 30)."""
+    parsed = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--hparam takes KEY=VALUE, got {pair!r}")
+        parsed[key] = yaml.safe_load(value)
+    return parsed
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 5, 16, 64])
     parser.add_argument("--agents", nargs="+", default=["mlp", "snn", "qmlp", "qsnn"])
     parser.add_argument("--env", type=int, default=20)
-    parser.add_argument("--steps", type=int, default=1500, help="about this many environment steps per run")
+    parser.add_argument(
+        "--steps", type=int, default=1500,
+        help="episodes for this many steps a run at 60 an episode (early ones are shorter: 1,500 gives 700-950)",
+    )  # fmt: skip
     parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where the bundles train")
+    parser.add_argument(
+        "--hparam", action="append", default=[], metavar="KEY=VALUE",
+        help="replace one of the selected hyperparameters (repeatable), e.g. num_steps=30",
+    )  # fmt: skip
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = read_yaml(CONFIG)
@@ -64,7 +83,7 @@ def main() -> None:
           "summed over the bundle")  # fmt: skip
     print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'steps/run':>9} {'× K=1':>7}")
     for agent in args.agents:
-        hparams = next(iter(candidates(config, args.env, agent).values()))
+        hparams = {**next(iter(candidates(config, args.env, agent).values())), **overrides(args.hparam)}
         throughput(agent, hparams, 1, args.env, 60, args.device)  # warm-up: torch's lazy imports and first calls
         baseline = None
         for size in sorted(set(args.sizes) | {1}):

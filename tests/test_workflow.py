@@ -112,7 +112,7 @@ def test_default_dry_run_plans_one_chain_per_env_and_agent(tmp_path):
 def test_a_checkpointed_bundle_is_resumed_first_and_the_others_go_longest_first(tmp_path):
     """A bundle whose first run's directory holds the trainer's checkpoint has the highest priority of
     the training jobs, so an interrupted search finishes the bundles it had started first; the others
-    go by their runtime budget times the grid's size (the quantum agents' and the larger grids' first).
+    go by their estimated CPU time (the larger grids' and the dearer agents' and time steps first).
     The jobs that follow training go before any of them, as soon as their inputs exist."""
     from qspirl.pipeline.plan import FOLLOW_UP_PRIORITY, RESUME_PRIORITY
     from qspirl.training.trainer import CHECKPOINT_NAME
@@ -135,7 +135,8 @@ def test_a_checkpointed_bundle_is_resumed_first_and_the_others_go_longest_first(
     assert priorities.pop("train_30_qsnn_000") == RESUME_PRIORITY
     assert len(priorities) == 14 and max(priorities.values()) < RESUME_PRIORITY
     order = sorted(priorities, key=priorities.get, reverse=True)
-    assert order[0] == "train_40_qsnn_000" and priorities["train_20_qsnn_000"] > priorities["train_40_snn_000"]
+    assert order[:2] == ["train_40_snn_000", "train_40_qsnn_000"]  # T = 20 makes the 40×40 SNN the dearest
+    assert order.index("train_20_qsnn_000") < 5  # the hardware run waits for it: not left to the end
     assert set(order[-3:]) == {f"train_{env}_qtable_000" for env in (20, 30, 40)}
 
 

@@ -1,6 +1,6 @@
 # The output, params and resources functions of the train rules (train.smk, which includes this file).
 
-from qspirl.pipeline.plan import bundle_budget, train_priority
+from qspirl.pipeline.plan import bundle_budget, train_cost, train_priority
 
 # The bundle's checkpoint file in its first run's directory: qspirl.training.trainer.CHECKPOINT_NAME,
 # spelled here because planning imports no torch (tests/test_workflow.py holds the two equal).
@@ -22,11 +22,14 @@ def bundle_outputs(bundle):
 
 
 def bundle_priority(bundle):
-    """Priority: the checkpointed bundles first, then the longest (qspirl.pipeline.plan.train_priority)."""
+    """Priority: the checkpointed bundles first, then the longest by estimated CPU time
+    (qspirl.pipeline.plan.train_priority, train_cost)."""
     first = PLAN.run_dir(bundle.env, bundle.agent, *bundle.members[0])
-    return train_priority(
-        bundle_budget_of(bundle, "runtime"), bundle.env, (first / CHECKPOINT).exists()
-    )
+    hparams = [
+        PLAN.hparams_of(bundle.env, bundle.agent, cid) for cid, _ in bundle.members
+    ]
+    cost = train_cost(bundle.agent, bundle.env, hparams, TRAIN_CONFIG["episodes"])
+    return train_priority(cost, (first / CHECKPOINT).exists())
 
 
 def bundle_runs(bundle):

@@ -71,6 +71,7 @@ class StateSpikes:
 
     def __call__(self, index: int, generator: torch.Generator) -> np.ndarray:
         """Spike train (T, D) of booleans of state ``index``, from ``generator``."""
+        check_generator(generator, "StateSpikes")
         channels, p = self._active.get(index) or self._prepare(index)
         spikes = np.zeros((self.num_steps, self.table.shape[1]), dtype=bool)
         if len(channels):

@@ -7,7 +7,7 @@ a function of the config alone, so it is tested without Snakemake (``tests/unit/
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -83,11 +83,34 @@ RESUME_PRIORITY: int = 10**9
 FOLLOW_UP_PRIORITY: int = 2 * RESUME_PRIORITY
 
 
-def train_priority(runtime_minutes: int, env: int, checkpointed: bool) -> int:
+#: CPU milliseconds of one run's environment step in a bundle of five, per agent: a fixed part and one
+#: per spiking time step T, fitted to ``make paper``'s fifteen bundles (results/benchmarks/train/, at
+#: commit 9f1a0f5 on the 2-core AMD EPYC; the SNN at T = 5, 10, 20: 1.6, 2.4, 4.6 ms, the QSNN 4.2,
+#: 4.9, 6.1). They order the training jobs only (:func:`train_cost`); an agent not listed counts
+#: :data:`DEFAULT_STEP_COST_MS`.
+STEP_COST_MS: dict[str, tuple[float, float]] = {
+    "qtable": (0.16, 0.0),
+    "mlp": (0.5, 0.0),
+    "snn": (0.6, 0.2),
+    "qmlp": (3.1, 0.0),
+    "qsnn": (3.7, 0.12),
+}
+DEFAULT_STEP_COST_MS: tuple[float, float] = (1.0, 0.0)
+
+
+def train_cost(agent: str, env: int, hparams: Sequence[Mapping[str, Any]], episodes: int) -> float:
+    """Estimated CPU-seconds of a bundle of runs with these ``hparams``: each run's environment steps,
+    about ``episodes`` × the grid's size (800 episodes are ~16,500 steps at 20×20, 24,000 at 30×30,
+    32,000 at 40×40, for every agent), at its agent's cost per step (:data:`STEP_COST_MS`)."""
+    fixed, per_step = STEP_COST_MS.get(agent, DEFAULT_STEP_COST_MS)
+    return sum(episodes * env * (fixed + per_step * run.get("num_steps", 0)) for run in hparams) / 1000
+
+
+def train_priority(cost_seconds: float, checkpointed: bool) -> int:
     """A training job's Snakemake priority: a checkpointed bundle first (a restarted search finishes
-    what it had started), then the longest first, as its runtime budget times the grid's size (a run's
-    environment steps grow about linearly with it), so the short bundles fill the cores in at the end."""
-    return RESUME_PRIORITY if checkpointed else runtime_minutes * env
+    what it had started), then the longest first by its estimated CPU time (:func:`train_cost`), so
+    that the long bundles start at once and the short ones fill the cores in at the end."""
+    return RESUME_PRIORITY if checkpointed else min(max(1, round(cost_seconds)), RESUME_PRIORITY - 1)
 
 
 @dataclass(frozen=True)

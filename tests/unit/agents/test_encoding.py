@@ -132,6 +132,9 @@ def test_state_spikes_draw_what_poisson_encode_draws(visits, f_max, dt, steps, s
     assert torch.equal(ours.get_state(), theirs.get_state())
 
 
-def test_state_spikes_refuse_bad_rates():
+def test_state_spikes_refuse_bad_rates_and_a_missing_generator():
+    table = torch.tensor(one_hot_table())
     with pytest.raises(ValueError, match="dt > 0"):
-        StateSpikes(torch.tensor(one_hot_table()), 100.0, 0.0, 5)(0, generator(0))
+        StateSpikes(table, 100.0, 0.0, 5)(0, generator(0))
+    with pytest.raises(ValueError, match="explicit torch.Generator"):
+        StateSpikes(table, 100.0, 0.1, 5)(0, None)

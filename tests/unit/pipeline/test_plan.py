@@ -11,6 +11,7 @@ from qspirl.errors import ConfigError
 from qspirl.hardware.config import HardwareConfig
 from qspirl.pipeline.plan import (
     DEFAULT_BUNDLE,
+    DEFAULT_STEP_COST_MS,
     RESUME_PRIORITY,
     Plan,
     bundle_budget,
@@ -19,6 +20,7 @@ from qspirl.pipeline.plan import (
     family_search_space,
     hardware_settings,
     owns_table,
+    train_cost,
     train_priority,
     variant_draws,
 )
@@ -198,10 +200,30 @@ def test_a_bundle_job_budgets_its_runs_one_after_the_other_and_a_little_memory_p
     assert bundle_budget({"mem_mb": 2000, "runtime": 60}, 4) == {"mem_mb": 2300, "runtime": 240}
 
 
+def test_a_bundle_costs_its_runs_steps_at_its_agents_cost_per_step():
+    # 800 episodes at 40×40 are 32,000 steps a run; the SNN's step at T = 20 0.6 + 0.2·20 = 4.6 ms
+    assert train_cost("snn", 40, [{"num_steps": 20}] * 5, 800) == pytest.approx(5 * 32_000 * 4.6e-3)
+    assert train_cost("qmlp", 20, [{"activation": "relu"}], 400) == pytest.approx(8_000 * 3.1e-3)
+    assert train_cost("new_agent", 20, [{}], 800) == pytest.approx(16_000 * DEFAULT_STEP_COST_MS[0] / 1000)
+
+
 def test_training_jobs_go_checkpointed_first_then_longest_first():
-    assert train_priority(480 * 5, 40, checkpointed=False) > train_priority(480 * 5, 20, checkpointed=False)
-    assert train_priority(480 * 5, 20, checkpointed=False) > train_priority(120 * 5, 40, checkpointed=False)
-    assert train_priority(15, 20, checkpointed=True) == RESUME_PRIORITY > train_priority(480 * 64, 40, False)
+    cost = {
+        (env, agent, steps): train_cost(agent, env, [{"num_steps": steps}] * 5, 800)
+        for env, agent, steps in [
+            (40, "snn", 20),
+            (20, "snn", 10),
+            (20, "qsnn", 10),
+            (40, "qsnn", 5),
+            (20, "qtable", 1),
+        ]
+    }
+    # the 40×40 SNN at T = 20 is dearer than a 20×20 or 40×40 QSNN at T ≤ 10, as make paper measured
+    assert cost[(40, "snn", 20)] > cost[(40, "qsnn", 5)] > cost[(20, "qsnn", 10)] > cost[(20, "snn", 10)]
+    priorities = {key: train_priority(value, checkpointed=False) for key, value in cost.items()}
+    assert sorted(priorities, key=priorities.get)[0] == (20, "qtable", 1)
+    assert train_priority(1.0, checkpointed=True) == RESUME_PRIORITY > max(priorities.values())
+    assert train_priority(1e12, checkpointed=False) < RESUME_PRIORITY and train_priority(0.0, False) >= 1
 
 
 def test_bundle_one_is_one_job_per_run(tmp_path):
