@@ -95,6 +95,7 @@ STEP_COST_MS: dict[str, tuple[float, float]] = {
     "qmlp": (3.1, 0.0),
     "qsnn": (3.7, 0.12),
 }
+#: The cost per step of an agent :data:`STEP_COST_MS` does not list (one added to the project): the MLP's twice.
 DEFAULT_STEP_COST_MS: tuple[float, float] = (1.0, 0.0)
 
 
