@@ -27,7 +27,7 @@ from qspirl.agents import vqc_native  # noqa: E402
 from qspirl.agents.stacked import CIRCUIT_BATCH  # noqa: E402
 from qspirl.agents.vqc import _initial_amplitude, expval_z, pennylane_expval_z, rot_matrices  # noqa: E402
 from qspirl.constants import N_LAYERS, N_QUBITS  # noqa: E402
-from qspirl.numerics import cpu_model  # noqa: E402
+from qspirl.numerics import cpu_model, cpuinfo_field  # noqa: E402
 
 BATCH = 128
 REPEATS = {"native": 30, "torch": 30, "pennylane": 7}
@@ -84,14 +84,11 @@ def kernel_flops(n_qubits: int, n_layers: int) -> tuple[int, int]:
 
 def core_ghz() -> float | None:
     """The first core's clock in /proc/cpuinfo, GHz (nominal under a hypervisor; boost may run above it)."""
+    mhz = cpuinfo_field("cpu MHz")
     try:
-        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
-            for line in cpuinfo:
-                if line.startswith("cpu MHz"):
-                    return float(line.split(":", 1)[1]) / 1000
-    except (OSError, ValueError):
-        pass
-    return None
+        return float(mhz) / 1000 if mhz else None
+    except ValueError:
+        return None
 
 
 def kernel_rate(batch: int = CIRCUIT_BATCH, repeats: int = 30) -> None:

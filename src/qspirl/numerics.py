@@ -96,16 +96,21 @@ def pin_threads(requested: int = THREADS) -> int:
     return threads
 
 
-def cpu_model() -> str:
-    """The CPU's model name from /proc/cpuinfo, else what ``platform`` says."""
+def cpuinfo_field(name: str) -> str | None:
+    """The first core's ``name`` field in /proc/cpuinfo (``model name``, ``cpu MHz``), None where there is none."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
             for line in cpuinfo:
-                if line.startswith("model name"):
+                if line.startswith(name):
                     return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    return None
+
+
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo, else what ``platform`` says."""
+    return cpuinfo_field("model name") or platform.processor() or platform.machine()
 
 
 def cpu_capability() -> str | None:
