@@ -1,10 +1,11 @@
 """Time the Norse LIF layer's forward pass and backpropagation through time on its native kernels
 against its torch path, one CPU thread, at the shapes a training update gives it.
 
-Run: .venv/bin/python benchmarks/bench_lif.py [--steps 5 10 20] [--runs 1 5] [--repeats 30]
+Run: .venv/bin/python benchmarks/bench_lif.py [--steps 5 10 20 30] [--runs 1 5 16] [--repeats 30]
 A layer of 64 neurons on a batch of 128 (M = 8,192 columns a run), K runs stacked as in a bundle;
 prints the median CPU milliseconds of forward and of backward on each path and their ratio.
-Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread.
+Numerics: pinned (``import qspirl``, docs/reproducibility.md), one intra-op thread; malloc keeping freed
+memory as in training (``qspirl.allocator``).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import statistics
 import time
 from collections.abc import Callable
 
-from qspirl import numerics
+from qspirl import allocator, numerics
 
 numerics.pin()
 
@@ -39,11 +40,12 @@ def median_cpu_ms(fn: Callable[[], object], repeats: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, nargs="+", default=[5, 10, 20])
-    parser.add_argument("--runs", type=int, nargs="+", default=[1, 5])
+    parser.add_argument("--steps", type=int, nargs="+", default=[5, 10, 20, 30])
+    parser.add_argument("--runs", type=int, nargs="+", default=[1, 5, 16])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    allocator.keep_freed_memory()
     kernels = lif_native.load()
     if kernels is None:
         raise SystemExit("the native LIF kernels cannot be built here (see the warning above)")

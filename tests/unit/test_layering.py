@@ -3,7 +3,7 @@
 Every rule reruns when the digest of the modules its script imports changes
 (:mod:`qspirl.pipeline.provenance`), so an upward import, lazy or not, makes a change to a table or a
 figure rerun the training jobs. The layers, lowest first: the base modules (constants, errors,
-artefacts, numerics), ``env``, ``agents``, ``training``, ``evaluation``, ``report``, ``hardware``,
+artefacts, numerics, allocator), ``env``, ``agents``, ``training``, ``evaluation``, ``report``, ``hardware``,
 ``pipeline``.
 """
 
@@ -24,6 +24,7 @@ LAYERS: dict[str, int] = {
     "qspirl.errors": 0,
     "qspirl.constants": 0,
     "qspirl.artefacts": 0,
+    "qspirl.allocator": 0,
     "qspirl.env": 1,
     "qspirl.agents": 2,
     "qspirl.training": 3,

@@ -28,7 +28,7 @@ log = logging.getLogger(__name__)
 SOURCES: tuple[Path, ...] = (native.SOURCE_DIR / "lif.c", native.SOURCE_DIR / "lif_kernels.h")
 #: Set to ``torch`` to run the torch path (``native``, the default, uses these where it can).
 SWITCH = "QSPIRL_LIF_KERNELS"
-#: Columns the backward pass keeps for all T steps (``COLUMNS`` of lif.c): the size of its scratch.
+#: Columns a block runs through all T steps (``COLUMNS`` of lif.c): the size of the kernels' scratch.
 COLUMNS = 64
 
 _SUFFIX = {torch.float32: "f32", torch.float64: "f64"}
@@ -50,7 +50,7 @@ class Kernels:
         self._forward = {dtype: getattr(library, f"qspirl_lif_forward_{suffix}") for dtype, suffix in _SUFFIX.items()}
         self._backward = {dtype: getattr(library, f"qspirl_lif_backward_{suffix}") for dtype, suffix in _SUFFIX.items()}
         for dtype in _SUFFIX:
-            self._forward[dtype].argtypes = [pointer] * 5 + [integer, integer, size]
+            self._forward[dtype].argtypes = [pointer] * 6 + [integer, integer, size]
             self._backward[dtype].argtypes = [pointer] * 5 + [integer, pointer, pointer, integer, integer, size]
 
     @staticmethod
@@ -66,9 +66,10 @@ class Kernels:
         current, kernels, leaks = (t.detach().contiguous() for t in (current, kernels, leaks))
         membrane, spikes = torch.empty_like(current), torch.empty_like(current)
         runs, steps, columns = current.shape
+        scratch = torch.empty(steps * COLUMNS, dtype=current.dtype)
         self._forward[current.dtype](
             current.data_ptr(), kernels.data_ptr(), leaks.data_ptr(), membrane.data_ptr(), spikes.data_ptr(),
-            runs, steps, columns,
+            scratch.data_ptr(), runs, steps, columns,
         )  # fmt: skip
         return membrane, spikes
 

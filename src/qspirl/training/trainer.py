@@ -37,6 +37,7 @@ import pandas as pd
 import torch
 from tqdm.auto import tqdm
 
+from .. import allocator
 from ..agents.exploration import boltzmann_action
 from ..agents.hparams import build_params
 from ..agents.replay import Observation
@@ -190,6 +191,7 @@ def train_bundle(
     version changes a default (a checkpoint of another default is refused).
     """
     check_bundle(runs)
+    allocator.keep_freed_memory()
     for spec in runs:
         train_config.check_seeds(spec.seed)
         Path(spec.out_dir).mkdir(parents=True, exist_ok=True)

@@ -9,18 +9,25 @@
    or reordered. */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 /* Columns that go through all T steps together: T × 64 values of each input stay in the L1 cache. */
 #define COLUMNS 64
+/* The width of the vectors the full blocks run in: one AVX2 register. */
+#define VECTOR_BYTES 32
 
 #define REAL float
 #define NAME(x) x##_f32
 #define FMA fmaf
+#define MASK_INT int32_t
 #include "lif_kernels.h"
 #undef REAL
 #undef NAME
 #undef FMA
+#undef MASK_INT
 #define REAL double
 #define NAME(x) x##_f64
 #define FMA fma
+#define MASK_INT int64_t
 #include "lif_kernels.h"
