@@ -40,4 +40,14 @@ def boltzmann_action(
     logits = np.asarray(q_values, dtype=np.float64)[choices] / temperature
     probs = np.exp(logits - logits.max())
     probs /= probs.sum()
-    return int(choices[int(rng.choice(len(choices), p=probs))])
+    return int(choices[draw_index(probs, rng)])
+
+
+def draw_index(probs: np.ndarray, rng: np.random.Generator) -> int:
+    """``rng.choice(len(probs), p=probs)``: numpy's own steps for one draw with replacement (the cdf,
+    divided by its last entry, one uniform, the first entry above it), without its checks of ``p``,
+    which took more than half of a Boltzmann draw. The same index and generator state as numpy's
+    (tests/unit/agents/test_exploration.py checks it against ``Generator.choice``)."""
+    cdf = probs.cumsum()
+    cdf /= cdf[-1]
+    return int(cdf.searchsorted(rng.random(), side="right"))

@@ -56,12 +56,14 @@ class ReplayBuffer:
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """Uniform sample with replacement; spike trains unpacked to (B, T, 29) booleans."""
+        """Uniform sample with replacement; spike trains unpacked time-major, (T, B, 29) booleans: the
+        layout the spiking layers take, so that converting them to floats is one contiguous pass."""
         idx = rng.integers(0, self.size, size=batch_size)
         batch = {name: getattr(self, name)[idx] for name in self.fields}
         for name in self.SPIKE_FIELDS:
             if name in batch:
-                batch[name] = np.unpackbits(batch[name], axis=-1, count=state_codec.ONE_HOT_DIM).astype(bool)
+                unpacked = np.unpackbits(batch[name].transpose(1, 0, 2), axis=-1, count=state_codec.ONE_HOT_DIM)
+                batch[name] = unpacked.view(bool)
         return batch
 
     def state_dict(self) -> dict[str, Any]:

@@ -153,10 +153,10 @@ class DQNLearner:
     def _forward(
         self, params: Sequence[torch.Tensor], states: np.ndarray, spikes: np.ndarray | None = None
     ) -> torch.Tensor:
-        """Q-values (K, B, 5) of the runs' batches: from stored spike trains (K, B, T, 29) if given, else
+        """Q-values (K, B, 5) of the runs' batches: from stored spike trains (K, T, B, 29) if given, else
         from state indices (K, B)."""
         if spikes is not None:
-            return self.stack.forward_spikes(params, torch.from_numpy(spikes).transpose(1, 2).to(self.device))
+            return self.stack.forward_spikes(params, torch.from_numpy(spikes).to(self.device))
         x = self.one_hot[torch.from_numpy(states.astype(np.int64))].to(self.device)
         return self.stack.forward(params, x, self.spikes)
 

@@ -4,8 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from qspirl.agents.exploration import boltzmann_action
+from qspirl.agents.exploration import boltzmann_action, draw_index
 
 
 def test_boltzmann_exploration():
@@ -36,3 +38,20 @@ def test_boltzmann_probabilities_by_hand():
     draws = [boltzmann_action(q, 0.5, 0.0, [False, True, True, False, False], rng) for _ in range(20_000)]
     assert set(draws) == {1, 2}
     assert np.mean(np.array(draws) == 2) == pytest.approx(1 / (1 + math.exp(-2)), abs=0.01)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    weights=st.lists(st.floats(0, 1e3, allow_subnormal=True), min_size=1, max_size=5).filter(lambda w: sum(w) > 0),
+    seed=st.integers(0, 2**32 - 1),
+    draws=st.integers(1, 20),
+)
+def test_draw_index_is_numpys_choice(weights, seed, draws):
+    """The same indices and generator state as numpy's Generator.choice on the same probabilities."""
+    probs = np.asarray(weights, dtype=np.float64)
+    probs /= probs.sum()
+    ours, numpys = np.random.default_rng(seed), np.random.default_rng(seed)
+    assert [draw_index(probs, ours) for _ in range(draws)] == [
+        int(numpys.choice(len(probs), p=probs)) for _ in range(draws)
+    ]
+    assert ours.bit_generator.state == numpys.bit_generator.state

@@ -22,7 +22,11 @@ def test_replay_buffer_stores_spike_trains_bit_exact():
     for i in range(3):
         buffer.add(Observation(i, trains[i]), 0, 0.0, Observation(i + 1, trains[i + 1]), False)
     batch = buffer.sample(16, np.random.default_rng(1))
-    for index, spikes, following in zip(batch["states"], batch["spikes"], batch["next_spikes"], strict=True):
+    assert (
+        batch["spikes"].shape == (10, 16, 29) and batch["spikes"].dtype == bool and batch["spikes"].flags.c_contiguous
+    )
+    for index, spikes, following in zip(batch["states"], batch["spikes"].swapaxes(0, 1),
+                                        batch["next_spikes"].swapaxes(0, 1), strict=True):  # fmt: skip
         np.testing.assert_array_equal(spikes, trains[index])
         np.testing.assert_array_equal(following, trains[index + 1])
     copy = ReplayBuffer(8, spike_steps=10)

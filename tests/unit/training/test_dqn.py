@@ -32,7 +32,7 @@ def test_spiking_agent_replays_the_spike_train_it_acted_on():
     learner.update()
     assert torch.equal(learner.spikes[0].get_state(), after_update)  # learning drew no new spikes
     batch = learner.buffers[0].sample(4, np.random.default_rng(0))
-    for spikes, following in zip(batch["spikes"], batch["next_spikes"], strict=True):
+    for spikes, following in zip(batch["spikes"].swapaxes(0, 1), batch["next_spikes"].swapaxes(0, 1), strict=True):
         np.testing.assert_array_equal(spikes, first.spikes)
         np.testing.assert_array_equal(following, second.spikes)
     fresh = DQNLearner("snn", [SNN], TrainConfig(spike_replay="fresh"), [1])
