@@ -1,5 +1,5 @@
 /* The LIF kernels for one real type; lif.c includes this file once per type, with REAL the type,
-   NAME(x) the suffixed name and FMA its fused multiply-add. The loops over a block's columns run the
+   NAME(x) the suffixed name, FMA its fused multiply-add and MASK_INT the integer of its width. The loops over a block's columns run the
    same operation on every column, which the compiler vectorises; a column's chain of operations does
    not depend on it. */
 
