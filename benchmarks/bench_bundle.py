@@ -40,8 +40,7 @@ def throughput(
     (provenance reads every package's version) is left out."""
     config = read_yaml(CONFIG)
     env = env_config_of(config, env_size)
-    # Episodes end by collision, goal or timeout (300 steps): enough of them for about ``steps`` each.
-    train = TrainConfig(episodes=max(2, steps // 60), learning_starts=128, checkpoint_every=10_000, device=device)
+    train = TrainConfig(episodes=episodes_for(steps), learning_starts=128, checkpoint_every=10_000, device=device)
     with tempfile.TemporaryDirectory() as tmp:
         runs = [RunSpec(agent, hparams, seed, Path(tmp) / f"seed{seed}") for seed in range(1, size + 1)]
         train_bundle(runs, env, train)
@@ -49,6 +48,12 @@ def throughput(
     seconds = max(float(log["wall_time"]) for log in logs)
     steps_done = sum(int(log["total_steps"]) for log in logs)
     return steps_done / seconds, seconds, steps_done / size
+
+
+def episodes_for(steps: int) -> int:
+    """Episodes for about ``steps`` a run at 60 an episode (they end by collision, goal or the 300-step
+    timeout; the early ones are shorter, so 1,500 gives 700-950 steps)."""
+    return max(2, steps // 60)
 
 
 def overrides(pairs: list[str]) -> dict:
@@ -79,7 +84,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = read_yaml(CONFIG)
-    print(f"env {args.env}×{args.env} on {args.device}, one thread, episodes for ~{args.steps} steps per run; steps/s "
+    print(f"env {args.env}×{args.env} on {args.device}, one thread, {episodes_for(args.steps)} episodes a run; steps/s "
           "summed over the bundle")  # fmt: skip
     print(f"{'agent':6} {'K':>4} {'steps/s':>9} {'seconds':>8} {'steps/run':>9} {'× K=1':>7}")
     for agent in args.agents:
