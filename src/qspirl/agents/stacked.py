@@ -172,7 +172,7 @@ class StackedNetwork:
         """Q-values (K, N, 5) for input spikes (K, T, N, 29) of a spiking stack."""
         p = self.named(params)
         runs, steps, batch, _ = spikes.shape
-        x = spikes.to(params[0].dtype, memory_format=torch.contiguous_format)
+        x = spikes.to(params[0].dtype)
         for name in LINEARS[self.agent]["spiking"]:
             current = linear(x.reshape(runs, steps * batch, -1), p, name)
             x = self._neurons(current.view(runs, steps, -1)).view(runs, steps, batch, -1)

@@ -1,7 +1,7 @@
 /* The LIF kernels for one real type; lif.c includes this file once per type, with REAL the type,
-   NAME(x) the suffixed name, FMA its fused multiply-add and MASK_INT the integer of its width. The loops over a block's columns run the
-   same operation on every column, which the compiler vectorises; a column's chain of operations does
-   not depend on it. */
+   NAME(x) the suffixed name, FMA its fused multiply-add and MASK_INT the integer of its width. The
+   loops over a block's columns run the same operation on every column (vectorised by the compiler,
+   or written on vectors for a full block); a column's chain of operations does not depend on it. */
 
 /* A block's columns as VECTORS vectors of VECTOR_BYTES bytes (GCC's vector extension, which the
    baseline build splits into SSE2 halves): each lane runs the scalar code's operation, rounded alike. */
@@ -89,11 +89,39 @@ void NAME(qspirl_lif_forward)(const REAL *current, const REAL *kernels, const RE
   }
 }
 
+/* ∂L/∂I_τ = Σ_{t ≥ τ} kernel[t][τ]·g_t of one block of ``width`` columns, g in ``grad`` (T × COLUMNS),
+   summed from zero in order of t (the transposed GEMM's sum, its ±0 terms left out as above). */
+static void NAME(grad_current_block)(const REAL *grad, const REAL *kernel, REAL *grad_current, size_t M, int T,
+    int width) {
+  for (int tau = 0; tau < T; tau++) {
+    REAL *out = grad_current + (size_t)tau * M;
+    for (int j = 0; j < width; j++) out[j] = 0;
+    for (int t = tau; t < T; t++) {
+      const REAL c = kernel[(size_t)t * T + tau];
+      const REAL *g = grad + (size_t)t * COLUMNS;
+      for (int j = 0; j < width; j++) out[j] = out[j] + c * g[j];
+    }
+  }
+}
+
+/* grad_current_block on a full block, the same operations on vectors, each sum in registers. */
+static void NAME(grad_current_full)(const REAL *grad, const REAL *kernel, REAL *grad_current, size_t M, int T) {
+  for (int tau = 0; tau < T; tau++) {
+    VECTOR sum[VECTORS];
+    for (int v = 0; v < VECTORS; v++) sum[v] = ZERO;
+    for (int t = tau; t < T; t++) {
+      const REAL c = kernel[(size_t)t * T + tau];
+      const REAL *g = grad + (size_t)t * COLUMNS;
+      for (int v = 0; v < VECTORS; v++) sum[v] = sum[v] + c * NAME(load)(g + v * LANES);
+    }
+    for (int v = 0; v < VECTORS; v++) NAME(store)(grad_current + (size_t)tau * M + v * LANES, sum[v]);
+  }
+}
+
 /* Backward, one run: σ' = 1/((|u − θ| + 1)·(|u − θ| + 1)) (ATen's pow(−2)); g_t = σ'_t·∂L/∂z_t +
    (leak·c_t)·g_{t+1} with c_t = k_t + (−u_t)·σ'_t through the reset (graph) or k_t (detached), each
-   multiply-add fused as ATen's addcmul, k_t = 1 − z_t, into ``grad`` (T × COLUMNS); ∂L/∂I_τ =
-   Σ_{t ≥ τ} kernel[t][τ]·g_t from zero in order of t (the transposed GEMM's sum, its ±0 terms left
-   out as above). One block of ``width`` columns. */
+   multiply-add fused as ATen's addcmul, k_t = 1 − z_t, into ``grad`` (T × COLUMNS); then ∂L/∂I
+   (grad_current_block above). One block of ``width`` columns. */
 static void NAME(backward_block)(const REAL *membrane, const REAL *spikes, const REAL *grad_spikes,
     const REAL *kernel, REAL leak, int graph, REAL *grad_current, REAL *grad, size_t M, int T, int width) {
   for (int t = T - 1; t >= 0; t--) {
@@ -110,28 +138,10 @@ static void NAME(backward_block)(const REAL *membrane, const REAL *spikes, const
       g[j] = t < T - 1 ? FMA(leak * carry, g[j + COLUMNS], value) : value;
     }
   }
-  if (width == COLUMNS) {
-    for (int tau = 0; tau < T; tau++) {
-      VECTOR sum[VECTORS];
-      for (int v = 0; v < VECTORS; v++) sum[v] = ZERO;
-      for (int t = tau; t < T; t++) {
-        const REAL c = kernel[(size_t)t * T + tau];
-        const REAL *g = grad + (size_t)t * COLUMNS;
-        for (int v = 0; v < VECTORS; v++) sum[v] = sum[v] + c * NAME(load)(g + v * LANES);
-      }
-      for (int v = 0; v < VECTORS; v++) NAME(store)(grad_current + (size_t)tau * M + v * LANES, sum[v]);
-    }
-    return;
-  }
-  for (int tau = 0; tau < T; tau++) {
-    REAL *out = grad_current + (size_t)tau * M;
-    for (int j = 0; j < width; j++) out[j] = 0;
-    for (int t = tau; t < T; t++) {
-      const REAL c = kernel[(size_t)t * T + tau];
-      const REAL *g = grad + (size_t)t * COLUMNS;
-      for (int j = 0; j < width; j++) out[j] = out[j] + c * g[j];
-    }
-  }
+  if (width == COLUMNS)
+    NAME(grad_current_full)(grad, kernel, grad_current, M, T);
+  else
+    NAME(grad_current_block)(grad, kernel, grad_current, M, T, width);
 }
 
 /* ``grad`` is scratch of T × COLUMNS values. */
