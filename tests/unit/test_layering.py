@@ -133,6 +133,12 @@ def test_every_rule_script_is_covered():
         assert path.name in FORBIDDEN or top >= LAYERS["qspirl.report"], path.name
 
 
+def test_no_rule_script_shadows_a_standard_module():
+    """A script named like a standard module (``numbers.py``) replaces it wherever the scripts are on the path."""
+    names = {path.stem for path in SCRIPTS.glob("*.py")}
+    assert sorted(names & sys.stdlib_module_names) == []
+
+
 @pytest.mark.parametrize("script", ["play.py", "export_qtable.py", "select_run.py"])
 def test_the_rules_that_play_copy_or_select_tables_start_without_torch(script):
     """Importing torch costs a job about two seconds; these rules (three of every run's jobs) need numpy only."""

@@ -38,9 +38,9 @@ rule numbers:
             "max_steps": [ENV_CONFIGS[env]["max_steps"] for env in ENVS],
             "trajectory_agent": config["figures"]["trajectory_agent"],
         },
-        code=library_code("numbers.py"),
+        code=library_code("report_numbers.py"),
     script:
-        "../scripts/numbers.py"
+        "../scripts/report_numbers.py"
 
 
 rule report_source:
