@@ -134,6 +134,15 @@ def one_error_line(capsys) -> str:
     return lines[0]
 
 
+def test_an_unknown_option_names_the_subcommands_help(capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(["evaluate", "t.npz", "--env", "20"])
+    assert exited.value.code == 2
+    assert one_error_line(capsys) == (
+        "qspirl evaluate: error: unrecognized arguments: --env 20 (see qspirl evaluate --help)"
+    )
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
