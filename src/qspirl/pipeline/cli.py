@@ -42,7 +42,11 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         """Print ``prog: error: message`` and exit with status 2."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.fail(self.prog, message)
+
+    def fail(self, prog: str, message: str) -> NoReturn:
+        """Print ``prog: error: message (see prog --help)`` and exit with status 2."""
+        self.exit(2, f"{prog}: error: {message} (see {prog} --help)\n")
 
     def parse_args(
         self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
@@ -51,7 +55,7 @@ class Parser(argparse.ArgumentParser):
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             prog = f"{self.prog} {parsed.command}" if getattr(parsed, "command", None) else self.prog
-            self.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(extras)} (see {prog} --help)\n")
+            self.fail(prog, f"unrecognized arguments: {' '.join(extras)}")
         return parsed
 
 
