@@ -16,14 +16,13 @@ from contextlib import contextmanager, suppress
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
+from typing import TYPE_CHECKING, Any
 
 from . import numerics
 from .errors import ArtefactError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Packages whose versions are recorded in every artefact's provenance.
 TRACKED_PACKAGES = (
@@ -179,7 +178,14 @@ def read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame, meta: Mapping[str, Any]) -> Path:
-    """Write ``frame`` as Parquet with ``meta`` stored as JSON under the schema key ``qspirl``."""
+    """Write ``frame`` as Parquet with ``meta`` stored as JSON under the schema key ``qspirl``.
+
+    pandas and pyarrow are imported by the Parquet functions alone: the jobs that write only arrays
+    (a run's Q-table) start without them, about half a second sooner each.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     table = pa.Table.from_pandas(frame, preserve_index=False)
     existing = table.schema.metadata or {}
     encoded = json.dumps(meta, sort_keys=True, default=_json_default).encode()
@@ -189,6 +195,9 @@ def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame, meta: Mappi
 
 def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
     """Read a Parquet artefact, with an error naming the file when it is missing or corrupt."""
+    import pandas as pd
+    import pyarrow as pa
+
     path = Path(path)
     if not path.exists():
         raise ArtefactError(f"{path} is missing: {rebuild_hint(path, missing=True)}")
@@ -202,6 +211,8 @@ def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
 
 def parquet_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The provenance block that :func:`write_parquet` stored in ``path``."""
+    import pyarrow.parquet as pq
+
     metadata_ = pq.read_schema(path).metadata or {}
     return json.loads(metadata_.get(b"qspirl", b"{}"))
 

@@ -70,6 +70,18 @@ def test_planning_the_workflow_imports_neither_torch_nor_the_quantum_packages():
     assert result.stdout.splitlines() == ["[]"], f"importing {modules} loads {result.stdout.strip()}"
 
 
+def test_the_q_table_job_starts_without_pandas_or_pyarrow():
+    """run_qtable, one job per trained run, writes arrays only: the Parquet stack is no part of its start."""
+    script = (ROOT / "workflow" / "scripts" / "run_qtable.py").read_text()
+    modules = sorted(set(re.findall(r"^from (qspirl[.\w]*) import", script, re.MULTILINE)))
+    assert "qspirl.training.conversion" in modules
+    result = run_python(
+        f"import sys\nimport {', '.join(modules)}\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'pandas', 'pyarrow', 'torch'}))\n"
+    )
+    assert result.stdout.splitlines() == ["['torch']"]
+
+
 def test_the_core_library_imports_and_runs_without_the_extras():
     blocked = "".join(f"sys.modules[{module!r}] = None\n" for module in EXTRA_MODULES)
     imports = "".join(f"import qspirl.{module}\n" for module in CORE_MODULES)
