@@ -211,15 +211,23 @@ def candidate_runs(root: Path, agent: str) -> list[Path]:
 
 
 @pytest.mark.workflow
-def test_a_twin_run_is_its_sources_training_under_its_own_hyperparameters(smoke):
+def test_a_twin_run_is_its_sources_training_table_and_validation_under_its_own_hyperparameters(smoke):
     runs = smoke / f"results/runs/{ENV}/snn"
     twin, source = runs / "fmax200-T5-dt0.1-tm0.02-ts0.01/seed1", runs / "fmax100-T5-dt0.2-tm0.02-ts0.01/seed1"
     models = [torch.load(run / "model.pt", weights_only=False) for run in (twin, source)]
     assert all(torch.equal(value, models[1]["state_dict"][name]) for name, value in models[0]["state_dict"].items())
     assert (models[0]["hparams"]["f_max"], models[0]["hparams"]["dt"]) == (200.0, 0.1)
     assert read_json(twin / "meta.json")["twin_of"] == f"results/runs/{ENV}/snn/fmax100-T5-dt0.2-tm0.02-ts0.01/seed1"
-    assert (load_qtable(twin / "qtable.npz")[0] == load_qtable(source / "qtable.npz")[0]).all()
+    table, meta = load_qtable(twin / "qtable.npz")  # copied by the twins job, as its validation is
+    assert (table == load_qtable(source / "qtable.npz")[0]).all() and meta["twin_of"] == str(source.relative_to(smoke))
+    assert parquet_meta(twin / "val_episodes.parquet")["twin_of"] == meta["twin_of"]
     assert (smoke / f"results/logs/twins/{ENV}/snn.log").exists()
+
+    def job_log(rule: str, run: Path) -> Path:
+        return smoke / f"results/logs/{rule}/{ENV}/snn/{run.parent.name}/seed1.log"
+
+    assert job_log("run_qtable", source).exists() and job_log("validate", source).exists()
+    assert not job_log("run_qtable", twin).exists() and not job_log("validate", twin).exists()  # no jobs of its own
 
 
 @pytest.mark.workflow

@@ -364,8 +364,8 @@ properties:
       twins:
         description: >-
           a run that another run of its env × agent trains to the bit (the same seed; with neuron norse
-          f_max and dt count only as their product, all products from 18 on as one): copy (train the first, give the other its files
-          with its own hyperparameters) or train (train each); a workflow setting, not part of a run
+          f_max and dt count only as their product, all products from 18 on as one): copy (train the first, give the other its files,
+          Q-table and validation with its own hyperparameters) or train (train, convert and validate each); a workflow setting, not part of a run
           (docs/pipeline.md)
         enum: [copy, train]
         default: copy

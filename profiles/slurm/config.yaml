@@ -47,8 +47,9 @@ default-resources:
 # env x agent for select, qtable and evaluate (with several training seeds, also each seed's
 # seed_qtable and evaluate_seed). The bundle rules (train_<env>_<agent>_<index>, one per bundle of
 # the config) carry `group: run` themselves (workflow/rules/train.smk): a profile cannot name them.
-# The search is then 324 + 15 + 8 jobs with the default train.bundle (3,261 + 15 + 8 with bundle 1)
-# instead of 9,836, and no run waits in the queue three times. A group's runtime is the sum of its
+# The search is then 189 + 15 + 13 jobs with the default train.bundle (1,911 + 15 + 13 with bundle 1)
+# instead of some 4,000, and no run waits in the queue three times; the twin runs, copied by one local
+# job per env x agent with their Q-tables and validation (workflow/rules/twins.smk), add none. A group's runtime is the sum of its
 # rules' (docs/slurm.md).
 groups:
   run_qtable: run

@@ -52,32 +52,3 @@ for bundle in BUNDLES:
             code=library_code("train.py"),
         script:
             "../scripts/train.py"
-
-
-# Runs that another run of their env × agent trains to the bit (train.twins: copy; with neuron norse,
-# f_max and Δt count only as their product) are not trained: one job per env × agent writes each
-# twin's three files from its source's, with the twin's own hyperparameters (qspirl.training.twins).
-for (env, agent), twins in TWINS.items():
-
-    rule:
-        """Write the twin runs of one env × agent from the runs they train as."""
-        name:
-            f"twins_{env}_{agent}"
-        input:
-            twin_inputs(env, agent, twins),
-        output:
-            twin_outputs(env, agent, twins),
-        log:
-            f"results/logs/twins/{env}/{agent}.log",
-        benchmark:
-            f"results/benchmarks/twins/{env}/{agent}.tsv"
-        priority: FOLLOW_UP_PRIORITY
-        localrule: True
-        conda:
-            "../envs/qspirl.yaml"
-        threads: 1
-        params:
-            twins=twin_params(env, agent, twins),
-            code=library_code("twins.py"),
-        script:
-            "../scripts/twins.py"

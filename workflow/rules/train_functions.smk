@@ -7,12 +7,12 @@ from qspirl.pipeline.plan import bundle_budget, train_cost, train_priority
 CHECKPOINT = "checkpoint.pt"
 
 
-def trained_files(env, agent, runs):
-    """The three files (TRAINED) of every run (config id, seed) of an env × agent."""
+def trained_files(env, agent, runs, patterns=None):
+    """The three files (TRAINED), or those of ``patterns`` (RUN paths), of every run (config id, seed) of an env × agent."""
     return [
         pattern.format(env=env, agent=agent, cfg=cid, seed=seed)
         for cid, seed in runs
-        for pattern in vars(TRAINED).values()
+        for pattern in patterns or vars(TRAINED).values()
     ]
 
 
@@ -59,24 +59,3 @@ def bundle_budget_of(bundle, key):
 def train_budget(key):
     """Resources: ``mem_mb`` or ``runtime`` (minutes) of one run of the job's agent (ablation_train)."""
     return lambda wildcards: config["resources"]["train"][wildcards.agent][key]
-
-
-def twin_outputs(env, agent, twins):
-    """Output: the three files of every twin run of an env × agent (RUN)."""
-    return trained_files(env, agent, twins)
-
-
-def twin_inputs(env, agent, twins):
-    """Input: the three files of every run that a twin of an env × agent copies."""
-    return trained_files(env, agent, dict.fromkeys(twins.values()))
-
-
-def twin_params(env, agent, twins):
-    """Params: each twin run (as bundle_runs gives a run) with the directory of the run it copies."""
-    return [
-        {
-            **run_params(PLAN.run_spec(env, agent, cid, seed)),
-            "source": str(PLAN.run_dir(env, agent, *source)),
-        }
-        for (cid, seed), source in twins.items()
-    ]

@@ -5,7 +5,10 @@ over both holds configurations that train the same weights (the paper's 12 (f_ma
 8 products, and its products 20 and 40 both saturate the encoder: 7 trainings). The workflow trains
 the first of them and writes each twin's run directory from it (``train.twins: copy``): the same
 weights, log and summary, with the twin's own hyperparameters in its model and provenance, so every
-later rule reads it as if the twin had trained.
+later rule reads it as if the twin had trained. Its Q-table and validation episodes are copied too
+(:func:`write_twin_table`, :func:`write_twin_episodes`): the conversion and the greedy episodes see
+f_max and Δt only through the same encoder, so they are its source's to the bit as well
+(tests/unit/training/test_twins.py), and the twin needs no jobs of its own.
 """
 
 from __future__ import annotations
@@ -16,9 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from ..agents.hparams import build_params
-from ..artefacts import atomic_path, read_json, read_parquet, write_json, write_parquet
+from ..artefacts import atomic_path, parquet_meta, read_json, read_parquet, write_json, write_parquet
 from ..errors import ArtefactError
 from .bundles import RunSpec
+from .qtable import load_qtable, save_qtable
 
 #: The f_max·Δt from which an active channel of a one-hot state spikes at every step in float32, the
 #: training dtype: 1 − e^(−c) rounds to 1 once e^(−c) < 2^−25 (half the spacing of float32 below
@@ -95,3 +99,34 @@ def write_twin(source: str | Path, twin: RunSpec) -> Path:
     summary = read_json(source / "meta.json").get("summary", {})
     write_json(out / "meta.json", {**meta, "summary": summary})
     return out / "model.pt"
+
+
+def _check_written_from(source: Path, twin_dir: Path) -> None:
+    """Refuse to copy a run's later files into a twin directory that :func:`write_twin` did not write from it."""
+    if read_json(twin_dir / "meta.json").get("twin_of") != str(source):
+        raise ArtefactError(
+            f"{twin_dir} is not a twin written from {source}: rerun the twins rule after its source's jobs"
+        )
+
+
+def write_twin_table(source: str | Path, twin_dir: str | Path, name: str = "qtable.npz") -> Path:
+    """Write the twin's Q-table (``name``) from its source's: the same table, with the twin's model
+    named in its provenance and ``twin_of`` naming the source."""
+    source, twin_dir = Path(source), Path(twin_dir)
+    _check_written_from(source, twin_dir)
+    table, meta = load_qtable(source / name)
+    config = {**meta.get("config", {}), "model": str(twin_dir / "model.pt")}
+    return save_qtable(twin_dir / name, table, {**meta, "config": config, "twin_of": str(source)})
+
+
+def write_twin_episodes(
+    source: str | Path, twin_dir: str | Path, name: str = "val_episodes.parquet", table: str = "qtable.npz"
+) -> Path:
+    """Write the twin's episodes file ``name`` (its validation, say) from its source's: the same rows,
+    with the twin's Q-table named in its provenance and ``twin_of`` naming the source."""
+    source, twin_dir = Path(source), Path(twin_dir)
+    _check_written_from(source, twin_dir)
+    meta = parquet_meta(source / name)
+    config = {**meta.get("config", {}), "table": str(twin_dir / table)}
+    frame = read_parquet(source / name)
+    return write_parquet(twin_dir / name, frame, {**meta, "config": config, "twin_of": str(source)})

@@ -1,19 +1,32 @@
 """Twin runs: configurations whose f_max·Δt is equal, or saturates the encoder, train the same
 weights with neuron norse (and only then), and a twin written from its source is the run the twin
-would have trained."""
+would have trained, its Q-table and validation episodes included."""
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
 
 from qspirl.agents.encoding import poisson_encode, spike_probability
+from qspirl.artefacts import parquet_meta, write_parquet
 from qspirl.env.grid import EnvConfig
 from qspirl.env.state import one_hot_table
 from qspirl.errors import ArtefactError
+from qspirl.evaluation.evaluate import evaluate_policy
 from qspirl.training.bundles import RunSpec
 from qspirl.training.config import TrainConfig
+from qspirl.training.conversion import build_qtable
+from qspirl.training.qtable import load_qtable, save_qtable
 from qspirl.training.trainer import train_bundle
-from qspirl.training.twins import SATURATED_RATE, rate_key, training_key, twin_sources, write_twin
+from qspirl.training.twins import (
+    SATURATED_RATE,
+    rate_key,
+    training_key,
+    twin_sources,
+    write_twin,
+    write_twin_episodes,
+    write_twin_table,
+)
 
 ENV20 = EnvConfig.for_size(20)
 SHORT = TrainConfig(episodes=4, learning_starts=20, batch_size=16, target_sync=25)
@@ -80,6 +93,52 @@ def test_twins_train_the_same_weights_and_a_written_twin_is_that_run(agent, tmp_
     assert written["provenance"]["config"]["hparams"] == reference["provenance"]["config"]["hparams"]
     assert written["provenance"]["twin_of"] == str(tmp_path / "source")
     pd.testing.assert_frame_equal(log(tmp_path / "written"), log(tmp_path / "trained"))
+
+
+def convert_and_validate(run, agent):
+    """What run_qtable and validate write for ``run`` (encoding seed 3, two draws; five validation seeds)."""
+    table = build_qtable(run / "model.pt", 3, agent, encoding_draws=2)
+    save_qtable(run / "qtable.npz", table, {"config": {"model": str(run / "model.pt")}, "encoding_seed": 3})
+    episodes = evaluate_policy(table, ENV20, range(1000, 1005))
+    write_parquet(run / "val_episodes.parquet", episodes, {"config": {"table": str(run / "qtable.npz")}})
+    return table, episodes
+
+
+@pytest.mark.parametrize("agent", ["snn", "qsnn"])
+def test_a_twins_q_table_and_validation_are_its_sources_and_so_are_copied(agent, tmp_path):
+    hp = {"n_layers": 2} if agent == "qsnn" else {}
+    source, twin = ({**hp, **values} for values in (SOURCE, TWIN))
+    train_bundle([RunSpec(agent, source, 1, tmp_path / "source"), RunSpec(agent, twin, 1, tmp_path / "trained")],
+                 ENV20, SHORT)  # fmt: skip
+    converted, played = convert_and_validate(tmp_path / "source", agent)
+    own_table, own_episodes = convert_and_validate(tmp_path / "trained", agent)  # the twin's own jobs
+    assert np.array_equal(own_table, converted) and own_table.std() > 0
+    pd.testing.assert_frame_equal(own_episodes, played, check_exact=True)
+
+    written = tmp_path / "written"
+    write_twin(tmp_path / "source", RunSpec(agent, twin, 1, written))
+    write_twin_table(tmp_path / "source", written)
+    write_twin_episodes(tmp_path / "source", written)
+    table, meta = load_qtable(written / "qtable.npz")
+    assert np.array_equal(table, own_table) and table.dtype == own_table.dtype
+    assert meta["config"]["model"] == str(written / "model.pt") and meta["encoding_seed"] == 3
+    assert meta["twin_of"] == str(tmp_path / "source")
+    copied, own = (pd.read_parquet(run / "val_episodes.parquet") for run in (written, tmp_path / "trained"))
+    pd.testing.assert_frame_equal(copied, own, check_exact=True)
+    episodes_meta = parquet_meta(written / "val_episodes.parquet")
+    assert episodes_meta["config"]["table"] == str(written / "qtable.npz")
+    assert episodes_meta["twin_of"] == str(tmp_path / "source")
+
+
+def test_a_q_table_is_copied_only_into_a_twin_written_from_its_source(tmp_path):
+    train_bundle([RunSpec("snn", SOURCE, 1, tmp_path / "source"), RunSpec("snn", OTHER, 1, tmp_path / "other")],
+                 ENV20, SHORT)  # fmt: skip
+    convert_and_validate(tmp_path / "source", "snn")
+    write_twin(tmp_path / "source", RunSpec("snn", TWIN, 1, tmp_path / "twin"))
+    for target in (tmp_path / "other", tmp_path / "twin"):
+        with pytest.raises(ArtefactError, match="is not a twin written from"):
+            (write_twin_table if target.name == "other" else write_twin_episodes)(tmp_path / "other", target)
+    assert not (tmp_path / "twin" / "qtable.npz").exists() and not (tmp_path / "other" / "qtable.npz").exists()
 
 
 def test_saturated_rates_train_the_same_weights(tmp_path):
