@@ -48,9 +48,9 @@ default-resources:
 # seed_qtable and evaluate_seed). The bundle rules (train_<env>_<agent>_<index>, one per bundle of
 # the config) carry `group: run` themselves (workflow/rules/train.smk): a profile cannot name them.
 # The search is then 189 + 15 + 13 jobs with the default train.bundle (1,911 + 15 + 13 with bundle 1)
-# instead of some 4,000, and no run waits in the queue three times; the twin runs, copied by one local
-# job per env x agent with their Q-tables and validation (workflow/rules/twins.smk), add none. A group's runtime is the sum of its
-# rules' (docs/slurm.md).
+# instead of some 4,000, and no run waits in the queue three times; the twin runs, copied by one
+# local job per env x agent with their Q-tables and validation (workflow/rules/twins.smk), add none.
+# A group's runtime is the sum of its rules' (docs/slurm.md).
 groups:
   run_qtable: run
   validate: run

@@ -69,6 +69,12 @@ def twin_sources(runs: Iterable[RunSpec]) -> dict[Path, Path]:
     return sources
 
 
+def _copied_meta(meta: Mapping[str, Any], source: Path, **own: Any) -> dict[str, Any]:
+    """A source file's provenance as its twin's copy carries it: the config with the twin's own
+    entries (``own``: its hyperparameters, its input files), and ``twin_of`` naming the source."""
+    return {**meta, "config": {**meta.get("config", {}), **own}, "twin_of": str(source)}
+
+
 def write_twin(source: str | Path, twin: RunSpec) -> Path:
     """Write ``twin``'s model.pt, train_log.parquet and meta.json from the run in ``source``; the model's path.
 
@@ -89,13 +95,12 @@ def write_twin(source: str | Path, twin: RunSpec) -> Path:
             "its training): rerun the twins rule after its source's train job"
         )
     # The trainer writes one provenance block into all three files; the twin's names its own config.
-    config = {**payload["provenance"]["config"], "hparams": twin.resolved()}
-    meta = {**payload["provenance"], "config": config, "twin_of": str(source)}
+    meta = _copied_meta(payload["provenance"], source, hparams=twin.resolved())
     out = Path(twin.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_parquet(out / "train_log.parquet", read_parquet(source / "train_log.parquet"), meta)
     with atomic_path(out / "model.pt") as tmp:
-        torch.save({**payload, "hparams": config["hparams"], "provenance": meta}, tmp)
+        torch.save({**payload, "hparams": meta["config"]["hparams"], "provenance": meta}, tmp)
     summary = read_json(source / "meta.json").get("summary", {})
     write_json(out / "meta.json", {**meta, "summary": summary})
     return out / "model.pt"
@@ -109,24 +114,20 @@ def _check_written_from(source: Path, twin_dir: Path) -> None:
         )
 
 
-def write_twin_table(source: str | Path, twin_dir: str | Path, name: str = "qtable.npz") -> Path:
-    """Write the twin's Q-table (``name``) from its source's: the same table, with the twin's model
-    named in its provenance and ``twin_of`` naming the source."""
+def write_twin_table(source: str | Path, twin_dir: str | Path) -> Path:
+    """Write the twin's qtable.npz from its source's: the same table, with the twin's model named in
+    its provenance."""
     source, twin_dir = Path(source), Path(twin_dir)
     _check_written_from(source, twin_dir)
-    table, meta = load_qtable(source / name)
-    config = {**meta.get("config", {}), "model": str(twin_dir / "model.pt")}
-    return save_qtable(twin_dir / name, table, {**meta, "config": config, "twin_of": str(source)})
+    table, meta = load_qtable(source / "qtable.npz")
+    return save_qtable(twin_dir / "qtable.npz", table, _copied_meta(meta, source, model=str(twin_dir / "model.pt")))
 
 
-def write_twin_episodes(
-    source: str | Path, twin_dir: str | Path, name: str = "val_episodes.parquet", table: str = "qtable.npz"
-) -> Path:
-    """Write the twin's episodes file ``name`` (its validation, say) from its source's: the same rows,
-    with the twin's Q-table named in its provenance and ``twin_of`` naming the source."""
+def write_twin_episodes(source: str | Path, twin_dir: str | Path) -> Path:
+    """Write the twin's val_episodes.parquet from its source's: the same rows, with the twin's
+    Q-table named in its provenance."""
     source, twin_dir = Path(source), Path(twin_dir)
     _check_written_from(source, twin_dir)
-    meta = parquet_meta(source / name)
-    config = {**meta.get("config", {}), "table": str(twin_dir / table)}
-    frame = read_parquet(source / name)
-    return write_parquet(twin_dir / name, frame, {**meta, "config": config, "twin_of": str(source)})
+    episodes, table = source / "val_episodes.parquet", str(twin_dir / "qtable.npz")
+    meta = _copied_meta(parquet_meta(episodes), source, table=table)
+    return write_parquet(twin_dir / "val_episodes.parquet", read_parquet(episodes), meta)
