@@ -34,7 +34,7 @@ def child(agent: str, repeats: int) -> None:
     states = np.random.default_rng(0).integers(2560, size=repeats).tolist()
     start = time.process_time()
     for state in states:
-        learner.q_values(learner.observe(state))
+        learner.q_values(learner.observe([0], [state]))
         update(learner)
     print(repeats / (time.process_time() - start))
 
