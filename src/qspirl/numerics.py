@@ -101,8 +101,9 @@ def cpuinfo_field(name: str) -> str | None:
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
             for line in cpuinfo:
-                if line.startswith(name):
-                    return line.split(":", 1)[1].strip()
+                key, _, value = line.partition(":")
+                if key.strip() == name:
+                    return value.strip()
     except OSError:
         pass
     return None
@@ -111,6 +112,31 @@ def cpuinfo_field(name: str) -> str | None:
 def cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo, else what ``platform`` says."""
     return cpuinfo_field("model name") or platform.processor() or platform.machine()
+
+
+#: The CPU flags each of ATen's capabilities needs, best first (ATen's ``compute_cpu_capability``).
+ATEN_NEEDS: tuple[tuple[str, frozenset[str]], ...] = (
+    ("AVX512", frozenset({"avx512vl", "avx512bw", "avx512dq", "fma"})),
+    ("AVX2", frozenset({"avx2", "fma"})),
+)
+
+
+def cpu_id() -> str | None:
+    """Vendor, family, model and stepping from /proc/cpuinfo: a hypervisor's bare ``AMD EPYC`` names no generation."""
+    fields = [cpuinfo_field(name) for name in ("vendor_id", "cpu family", "model", "stepping")]
+    if None in fields:
+        return None
+    vendor, family, model, stepping = fields
+    return f"{vendor} family {family} model {model} stepping {stepping}"
+
+
+def host_capability() -> str | None:
+    """The capability ATen would dispatch to on this CPU without the pins, read from its flags."""
+    flags = cpuinfo_field("flags")
+    if flags is None:
+        return None
+    present = set(flags.split())
+    return next((name for name, needs in ATEN_NEEDS if needs <= present), "DEFAULT")
 
 
 def cpu_capability() -> str | None:
@@ -131,5 +157,7 @@ def report() -> dict[str, Any]:
         "imported_before_pins": list(_late),
         "torch_threads": torch.get_num_threads() if torch is not None else None,
         "cpu_model": cpu_model(),
+        "cpu_id": cpu_id(),
         "cpu_capability": cpu_capability(),
+        "host_capability": host_capability(),
     }

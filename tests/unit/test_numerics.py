@@ -2,6 +2,7 @@
 
 import json
 import logging
+import subprocess
 import sys
 
 import pytest
@@ -38,9 +39,32 @@ def test_provenance_records_the_pins_the_cpu_and_its_capability():
     block = provenance()["numerics"]
     assert block["pinned"] and block["pins"] == numerics.ENV_PINS and block["torch_threads"] == 1
     assert block["cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert block["host_capability"] == numerics.host_capability() and block["cpu_id"] == numerics.cpu_id()
     assert block["cpu_model"] and isinstance(block["replaced"], dict) and block["imported_before_pins"] == []
 
 
 def test_the_cpu_capability_is_none_before_torch_is_imported(monkeypatch):
     monkeypatch.delitem(sys.modules, "torch")
     assert numerics.cpu_capability() is None
+
+
+@pytest.mark.parametrize(
+    ("flags", "capability"),
+    [
+        ("sse4_2 avx avx2 fma avx512f avx512dq avx512bw avx512vl", "AVX512"),
+        ("avx2 fma avx512f", "AVX2"),  # AVX-512 Foundation alone is not enough for ATen's AVX-512 build
+        ("avx avx2 fma", "AVX2"),
+        ("avx avx2", "DEFAULT"),  # ATen's AVX2 build needs FMA too
+    ],
+)
+def test_the_host_capability_is_read_from_the_cpu_flags(monkeypatch, flags, capability):
+    monkeypatch.setattr(numerics, "cpuinfo_field", lambda name: flags if name == "flags" else None)
+    assert numerics.host_capability() == capability and numerics.cpu_id() is None
+
+
+def test_the_host_capability_is_what_torch_picks_here_without_the_pins():
+    """torch's own dispatch in an unpinned process is the reference for our reading of /proc/cpuinfo."""
+    environ = {**numerics.without_pins(), numerics.OPT_OUT: "1"}
+    code = "import torch; print(torch.backends.cpu.get_cpu_capability())"
+    picked = subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True, text=True, check=True)
+    assert picked.stdout.strip() == numerics.host_capability()

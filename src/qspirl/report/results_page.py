@@ -158,12 +158,19 @@ def agent_label(agent: str, below_threshold: bool = False) -> str:
 # ----------------------------------------------------------------------------------------------
 
 
+def cpu_of(meta: dict) -> str:
+    """The CPU that made the numbers: its model name, with vendor, family and model where recorded."""
+    numerics = meta.get("numerics", {})
+    model = numerics.get("cpu_model") or meta.get("platform", "an unrecorded CPU")
+    return f"{model} ({numerics['cpu_id']})" if numerics.get("cpu_id") else model
+
+
 def header(run: RunResults) -> list[str]:
     """Title, what made the numbers, and how to regenerate the page."""
     meta = run.meta
     numerics = meta.get("numerics", {})
     commit = str(meta.get("git_commit") or "unknown")[:7]
-    cpu = numerics.get("cpu_model") or meta.get("platform", "an unrecorded CPU")
+    cpu = cpu_of(meta)
     pins = "pinned numerics" if numerics.get("pinned") else "native numerics"
     torch = meta.get("versions", {}).get("torch", "?")
     main_table = run.main
@@ -415,7 +422,7 @@ def readme_block(run: RunResults) -> list[str]:
     """The README's headline: the table of :func:`headline_table` and the commit and CPU that made it."""
     rows, agreement = headline_table(run)
     commit = str(run.meta.get("git_commit") or "unknown")[:7]
-    cpu = run.meta.get("numerics", {}).get("cpu_model") or "an unrecorded CPU"
+    cpu = cpu_of(run.meta)
     protocol = headline_protocol(run)
     return [
         f"Test SR and SPL, mean over {int(run.main['n_seeds'].max())} training seeds with the 95% t-interval, beside "

@@ -143,7 +143,12 @@ def test_the_search_section_ranks_the_papers_configuration_and_sets_the_winner_b
 
 
 def test_the_readme_block_is_the_headline_table_and_only_it_is_rewritten(tmp_path):
-    run = two_seed_run({"git_commit": "0123456789", "numerics": {"cpu_model": "a test CPU"}})
+    run = two_seed_run(
+        {
+            "git_commit": "0123456789",
+            "numerics": {"cpu_model": "a test CPU", "cpu_id": "Vendor family 1 model 2 stepping 3"},
+        }
+    )
     readme = tmp_path / "README.md"
     begin, end = README_MARKERS
     readme.write_text(f"# title\n\n{begin}\nold table\n{end}\n\nafter\n")
@@ -151,7 +156,11 @@ def test_the_readme_block_is_the_headline_table_and_only_it_is_rewritten(tmp_pat
     text = readme.read_text()
     assert text.startswith(f"# title\n\n{begin}\n") and text.endswith(f"\n{end}\n\nafter\n") and "old" not in text
     block = readme_block(run)
-    assert "at commit `0123456`" in block[0] and "a test CPU" in block[0] and "SR lies in 1 of 2" in block[0]
+    assert (
+        "at commit `0123456`" in block[0]
+        and "a test CPU (Vendor family 1 model 2 stepping 3)" in block[0]
+        and "SR lies in 1 of 2" in block[0]
+    )
     assert "under the unmasked policy (the paper's) and the masked policy;" in block[0]
     masked = two_seed_run()
     masked.main["protocol"] = "masked"
