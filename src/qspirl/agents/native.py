@@ -20,6 +20,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TypeVar
 
+from .. import numerics
+
 Wrapper = TypeVar("Wrapper")
 
 #: The C sources, shipped with the package.
@@ -115,3 +117,16 @@ def load(
     except (KernelBuildError, OSError) as error:
         log.warning("%s (same numbers, slower): %s (or set %s=torch)", what, error, switch)
         return None
+
+
+def warn_mismatch(log: logging.Logger, what: str, path: Path, reference: str) -> None:
+    """Say that the kernels ``what`` at ``path`` differ from ``reference`` in the last bits, with the
+    likelier cause: the kernels follow the pinned MKL and ATen, so unpinned numerics defeat them."""
+    cause = (
+        f"{numerics.OPT_OUT}=1 is set, and the kernels reproduce the pinned MKL and ATen, not this CPU's own choices"
+        if numerics.native()
+        else "a compiler that contracts or reorders float operations?"
+    )
+    log.warning(
+        "%s (%s) differ from %s in the last bits (%s); using %s instead", what, path, reference, cause, reference
+    )

@@ -33,7 +33,7 @@ import torch
 from snntorch import surrogate
 from torch import nn
 
-from . import lif_native
+from . import lif_native, native
 from .hparams import NORSE_RESETS
 
 log = logging.getLogger(__name__)
@@ -266,11 +266,7 @@ def _checked_lif_kernels() -> lif_native.Kernels | None:
             native_grad = kernels.backward(*expected, grad_spikes, kernel, leak, graph)
             same = same and torch.equal(native_grad, norse_backward(*expected, grad_spikes, kernel, leak, graph))
     if not same:
-        log.warning(
-            "the LIF layers' native kernels (%s) differ from the torch path in the last bits (a compiler that "
-            "contracts or reorders float operations?); the torch path runs instead",
-            kernels.path,
-        )
+        native.warn_mismatch(log, "the LIF layers' native kernels", kernels.path, "the torch path")
         return None
     return kernels
 

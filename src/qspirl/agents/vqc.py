@@ -33,7 +33,7 @@ from torch import nn
 
 from ..constants import N_LAYERS, N_QUBITS, VQC_BACKENDS
 from ..errors import ConfigError, import_extra
-from . import vqc_native
+from . import native, vqc_native
 from .hparams import SCALING_INITS
 
 if TYPE_CHECKING:
@@ -375,11 +375,7 @@ def _checked_kernels() -> vqc_native.Kernels | None:
         expected = _gate_products_torch(matrices, final, mu.clone(), N_QUBITS, N_LAYERS)
         same = torch.equal(state, final) and torch.equal(products, expected)
     if not same:
-        log.warning(
-            "the VQC's native kernels (%s) differ from its torch kernels in the last bits (a compiler that "
-            "contracts or reorders float operations?); the torch kernels run instead",
-            kernels.path,
-        )
+        native.warn_mismatch(log, "the VQC's native kernels", kernels.path, "its torch kernels")
         return None
     return kernels
 

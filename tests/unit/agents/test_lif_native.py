@@ -111,6 +111,23 @@ def test_without_a_compiler_the_torch_path_runs_with_a_warning(tmp_path, monkeyp
     assert torch.equal(fallback, spiking.NorseLIF(0.02, 0.01)(current))
 
 
+@needs_compiler
+@pytest.mark.parametrize(("opt_out", "cause"), [("", "a compiler that"), ("1", "QSPIRL_NATIVE_NUMERICS=1 is set")])
+def test_kernels_that_differ_from_the_torch_path_are_refused_with_the_likely_cause(
+    monkeypatch, caplog, fresh_kernels, opt_out, cause
+):
+    def perturbed(self, current, kernel, leak):
+        return torch.zeros_like(current), torch.zeros_like(current)
+
+    monkeypatch.setattr(Kernels, "forward", perturbed)
+    monkeypatch.setenv("QSPIRL_NATIVE_NUMERICS", opt_out)
+    with caplog.at_level(logging.WARNING, logger="qspirl.agents.spiking"):
+        assert spiking._checked_lif_kernels() is None
+    assert (
+        "differ from the torch path" in caplog.text and cause in caplog.text and "using the torch path" in caplog.text
+    )
+
+
 def test_the_switch_and_the_inputs_they_do_not_take_select_the_torch_path(monkeypatch):
     current = torch.zeros(2, 5, 16)
     assert Kernels.takes(current)
