@@ -193,9 +193,8 @@ def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame, meta: Mappi
     return write_atomic(path, lambda tmp: pq.write_table(table, tmp))
 
 
-def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a Parquet artefact, with an error naming the file when it is missing or corrupt."""
-    import pandas as pd
+def _read_arrow(path: str | os.PathLike[str], read: Callable[[Path], Any]) -> Any:
+    """``read(path)`` of a Parquet artefact, with an error naming the file when it is missing or corrupt."""
     import pyarrow as pa
 
     path = Path(path)
@@ -204,16 +203,23 @@ def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
     if message := wrong_kind(path, "parquet", "a Parquet table"):
         raise ArtefactError(message)
     try:
-        return pd.read_parquet(path)
+        return read(path)
     except (OSError, pa.ArrowException) as exc:
         raise ArtefactError(f"{path} is not a readable Parquet file ({exc}): {rebuild_hint(path)}") from exc
 
 
+def read_parquet(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a Parquet artefact, with an error naming the file when it is missing or corrupt."""
+    import pandas as pd
+
+    return _read_arrow(path, pd.read_parquet)
+
+
 def parquet_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The provenance block that :func:`write_parquet` stored in ``path``."""
+    """The provenance block that :func:`write_parquet` stored in ``path`` (its schema alone is read)."""
     import pyarrow.parquet as pq
 
-    metadata_ = pq.read_schema(path).metadata or {}
+    metadata_ = _read_arrow(path, pq.read_schema).metadata or {}
     return json.loads(metadata_.get(b"qspirl", b"{}"))
 
 

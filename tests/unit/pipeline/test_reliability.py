@@ -17,7 +17,7 @@ import pytest
 import torch
 
 from qspirl import artefacts
-from qspirl.artefacts import atomic_path, read_json, read_parquet, rebuild_hint, write_parquet
+from qspirl.artefacts import atomic_path, parquet_meta, read_json, read_parquet, rebuild_hint, write_parquet
 from qspirl.env.grid import EnvConfig
 from qspirl.errors import ArtefactError, ConfigError, CredentialsError
 from qspirl.hardware.backend_names import (
@@ -248,8 +248,11 @@ def test_a_truncated_parquet_file_is_named_with_its_rule(tmp_path):
     path = tmp_path / "results/eval/20/qsnn.parquet"
     write_parquet(path, pd.DataFrame({"seed": range(100)}), {})
     path.write_bytes(path.read_bytes()[:-200])
-    with pytest.raises(ArtefactError, match=rf"{path} is not a readable Parquet file .* the `evaluate` rule"):
-        read_parquet(path)
+    for read in (read_parquet, parquet_meta):
+        with pytest.raises(ArtefactError, match=rf"{path} is not a readable Parquet file .* the `evaluate` rule"):
+            read(path)
+    with pytest.raises(ArtefactError, match=r"main_results.parquet is missing: build it with the `aggregate` rule"):
+        parquet_meta(tmp_path / "results/tables/main_results.parquet")
     with pytest.raises(ArtefactError, match=r"qsnn.json is missing: build it with the `select` rule"):
         read_json(tmp_path / "results/selected/20/qsnn.json")
 
