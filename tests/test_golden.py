@@ -35,6 +35,18 @@ def committed() -> dict[str, dict[str, str]]:
     return json.loads(DIGESTS.read_text())["digests"]
 
 
+def other_bits(agent: str) -> str:
+    """What a failure says: this host's CPU and numerics beside those of the machine that wrote the digests."""
+    made_with = json.loads(DIGESTS.read_text())["made_with"]
+    here = numerics.report()
+    return (
+        f"{agent} trains other bits here ({here['cpu_model']}, {here['cpu_id']}, ATen {here['cpu_capability']} "
+        f"of the host's {here['host_capability']}, pins {here['pins']}) than on the machine that wrote "
+        f"{DIGESTS.name} ({made_with['cpu_model']}, ATen {made_with['cpu_capability']}, torch {made_with['torch']}, "
+        f"numpy {made_with['numpy']}); docs/reproducibility.md, 'Which platforms give the same bits'"
+    )
+
+
 def digests_in_subprocess(environ: dict[str, str], agent: str) -> dict[str, str]:
     """The digests of ``agent`` computed by a fresh interpreter under ``environ``."""
     done = subprocess.run(
@@ -45,7 +57,7 @@ def digests_in_subprocess(environ: dict[str, str], agent: str) -> dict[str, str]
 
 @pytest.mark.parametrize("agent", list(HPARAMS))
 def test_trained_weights_and_qtable_match_the_committed_digests(agent):
-    assert compute([agent])[agent] == committed()[agent]
+    assert compute([agent])[agent] == committed()[agent], other_bits(agent)
 
 
 def test_forced_lower_capabilities_do_not_reach_through_the_pins():
