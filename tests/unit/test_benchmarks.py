@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-#: Each benchmark with the least work its options allow, and a line of the table it prints.
+#: Each benchmark with the least work its options allow (``{tmp}``: a fresh directory), and a line it prints.
 SMALLEST = {
     "bench_bundle.py": (["--sizes", "1", "2", "--agents", "mlp", "snn", "--steps", "60"], "snn       2"),
     "bench_env.py": (["--steps", "100"], "step_fast (training path)"),
     "bench_lif.py": (["--steps", "5", "--runs", "1", "--repeats", "1"], "fwd native"),
     "bench_pins.py": (["--repeats", "2", "--rounds", "1", "--agents", "mlp"], "pinned/native"),
     "bench_plan.py": (["--repeats", "1"], "snakemake -n"),
-    "bench_train.py": (["--repeats", "1", "--rounds", "1", "--episodes", "1"], "train steps/s"),
+    "bench_train.py": (["--repeats", "1", "--rounds", "1", "--episodes", "1", "--out", "{tmp}"], "train steps/s"),
     "bench_vqc.py": ([], "GFLOP/s"),
     "profile_step.py": (["--num-steps", "2", "--repeats", "1"], "qsnn: update"),
 }
@@ -27,9 +27,9 @@ def test_every_benchmark_is_listed():
 
 
 @pytest.mark.parametrize("script", sorted(SMALLEST))
-def test_the_benchmark_runs_on_its_smallest_work(script):
+def test_the_benchmark_runs_on_its_smallest_work(script, tmp_path):
     arguments, printed = SMALLEST[script]
-    command = [sys.executable, str(ROOT / "benchmarks" / script), *arguments]
+    command = [sys.executable, str(ROOT / "benchmarks" / script), *(a.format(tmp=tmp_path) for a in arguments)]
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert printed in done.stdout
