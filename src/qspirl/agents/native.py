@@ -1,10 +1,12 @@
 """Building the native CPU kernels (``csrc/``): compiled on first use with the C compiler, cached.
 
-Each library (:mod:`qspirl.agents.vqc_native`, :mod:`qspirl.agents.lif_native`) is built with the C
+Each library (:mod:`qspirl.agents.vqc_native`, :mod:`qspirl.agents.lif_native`,
+:mod:`qspirl.agents.linear_native`) is built with the C
 compiler (``$CC``, else ``cc``) into ``$QSPIRL_CACHE_DIR`` (default ``~/.cache/qspirl``), named by a
 digest of its sources, flags and compiler, with its AVX2 flags where the CPU has those instructions
 and for the baseline x86-64 otherwise. Both builds run the same operations on vectors of another width, so the same bits
-(docs/reproducibility.md, "The circuit's native kernels" and "The spiking layers' native kernels").
+(docs/reproducibility.md, "The circuit's native kernels", "The spiking layers' native kernels" and
+"The Linear layers' native kernels").
 """
 
 from __future__ import annotations

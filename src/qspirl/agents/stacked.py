@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 import torch
 
 from ..errors import ConfigError
+from . import linear_native
 from .encoding import poisson_encode
 from .networks import QNetwork, max_over_steps
 from .spiking import SURROGATE_SLOPE, THRESHOLD, _NorseBPTT, _SynapticBPTT, norse_constants, synaptic_constants
@@ -47,8 +48,42 @@ Params = dict[str, torch.Tensor]
 
 
 def linear(x: torch.Tensor, params: Params, name: str) -> torch.Tensor:
-    """The stacked Linear ``name`` on x (K, N, in): one ``baddbmm`` of the K runs' weights."""
-    return torch.baddbmm(params[f"{name}.bias"].unsqueeze(1), x, params[f"{name}.weight"].transpose(1, 2))
+    """The stacked Linear ``name`` on x (K, N, in): one ``baddbmm`` of the K runs' weights, on the native
+    kernels where they give its bits (:mod:`qspirl.agents.linear_native`)."""
+    weight, bias = params[f"{name}.weight"], params[f"{name}.bias"]
+    if linear_native.enabled() and linear_native.Kernels.takes(x, weight, bias):
+        return _NativeLinear.apply(x, weight, bias)
+    return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+
+
+class _NativeLinear(torch.autograd.Function):
+    """``baddbmm(bias, x, Wᵀ)`` and its gradients, each product on the native kernels where they give
+    torch's bits on its operands, else the very op autograd runs for ``baddbmm`` (so the same bits either way)."""
+
+    @staticmethod
+    def forward(ctx, x, weight, bias):
+        ctx.save_for_backward(x, weight)
+        kernels = linear_native.kernels_for("forward", x, weight, bias)
+        return (
+            kernels.forward(x, weight, bias) if kernels else torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+        )
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad):
+        x, weight = ctx.saved_tensors
+        grad_x = None
+        if ctx.needs_input_grad[0]:
+            kernels = linear_native.kernels_for("input_grad", grad, weight)
+            grad_x = kernels.input_grad(grad, weight) if kernels else grad.bmm(weight)
+        grad_w = grad_bias = None
+        if ctx.needs_input_grad[1]:
+            kernels = linear_native.kernels_for("weight_grad", x, grad)
+            grad_w = (kernels.weight_grad(x, grad) if kernels else x.transpose(1, 2).bmm(grad)).transpose(1, 2)
+        if ctx.needs_input_grad[2]:
+            # sum_to_size, as autograd reduces a broadcast bias (a single row passes unchanged, −0 included)
+            grad_bias = grad.sum_to_size(grad.shape[0], 1, weight.shape[1]).squeeze(1)
+        return grad_x, grad_w, grad_bias
 
 
 class StackedNetwork:
