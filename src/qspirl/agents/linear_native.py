@@ -31,9 +31,11 @@ SOURCES: tuple[Path, ...] = (native.SOURCE_DIR / "linear.c",)
 SWITCH = "QSPIRL_LINEAR_KERNELS"
 #: The operations, by the names :func:`agrees` keys its checks with.
 OPERATIONS = ("forward", "input_grad", "weight_grad")
-#: Fewer rows than this (a greedy action's forward pass) keep torch: little work, and torch's order
-#: for one row follows strides that contiguity does not fix.
-MIN_ROWS = 64
+#: Fewer rows than this keep torch: a batch of 128 states (the MLP's and the QMLP's layers, the
+#: spiking agents' heads), where the kernels' gain is less than their autograd Function's own cost
+#: (benchmarks/README.md, "Bundles"), and a greedy action's few rows, where MKL sums the last rows
+#: in another order. The spiking layers' products have 128·T rows.
+MIN_ROWS = 256
 
 
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:
