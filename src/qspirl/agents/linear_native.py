@@ -36,6 +36,9 @@ OPERATIONS = ("forward", "input_grad", "weight_grad")
 #: (benchmarks/README.md, "Bundles"), and a greedy action's few rows, where MKL sums the last rows
 #: in another order. The spiking layers' products have 128·T rows.
 MIN_ROWS = 256
+#: Rows come in multiples of this (128·T do): MKL sums the last N mod 8 rows of a forward product in
+#: another order, and the forward kernel takes whole blocks of four rows.
+ROW_MULTIPLE = 8
 
 
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:
@@ -55,7 +58,7 @@ class Kernels:
         self._bmm = library.qspirl_bmm_f32
         self._bmm.argtypes = [pointer] * 4 + [integer, size, integer, integer]
         self._weight_grad = library.qspirl_linear_grad_weight_f32
-        self._weight_grad.argtypes = [pointer] * 6 + [integer, size, integer, integer]
+        self._weight_grad.argtypes = [pointer] * 5 + [integer, size, integer, integer]
 
     @staticmethod
     def takes(*tensors: torch.Tensor) -> bool:
@@ -63,12 +66,15 @@ class Kernels:
         return all(t.device.type == "cpu" and t.dtype == torch.float32 for t in tensors)
 
     def forward(self, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
-        """bias + x·Wᵀ (K, N, n) for x (K, N, k), W (K, n, k), bias (K, n): ``torch.baddbmm``'s bits."""
+        """bias + x·Wᵀ (K, N, n) for x (K, N, k), W (K, n, k), bias (K, n), N a multiple of
+        :data:`ROW_MULTIPLE`: ``torch.baddbmm``'s bits."""
         x, weight, bias = x.contiguous(), weight.contiguous(), bias.contiguous()
         runs, rows, inner = x.shape
+        if rows % ROW_MULTIPLE:
+            raise ValueError(f"the forward kernel takes rows in multiples of {ROW_MULTIPLE}, not {rows}")
         width = weight.shape[1]
         out = torch.empty(runs, rows, width)
-        packed = torch.empty(max(1, inner * (width // 8 * 8)))
+        packed = torch.empty(inner * (width // 8 * 8) + 4 * inner)
         self._forward(x.data_ptr(), weight.data_ptr(), bias.data_ptr(), out.data_ptr(), packed.data_ptr(),
                       runs, rows, inner, width)  # fmt: skip
         return out
@@ -89,10 +95,9 @@ class Kernels:
         runs, rows, inner = x.shape
         width = grad.shape[2]
         out = torch.empty(runs, inner, width)
-        transposed, padded = torch.empty(inner * rows), torch.empty(rows * ((width + 7) // 8 * 8))
-        part = torch.empty(inner * width)
-        self._weight_grad(x.data_ptr(), grad.data_ptr(), out.data_ptr(), transposed.data_ptr(), padded.data_ptr(),
-                          part.data_ptr(), runs, rows, inner, width)  # fmt: skip
+        tail, part = torch.empty(rows * 8), torch.empty(inner * width)
+        self._weight_grad(x.data_ptr(), grad.data_ptr(), out.data_ptr(), tail.data_ptr(), part.data_ptr(), runs, rows,
+                          inner, width)  # fmt: skip
         return out
 
 
@@ -146,7 +151,7 @@ def agrees(operation: str, rows: int, inner: int, width: int) -> bool:
     """Whether the kernel of ``operation`` gives torch's bits at this shape (rows N, inner k, width n of
     the Linear k → n), on random inputs; checked once per process and shape."""
     kernels = load()
-    if kernels is None:
+    if kernels is None or rows % ROW_MULTIPLE:
         return False
     with torch.inference_mode(False), torch.no_grad():
         inputs = _inputs(operation, rows, inner, width)
@@ -177,6 +182,6 @@ def kernels_for(operation: str, *operands: torch.Tensor) -> Kernels | None:
     if not enabled() or not Kernels.takes(*operands) or not all(t.is_contiguous() for t in operands):
         return None
     rows, inner, width = shape_of(operation, *operands)
-    if rows < MIN_ROWS or load() is None:
+    if rows < MIN_ROWS or rows % ROW_MULTIPLE or load() is None:
         return None
     return load() if agrees(operation, rows, inner, width) else None

@@ -86,6 +86,8 @@ def test_few_rows_and_other_layouts_keep_torch():
     # One state at T = 10: MKL sums the last two of ten rows otherwise; a transposed operand has its own order.
     assert not linear_native.agrees("forward", 10, 29, 30)
     assert linear_native.kernels_for("forward", *operands("forward", 10, 29, 30, seed=0)) is None
+    with pytest.raises(ValueError, match="multiples of 8"):
+        linear_native.load().forward(*operands("forward", 10, 29, 30, seed=0))
     x, weight, bias = operands("forward", 1280, 29, 30, seed=0)
     assert linear_native.kernels_for("forward", x, weight, bias) is not None
     assert linear_native.kernels_for("forward", x.transpose(1, 2).contiguous().transpose(1, 2), weight, bias) is None
