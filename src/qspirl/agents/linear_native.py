@@ -31,14 +31,12 @@ SOURCES: tuple[Path, ...] = (native.SOURCE_DIR / "linear.c",)
 SWITCH = "QSPIRL_LINEAR_KERNELS"
 #: The operations, by the names :func:`agrees` keys its checks with.
 OPERATIONS = ("forward", "input_grad", "weight_grad")
-#: Fewer rows than this keep torch: a batch of 128 states (the MLP's and the QMLP's layers, the
-#: spiking agents' heads), where the kernels' gain is less than their autograd Function's own cost
-#: (benchmarks/README.md, "Bundles"), and a greedy action's few rows, where MKL sums the last rows
-#: in another order. The spiking layers' products have 128·T rows.
-MIN_ROWS = 256
-#: Rows come in multiples of this (128·T do): MKL sums the last N mod 8 rows of a forward product in
-#: another order, and the forward kernel takes whole blocks of four rows.
+#: Rows come in multiples of this (128·T do; a greedy action's 1 or T rows do not): MKL sums the last
+#: N mod 8 rows of a forward product in another order, and the forward kernel takes blocks of four rows.
 ROW_MULTIPLE = 8
+#: Stacks of fewer rows than this, summed over the runs, keep torch: there the kernels save less than
+#: their autograd Function and checks cost (a single MLP run's 128-row batch; benchmarks/README.md, "Bundles").
+MIN_WORK = 2048
 
 
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:
@@ -175,13 +173,20 @@ def shape_of(operation: str, *operands: torch.Tensor) -> tuple[int, int, int]:
     return x.shape[1], x.shape[2], grad.shape[2]
 
 
+def worth(x: torch.Tensor) -> bool:
+    """Whether a Linear's input stack x (K, N, k) goes to the kernels: on, float32 on the CPU, N a multiple of
+    :data:`ROW_MULTIPLE` and K·N at least :data:`MIN_WORK`."""
+    runs, rows = x.shape[0], x.shape[1]
+    return rows % ROW_MULTIPLE == 0 and runs * rows >= MIN_WORK and enabled() and Kernels.takes(x)
+
+
 def kernels_for(operation: str, *operands: torch.Tensor) -> Kernels | None:
     """The kernels, where they are on and ``operation`` on these operands gives torch's bits: contiguous
-    float32 CPU stacks (torch's order follows the operands' layout too) of at least :data:`MIN_ROWS` rows
-    whose shape passed :func:`agrees`; else None."""
+    float32 CPU stacks (torch's order follows the operands' layout too) whose shape passed :func:`agrees`;
+    else None."""
     if not enabled() or not Kernels.takes(*operands) or not all(t.is_contiguous() for t in operands):
         return None
     rows, inner, width = shape_of(operation, *operands)
-    if rows < MIN_ROWS or rows % ROW_MULTIPLE or load() is None:
+    if rows % ROW_MULTIPLE or load() is None:
         return None
     return load() if agrees(operation, rows, inner, width) else None

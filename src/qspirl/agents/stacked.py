@@ -51,11 +51,7 @@ def linear(x: torch.Tensor, params: Params, name: str) -> torch.Tensor:
     """The stacked Linear ``name`` on x (K, N, in): one ``baddbmm`` of the K runs' weights, on the native
     kernels where they give its bits (:mod:`qspirl.agents.linear_native`)."""
     weight, bias = params[f"{name}.weight"], params[f"{name}.bias"]
-    if (
-        x.shape[1] >= linear_native.MIN_ROWS
-        and linear_native.enabled()
-        and linear_native.Kernels.takes(x, weight, bias)
-    ):
+    if linear_native.worth(x):
         return _NativeLinear.apply(x, weight, bias)
     return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
 

@@ -93,10 +93,16 @@ def test_few_rows_and_other_layouts_keep_torch():
     assert linear_native.kernels_for("forward", x.transpose(1, 2).contiguous().transpose(1, 2), weight, bias) is None
 
 
+@needs_compiler
 @pytest.mark.parametrize(
-    ("agent", "batch"), [("mlp", 128), ("snn", 128), ("snn", 1), ("qmlp", 128), ("qsnn", 128), ("qsnn", 1)]
+    ("agent", "batch"), [("mlp", 128), ("snn", 128), ("snn", 8), ("qmlp", 128), ("qsnn", 128), ("qsnn", 8)]
 )
 def test_a_stack_gives_the_same_bits_and_gradients_on_either_path(agent, batch, monkeypatch, one_thread):
+    monkeypatch.setattr(linear_native, "MIN_WORK", 0)  # these small stacks through the kernels too
+    calls = []
+    for operation in OPERATIONS:
+        kernel = getattr(Kernels, operation)
+        monkeypatch.setattr(Kernels, operation, lambda self, *a, _k=kernel: calls.append(len(a[0])) or _k(self, *a))
     results = []
     for path in ("torch", "native"):
         monkeypatch.setenv(linear_native.SWITCH, path)
@@ -105,7 +111,15 @@ def test_a_stack_gives_the_same_bits_and_gradients_on_either_path(agent, batch, 
         q = stacked_q(stack, params, [states(batch, seed) for seed in range(3)], seeds=[5, 6, 7])
         (q.square() * torch.linspace(-1, 1, 5)).sum().backward()
         results.append([q.detach(), *(p.grad for p in params)])
+    assert 3 in calls  # the kernels ran the three runs' products (their checks take two runs)
     assert all(same_bits(a, b) for a, b in zip(*results, strict=True))
+
+
+def test_small_stacks_and_greedy_actions_keep_torch():
+    assert linear_native.worth(torch.zeros(16, 128, 29))
+    assert not linear_native.worth(torch.zeros(1, 128, 29))  # a single run's batch: too little work
+    assert not linear_native.worth(torch.zeros(64, 10, 29))  # greedy actions at T = 10
+    assert not linear_native.worth(torch.zeros(16, 128, 29, dtype=torch.float64))
 
 
 @needs_compiler
