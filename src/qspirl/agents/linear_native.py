@@ -3,7 +3,7 @@ and cached (:mod:`qspirl.agents.native`).
 
 Under the numeric pins a stacked Linear's forward ``baddbmm`` and its two gradient ``bmm`` run on
 MKL's reproducible SSE2 branch (``MKL_CBWR=COMPATIBLE``), at a third of the speed its AVX2 branch
-reaches on these small matrices, and they are most of a bundle's training time. These kernels sum
+reaches on these small matrices, and they were half of an SNN bundle's training time. These kernels sum
 every output in the order that branch sums it for the shapes the networks use (term by term, in
 blocks of 112 for the weight gradient's long sums, the tail columns as four-lane dot products;
 linear.c says which), so they give its bits, on AVX2 vectors. The order was read off MKL's results,
@@ -35,8 +35,9 @@ OPERATIONS = ("forward", "input_grad", "weight_grad")
 #: N mod 8 rows of a forward product in another order, and the forward kernel takes blocks of four rows.
 ROW_MULTIPLE = 8
 #: Stacks of fewer rows than this, summed over the runs, keep torch: there the kernels save less than
-#: their autograd Function and checks cost (a single MLP run's 128-row batch; benchmarks/README.md, "Bundles").
-MIN_WORK = 2048
+#: their autograd Function and checks cost (a single MLP or QMLP run's 128-row batch: 0.95× side by side;
+#: five runs' 640 rows break even; benchmarks/README.md, "Bundles").
+MIN_WORK = 512
 
 
 def build(directory: Path | None = None, avx2: bool | None = None) -> Path:
