@@ -133,8 +133,8 @@ def _inputs(operation: str, rows: int, inner: int, width: int) -> tuple[torch.Te
     return a, weight
 
 
-def _torch_result(operation: str, *inputs: torch.Tensor) -> torch.Tensor:
-    """What torch's own product gives for ``operation`` (the op autograd's Linear would run)."""
+def torch_product(operation: str, *inputs: torch.Tensor) -> torch.Tensor:
+    """``operation`` on torch's own product: the op autograd runs for a stacked Linear's ``baddbmm``."""
     if operation == "forward":
         x, weight, bias = inputs
         return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
@@ -155,7 +155,7 @@ def agrees(operation: str, rows: int, inner: int, width: int) -> bool:
     with torch.inference_mode(False), torch.no_grad():
         inputs = _inputs(operation, rows, inner, width)
         ours = getattr(kernels, operation)(*inputs)
-        same = torch.equal(_bits(ours), _bits(_torch_result(operation, *inputs)))
+        same = torch.equal(_bits(ours), _bits(torch_product(operation, *inputs)))
     if not same:
         log.debug("the Linear kernel %s differs from torch at N=%d, %d → %d: torch runs it", operation, rows, inner,
                   width)  # fmt: skip
@@ -187,7 +187,10 @@ def kernels_for(operation: str, *operands: torch.Tensor) -> Kernels | None:
     else None."""
     if not enabled() or not Kernels.takes(*operands) or not all(t.is_contiguous() for t in operands):
         return None
-    rows, inner, width = shape_of(operation, *operands)
-    if rows % ROW_MULTIPLE or load() is None:
-        return None
-    return load() if agrees(operation, rows, inner, width) else None
+    return load() if agrees(operation, *shape_of(operation, *operands)) else None
+
+
+def product(operation: str, *operands: torch.Tensor) -> torch.Tensor:
+    """``operation`` on the kernels where :func:`kernels_for` takes these operands, else on torch: the same bits."""
+    kernels = kernels_for(operation, *operands)
+    return getattr(kernels, operation)(*operands) if kernels else torch_product(operation, *operands)

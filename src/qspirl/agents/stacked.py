@@ -53,7 +53,7 @@ def linear(x: torch.Tensor, params: Params, name: str) -> torch.Tensor:
     weight, bias = params[f"{name}.weight"], params[f"{name}.bias"]
     if linear_native.worth(x):
         return _NativeLinear.apply(x, weight, bias)
-    return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+    return linear_native.torch_product("forward", x, weight, bias)
 
 
 class _NativeLinear(torch.autograd.Function):
@@ -63,23 +63,15 @@ class _NativeLinear(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x, weight, bias):
         ctx.save_for_backward(x, weight)
-        kernels = linear_native.kernels_for("forward", x, weight, bias)
-        return (
-            kernels.forward(x, weight, bias) if kernels else torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
-        )
+        return linear_native.product("forward", x, weight, bias)
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad):
         x, weight = ctx.saved_tensors
-        grad_x = None
-        if ctx.needs_input_grad[0]:
-            kernels = linear_native.kernels_for("input_grad", grad, weight)
-            grad_x = kernels.input_grad(grad, weight) if kernels else grad.bmm(weight)
-        grad_w = grad_bias = None
-        if ctx.needs_input_grad[1]:
-            kernels = linear_native.kernels_for("weight_grad", x, grad)
-            grad_w = (kernels.weight_grad(x, grad) if kernels else x.transpose(1, 2).bmm(grad)).transpose(1, 2)
+        grad_x = linear_native.product("input_grad", grad, weight) if ctx.needs_input_grad[0] else None
+        grad_w = linear_native.product("weight_grad", x, grad).transpose(1, 2) if ctx.needs_input_grad[1] else None
+        grad_bias = None
         if ctx.needs_input_grad[2]:
             # sum_to_size, as autograd reduces a broadcast bias (a single row passes unchanged, −0 included)
             grad_bias = grad.sum_to_size(grad.shape[0], 1, weight.shape[1]).squeeze(1)

@@ -58,7 +58,7 @@ def operands(operation: str, rows: int, inner: int, width: int, seed: int) -> tu
 def test_the_kernels_give_torchs_bits_where_their_check_passes(operation, rows, inner, width):
     kernels = linear_native.load()
     inputs = operands(operation, rows, inner, width, seed=rows + inner + width)
-    want = linear_native._torch_result(operation, *inputs)
+    want = linear_native.torch_product(operation, *inputs)
     if linear_native.agrees(operation, rows, inner, width):
         assert same_bits(getattr(kernels, operation)(*inputs), want)
 
