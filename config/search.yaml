@@ -1,7 +1,7 @@
 # The paper's full grid search (paper Table hyperparams), separately per environment and for the
 # classical and quantum variant of each family: 540 spiking configs each for SNN and QSNN, three
 # activations each for MLP and QMLP, one tabular agent: 3 × (540 + 540 + 3 + 3 + 1) = 3,261
-# training runs, 1,911 of them trained (the others are twins, copied) in 189 bundles: about 45
+# training runs, 1,911 of them trained (the others are twins, copied) in 189 bundles: about 40
 # core-hours (docs/slurm.md). Meant for a cluster: snakemake --profile profiles/slurm --configfile config/search.yaml
 # Everything else is as in config/config.yaml.
 
