@@ -301,5 +301,8 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
     snn20 = plan_of("search.yaml", "search_snn20.yaml")
     assert (snn20.envs, snn20.agents, len(snn20.candidates[(20, "snn")])) == ([20], ["snn"], 540)
     assert snn20.paper_choices(paper) == {(20, "snn"): choices[(20, "snn")]} and not snn20.hardware_built
+    qsnn20 = plan_of("search.yaml", "search_qsnn20.yaml")
+    assert (qsnn20.envs, qsnn20.agents, len(qsnn20.candidates[(20, "qsnn")])) == ([20], ["qsnn"], 540)
+    assert qsnn20.paper_choices(paper) == {(20, "qsnn"): choices[(20, "qsnn")]} and qsnn20.hardware_built
     elsewhere = {"envs": [20], "candidates": {"snn": [{"f_max": 100, "num_steps": [5, 20], "dt": 0.2}]}}
     assert plan_of(tmp_path=tmp_path, overlay=elsewhere).paper_choices(paper)[(20, "snn")] is None
