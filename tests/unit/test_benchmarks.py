@@ -11,7 +11,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 #: Each benchmark with the least work its options allow (``{tmp}``: a fresh directory), and a line it prints.
 SMALLEST = {
-    "bench_bundle.py": (["--sizes", "1", "2", "--agents", "mlp", "snn", "--steps", "60"], "snn       2"),
+    "bench_bundle.py": (
+        ["--sizes", "1", "2", "--agents", "mlp", "snn", "--steps", "60", "--roofline"],
+        "snn    roofline: products",
+    ),
     "bench_env.py": (["--steps", "100"], "step_fast (training path)"),
     "bench_lif.py": (["--steps", "5", "--runs", "1", "--repeats", "1"], "fwd native"),
     "bench_pins.py": (["--repeats", "2", "--rounds", "1", "--agents", "mlp"], "pinned/native"),
