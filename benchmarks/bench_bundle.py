@@ -12,7 +12,7 @@ same process, and every other K is printed as a ratio against it. Numerics pinne
 ratios are the GPU's own; run it again without the option for the CPU's. The quantum agents'
 circuit runs on its native kernels; ``QSPIRL_VQC_KERNELS=torch`` measures them on the torch ones.
 ``--roofline`` also prints what the aim at K = 16 (:data:`AIMS`, against the K = 1 measured here)
-leaves a run's step, and the rate its Linear products alone would need in that time, beside the
+leaves a run's step, and the rate its matrix products alone would need in that time, beside the
 core's AVX2 and AVX-512 peaks: where the products cannot fit, no bundling reaches the aim.
 """
 
@@ -65,10 +65,11 @@ def throughput(
 
 
 def products_flops(agent: str, hparams: dict, env_size: int, steps: int = 400) -> tuple[float, float]:
-    """(FLOPs of a run's Linear products for one action, for one batch-128 update): two one-run trainings
-    counted by torch's FlopCounterMode, one acting only and one learning from step 128. It counts
-    torch's products (``QSPIRL_LINEAR_KERNELS=torch``), which the native kernels replace with the same
-    products in another order, and not the circuit, the LIF recursions or any other operation."""
+    """(FLOPs of a run's matrix products for one action, for one batch-128 update): two one-run trainings
+    counted by torch's FlopCounterMode, one acting only and one learning from step 128. It counts the
+    products torch runs with ``QSPIRL_LINEAR_KERNELS=torch`` (the Linear layers', which the native kernels
+    compute in another order, and any in the circuit's torch code), not the native circuit, the LIF
+    recursions or any elementwise operation."""
     env = env_config_of(read_yaml(CONFIG), env_size)
     counted = []
     with mock.patch.dict(os.environ, {linear_native.SWITCH: "torch"}):
