@@ -32,7 +32,7 @@ import yaml  # noqa: E402
 from torch.utils.flop_counter import FlopCounterMode  # noqa: E402
 
 from qspirl.agents import linear_native  # noqa: E402
-from qspirl.numerics import cpuinfo_field  # noqa: E402
+from qspirl.numerics import core_ghz  # noqa: E402
 from qspirl.pipeline.config import candidates, env_config_of, read_yaml  # noqa: E402
 from qspirl.training.bundles import RunSpec  # noqa: E402
 from qspirl.training.config import TrainConfig  # noqa: E402
@@ -92,8 +92,7 @@ def roofline(agent: str, hparams: dict, env_size: int, single_rate: float) -> No
     per_action, per_update = products_flops(agent, hparams, env_size)
     budget_ms = 1e3 / (AIMS[agent] * single_rate)
     needed = (per_action + per_update) / (budget_ms * 1e6)
-    mhz = cpuinfo_field("cpu MHz")
-    ghz = float(mhz) / 1e3 if mhz else None
+    ghz = core_ghz()
     peaks = (
         ", ".join(f"{width} {per_cycle * ghz:.0f}" for width, per_cycle in PEAK_FLOP_PER_CYCLE.items()) if ghz else ""
     )

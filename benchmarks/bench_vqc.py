@@ -27,7 +27,7 @@ from qspirl.agents import vqc_native  # noqa: E402
 from qspirl.agents.stacked import CIRCUIT_BATCH  # noqa: E402
 from qspirl.agents.vqc import _initial_amplitude, expval_z, pennylane_expval_z, rot_matrices  # noqa: E402
 from qspirl.constants import N_LAYERS, N_QUBITS  # noqa: E402
-from qspirl.numerics import cpu_model, cpuinfo_field  # noqa: E402
+from qspirl.numerics import core_ghz, cpu_model  # noqa: E402
 
 BATCH = 128
 REPEATS = {"native": 30, "torch": 30, "pennylane": 7}
@@ -80,15 +80,6 @@ def kernel_flops(n_qubits: int, n_layers: int) -> tuple[int, int]:
     forward = gates * gate + (n_layers - 1) * hadamards
     backward = gates * (2 * gate + products_flops(pairs)) + (n_layers - 1) * 2 * hadamards
     return forward, backward
-
-
-def core_ghz() -> float | None:
-    """The first core's clock in /proc/cpuinfo, GHz (nominal under a hypervisor; boost may run above it)."""
-    mhz = cpuinfo_field("cpu MHz")
-    try:
-        return float(mhz) / 1000 if mhz else None
-    except ValueError:
-        return None
 
 
 def kernel_rate(batch: int = CIRCUIT_BATCH, repeats: int = 30) -> None:

@@ -109,6 +109,15 @@ def cpuinfo_field(name: str) -> str | None:
     return None
 
 
+def core_ghz() -> float | None:
+    """The first core's clock in /proc/cpuinfo, GHz (nominal under a hypervisor; boost may run above it)."""
+    mhz = cpuinfo_field("cpu MHz")
+    try:
+        return float(mhz) / 1000 if mhz else None
+    except ValueError:
+        return None
+
+
 def cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo, else what ``platform`` says."""
     return cpuinfo_field("model name") or platform.processor() or platform.machine()
