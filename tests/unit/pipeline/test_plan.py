@@ -304,5 +304,12 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
     qsnn20 = plan_of("search.yaml", "search_qsnn20.yaml")
     assert (qsnn20.envs, qsnn20.agents, len(qsnn20.candidates[(20, "qsnn")])) == ([20], ["qsnn"], 540)
     assert qsnn20.paper_choices(paper) == {(20, "qsnn"): choices[(20, "qsnn")]} and qsnn20.hardware_built
+    winners = plan_of("winners20.yaml")
+    assert (winners.envs, winners.agents, winners.train_seeds) == ([20], ["snn", "qsnn"], [1, 2, 3, 4, 5])
+    assert {key: list(found) for key, found in winners.candidates.items()} == {
+        (20, "snn"): ["fmax100-T30-dt0.05-tm0.01-ts0.02"],
+        (20, "qsnn"): ["fmax20-T5-dt0.2-tm0.02-ts0.01"],
+    }
+    assert not set(winners.paper_choices(paper).values()) & set(choices.values()) and not winners.hardware_built
     elsewhere = {"envs": [20], "candidates": {"snn": [{"f_max": 100, "num_steps": [5, 20], "dt": 0.2}]}}
     assert plan_of(tmp_path=tmp_path, overlay=elsewhere).paper_choices(paper)[(20, "snn")] is None
