@@ -304,6 +304,10 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
     qsnn20 = plan_of("search.yaml", "search_qsnn20.yaml")
     assert (qsnn20.envs, qsnn20.agents, len(qsnn20.candidates[(20, "qsnn")])) == ([20], ["qsnn"], 540)
     assert qsnn20.paper_choices(paper) == {(20, "qsnn"): choices[(20, "qsnn")]} and qsnn20.hardware_built
+    dense = plan_of("search.yaml", "search_dense.yaml")
+    assert (dense.envs, dense.agents, len(dense.bundles())) == ([20, 30, 40], ["qtable", "mlp", "qmlp"], 9)
+    assert dense.paper_choices(paper) == {key: choices[key] for key in dense.candidates} and not dense.hardware_built
+    assert sorted(dense.candidates[(40, "qmlp")]) == ["act-relu", "act-sigmoid", "act-tanh"]
     winners = plan_of("winners20.yaml")
     assert (winners.envs, winners.agents, winners.train_seeds) == ([20], ["snn", "qsnn"], [1, 2, 3, 4, 5])
     assert {key: list(found) for key, found in winners.candidates.items()} == {
