@@ -308,6 +308,9 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
     assert (dense.envs, dense.agents, len(dense.bundles())) == ([20, 30, 40], ["qtable", "mlp", "qmlp"], 9)
     assert dense.paper_choices(paper) == {key: choices[key] for key in dense.candidates} and not dense.hardware_built
     assert sorted(dense.candidates[(40, "qmlp")]) == ["act-relu", "act-sigmoid", "act-tanh"]
+    sigmoid = plan_of("sigmoid.yaml")
+    assert (sigmoid.agents, sigmoid.train_seeds, len(sigmoid.bundles())) == (["mlp", "qmlp"], [1, 2, 3, 4, 5], 6)
+    assert {cfg for found in sigmoid.candidates.values() for cfg in found} == {"act-sigmoid"}
     winners = plan_of("winners20.yaml")
     assert (winners.envs, winners.agents, winners.train_seeds) == ([20], ["snn", "qsnn"], [1, 2, 3, 4, 5])
     assert {key: list(found) for key, found in winners.candidates.items()} == {
