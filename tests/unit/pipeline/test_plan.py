@@ -301,6 +301,14 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
     snn20 = plan_of("search.yaml", "search_snn20.yaml")
     assert (snn20.envs, snn20.agents, len(snn20.candidates[(20, "snn")])) == ([20], ["snn"], 540)
     assert snn20.paper_choices(paper) == {(20, "snn"): choices[(20, "snn")]} and not snn20.hardware_built
+    snn30 = plan_of("search.yaml", "search_snn30.yaml")
+    assert (snn30.envs, snn30.agents, len(snn30.candidates[(30, "snn")]), len(snn30.bundles())) == (
+        [30],
+        ["snn"],
+        540,
+        20,
+    )
+    assert snn30.paper_choices(paper) == {(30, "snn"): choices[(30, "snn")]} and not snn30.hardware_built
     qsnn20 = plan_of("search.yaml", "search_qsnn20.yaml")
     assert (qsnn20.envs, qsnn20.agents, len(qsnn20.candidates[(20, "qsnn")])) == ([20], ["qsnn"], 540)
     assert qsnn20.paper_choices(paper) == {(20, "qsnn"): choices[(20, "qsnn")]} and qsnn20.hardware_built
