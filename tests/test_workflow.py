@@ -633,10 +633,10 @@ def test_the_results_page_is_written_from_the_runs_tables(smoke, tmp_path):
     assert f"| {depth} |" in page
     figures = sorted(path.name for path in (tmp_path / "docs" / "figures").iterdir())
     assert "training_curves_20.png" in figures and all(f"(figures/{name})" in page for name in figures)
-    # a second run's page beside it keeps its figures apart
+    # a second page of the same run links the first page's figures instead of copying them again
     second = write_results_page(smoke / "results", tmp_path / "docs" / "other.md", figure_dir="figures/other")
-    assert sorted(path.name for path in (tmp_path / "docs" / "figures" / "other").iterdir()) == figures
-    assert all(f"(figures/other/{name})" in second.read_text() for name in figures)
+    assert not (tmp_path / "docs/figures/other").exists()
+    assert all(f"(figures/{name})" in second.read_text() for name in figures)
 
 
 @pytest.mark.workflow

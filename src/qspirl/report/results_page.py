@@ -6,7 +6,8 @@ never mixed into them), so the page cannot drift from the artefacts it describes
 
     python -m qspirl.report.results_page results docs/results.md --readme README.md   # `make results-page`
 
-The figures the page shows are copied next to it (``figures/``) from ``results/paper``. With
+The figures the page shows are copied next to it (``figures/``) from ``results/paper``; a second
+page's (``--figures figures/search``) links a figure of ``figures/`` whose bytes are the same. With
 ``--readme`` the headline table (means over training seeds beside the paper's numbers) also replaces
 the block between :data:`README_MARKERS` in the README, so that its table is the run's too.
 """
@@ -630,17 +631,44 @@ def effects_section(ranking: pd.DataFrame) -> list[str]:
     return lines
 
 
-def figures_section(figures: Mapping[str, str], directory: str) -> list[str]:
-    """The figures, as images under ``directory``."""
+def figures_section(figures: Mapping[str, str], places: Mapping[str, str]) -> list[str]:
+    """The figures, each as an image at its place relative to the page (``places``, by file name)."""
     if not figures:
         return []
     lines = ["## Figures", ""]
     for name, caption in figures.items():
-        lines += [f"![{caption}]({directory}/{name})", ""]
+        lines += [f"![{caption}]({places[name]}/{name})", ""]
     return lines
 
 
-def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = "figures") -> str:
+def place_figures(source: Path, names: Iterable[str], page_dir: Path, figure_dir: str) -> dict[str, str]:
+    """Copy each figure from ``source`` to ``figure_dir`` under ``page_dir``, unless a folder above it
+    (``figures`` for ``figures/search``) already holds the same bytes under that name: then the page
+    links that one and a stale copy is dropped, so two pages of one docs tree share an equal figure
+    instead of keeping it twice. Returns each name's folder, relative to the page."""
+    parts = Path(figure_dir).parts
+    above = [Path(*parts[:depth]).as_posix() for depth in range(len(parts) - 1, 0, -1)]
+    target = page_dir / figure_dir
+    places = {}
+    for name in names:
+        data = (source / name).read_bytes()
+        shared = next((folder for folder in above if equal_bytes(page_dir / folder / name, data)), None)
+        if shared is None:
+            target.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source / name, target / name)
+            places[name] = figure_dir
+        else:
+            (target / name).unlink(missing_ok=True)
+            places[name] = shared
+    return places
+
+
+def equal_bytes(path: Path, data: bytes) -> bool:
+    """Whether ``path`` is a file holding exactly ``data``."""
+    return path.is_file() and path.stat().st_size == len(data) and path.read_bytes() == data
+
+
+def results_page(run: RunResults, figures: Mapping[str, str], places: Mapping[str, str]) -> str:
     """The page: header, main table, the paper's numbers and claims, comparisons, seeds, hardware, ledger."""
     sections = [
         header(run),
@@ -653,23 +681,22 @@ def results_page(run: RunResults, figures: Mapping[str, str], figure_dir: str = 
         hardware_section(run),
         search_section(run),
         ledger_section(run),
-        figures_section(figures, figure_dir),
+        figures_section(figures, places),
     ]
     return "\n".join(line for section in sections for line in section).rstrip("\n") + "\n"
 
 
 def write_results_page(results: Path, out: Path, readme: Path | None = None, figure_dir: str = "figures") -> Path:
-    """Write ``out`` from the run under ``results`` and copy its figures to ``figure_dir`` beside it
-    (another run's page wants its own, as the figures' names are the same); with ``readme``, first its
-    headline block (:func:`update_readme`, which refuses before anything is written)."""
+    """Write ``out`` from the run under ``results`` and place its figures in ``figure_dir`` beside it
+    (another run's page wants its own, as the figures' names are the same; :func:`place_figures`);
+    with ``readme``, first its headline block (:func:`update_readme`, which refuses before anything
+    is written)."""
     run = load_run(results)
     if readme is not None:
         update_readme(readme, run)
     figures = {name: caption for name, caption in figure_names(run).items() if (results / "paper" / name).exists()}
-    (out.parent / figure_dir).mkdir(parents=True, exist_ok=True)
-    for name in figures:
-        shutil.copyfile(results / "paper" / name, out.parent / figure_dir / name)
-    text = results_page(run, figures, figure_dir)
+    places = place_figures(results / "paper", figures, out.parent, figure_dir)
+    text = results_page(run, figures, places)
     write_atomic(out, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return out
 

@@ -22,6 +22,7 @@ from qspirl.report.results_page import (
     mean_interval,
     mean_se_cell,
     number,
+    place_figures,
     readme_block,
     search_section,
     several_seeds,
@@ -182,3 +183,24 @@ def test_a_readme_without_the_block_or_a_one_seed_run_is_refused(tmp_path):
     with pytest.raises(ArtefactError, match="this run trained one seed"):
         update_readme(readme, one)
     assert readme.read_text() == "\n".join(README_MARKERS) + "\n"
+
+
+def test_a_second_pages_figures_link_the_first_pages_equal_ones_and_copy_the_rest(tmp_path):
+    source, docs = tmp_path / "results/paper", tmp_path / "docs"
+    source.mkdir(parents=True)
+    for name, data in {"a.png": b"same", "b.png": b"ours", "c.png": b"new", "d.png": b"also"}.items():
+        (source / name).write_bytes(data)
+    (docs / "figures/search").mkdir(parents=True)
+    (docs / "figures/a.png").write_bytes(b"same")
+    (docs / "figures/b.png").write_bytes(b"theirs")  # same name, other bytes: this page's own
+    (docs / "figures/d.png").write_bytes(b"also")
+    (docs / "figures/search/d.png").write_bytes(b"also")  # a stale copy of a shared figure
+    names = ["a.png", "b.png", "c.png", "d.png"]
+    places = place_figures(source, names, docs, "figures/search")
+    assert places == {"a.png": "figures", "b.png": "figures/search", "c.png": "figures/search", "d.png": "figures"}
+    assert sorted(path.name for path in (docs / "figures/search").iterdir()) == ["b.png", "c.png"]
+    assert (docs / "figures/search/b.png").read_bytes() == b"ours" and (
+        docs / "figures/b.png"
+    ).read_bytes() == b"theirs"
+    assert place_figures(source, names, docs, "figures") == dict.fromkeys(names, "figures")  # the first page copies all
+    assert (docs / "figures/b.png").read_bytes() == b"ours" and (docs / "figures/c.png").read_bytes() == b"new"
