@@ -18,7 +18,8 @@ PAGES = sorted(DOCS.glob("*.md"))
 #: Pages that are not a topic of the paper: the index, the ledger, how-tos and the running of it.
 NOT_TOPICS = (
     *("README.md", "ledger.md", "adding-an-agent.md", "choices.md", "cli.md", "pipeline.md"),
-    *("reliability.md", "results.md", "search_qsnn20.md", "search_snn20.md", "setup.md", "slurm.md"),
+    *("reliability.md", "results.md", "search_qsnn20.md", "search_snn20.md", "search_snn30.md", "setup.md"),
+    "slurm.md",
 )
 TOPICS = [page for page in PAGES if page.name not in NOT_TOPICS]
 #: Every Markdown page of the repository whose relative links must resolve.
