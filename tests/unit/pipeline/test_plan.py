@@ -326,5 +326,8 @@ def test_the_papers_choice_is_the_default_configs_candidate_where_the_run_search
         (20, "qsnn"): ["fmax20-T5-dt0.2-tm0.02-ts0.01"],
     }
     assert not set(winners.paper_choices(paper).values()) & set(choices.values()) and not winners.hardware_built
+    winners30 = plan_of("winners30.yaml")
+    assert (winners30.envs, winners30.agents, winners30.train_seeds) == ([30], ["snn"], [1, 2, 3, 4, 5])
+    assert list(winners30.candidates[(30, "snn")]) == ["fmax100-T20-dt0.1-tm0.04-ts0.02"]
     elsewhere = {"envs": [20], "candidates": {"snn": [{"f_max": 100, "num_steps": [5, 20], "dt": 0.2}]}}
     assert plan_of(tmp_path=tmp_path, overlay=elsewhere).paper_choices(paper)[(20, "snn")] is None
