@@ -15,6 +15,7 @@ the block between :data:`README_MARKERS` in the README, so that its table is the
 from __future__ import annotations
 
 import argparse
+import filecmp
 import math
 import shutil
 from collections.abc import Iterable, Mapping, Sequence
@@ -651,8 +652,7 @@ def place_figures(source: Path, names: Iterable[str], page_dir: Path, figure_dir
     target = page_dir / figure_dir
     places = {}
     for name in names:
-        data = (source / name).read_bytes()
-        shared = next((folder for folder in above if equal_bytes(page_dir / folder / name, data)), None)
+        shared = next((folder for folder in above if same_file(source / name, page_dir / folder / name)), None)
         if shared is None:
             target.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source / name, target / name)
@@ -663,9 +663,9 @@ def place_figures(source: Path, names: Iterable[str], page_dir: Path, figure_dir
     return places
 
 
-def equal_bytes(path: Path, data: bytes) -> bool:
-    """Whether ``path`` is a file holding exactly ``data``."""
-    return path.is_file() and path.stat().st_size == len(data) and path.read_bytes() == data
+def same_file(figure: Path, other: Path) -> bool:
+    """Whether ``other`` is a file with exactly ``figure``'s bytes (:func:`filecmp.cmp`, by content)."""
+    return other.is_file() and filecmp.cmp(figure, other, shallow=False)
 
 
 def results_page(run: RunResults, figures: Mapping[str, str], places: Mapping[str, str]) -> str:

@@ -199,8 +199,7 @@ def test_a_second_pages_figures_link_the_first_pages_equal_ones_and_copy_the_res
     places = place_figures(source, names, docs, "figures/search")
     assert places == {"a.png": "figures", "b.png": "figures/search", "c.png": "figures/search", "d.png": "figures"}
     assert sorted(path.name for path in (docs / "figures/search").iterdir()) == ["b.png", "c.png"]
-    assert (docs / "figures/search/b.png").read_bytes() == b"ours" and (
-        docs / "figures/b.png"
-    ).read_bytes() == b"theirs"
+    assert (docs / "figures/search/b.png").read_bytes() == b"ours"
+    assert (docs / "figures/b.png").read_bytes() == b"theirs"
     assert place_figures(source, names, docs, "figures") == dict.fromkeys(names, "figures")  # the first page copies all
     assert (docs / "figures/b.png").read_bytes() == b"ours" and (docs / "figures/c.png").read_bytes() == b"new"
